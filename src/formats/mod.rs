@@ -1,0 +1,5 @@
+//! Pure readers and writers (no processes).
+
+pub mod csv;
+pub mod scanpath;
+pub mod vtk;

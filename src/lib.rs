@@ -1,0 +1,11 @@
+//! slmsim: powder-scale simulation of selective laser melting.
+//!
+//! Data flows one way: scene -> deposit -> alpha -> melt -> surface -> next
+//! layer (see DESIGN.md). `native` is the embedded solver; `engines` drives
+//! the reference engines as processes.
+
+pub mod engines;
+pub mod formats;
+pub mod geometry;
+pub mod native;
+pub mod scene;

@@ -1,0 +1,279 @@
+//! Volumetric enthalpy of a metal/gas cell and its inversion.
+//!
+//! Eq. 10 of Wang et al. (2018), without flow, is written in conservative
+//! enthalpy form so that energy is conserved to round-off:
+//!
+//! `H(T) = alpha rho_1 (h_1(T) + L f_l(T)) + (1 - alpha) rho_2 C_2 T`,
+//!
+//! with `h_1(T) = int_0^T C_1 = c0 T + c1 T^2/2 + c2 T^3/3` (Eq. 13) and the
+//! liquid fraction of the metal `f_l = alpha_m / alpha_1 = (1 + erf(4 (T -
+//! T_mid) / (T_l - T_s))) / 2` (Eq. 18 divided by alpha_1). The latent term
+//! uses the metal density rho_1 (the paper's mixture rho would count gas mass
+//! in interface cells; the difference is O(rho_2 / rho_1)).
+//!
+//! f_l is clipped to exactly 0 or 1 where |4 (T - T_mid) / (T_l - T_s)| > 6
+//! (erfc(6) / 2 = 1e-17, below f64 resolution of 1), which lets cells far
+//! from the freezing range take a closed-form update.
+
+use crate::scene::Material;
+
+/// Erf argument beyond which the liquid fraction is exactly 0 or 1.
+const SATURATION: f64 = 6.0;
+
+/// The thermal law of one material pair, precomputed for the inner loop.
+#[derive(Debug, Clone, Copy)]
+pub struct ThermalLaw {
+    /// rho_1, kg/m3.
+    pub metal_density: f64,
+    /// c0, c1, c2 of C_1(T), J/(kg K).
+    pub specific_heat: [f64; 3],
+    /// k0, k1, k2 of k_1(T), W/(m K).
+    pub conductivity: [f64; 3],
+    /// L, J/kg (0 when latent heat is off).
+    pub latent_heat: f64,
+    /// (T_s + T_l) / 2, K.
+    pub melt_mid: f64,
+    /// 4 / (T_l - T_s), 1/K.
+    pub melt_scale: f64,
+    /// rho_2 C_2 of the gas, J/(m3 K).
+    pub gas_capacity: f64,
+    /// Temperature above which C_1 and k_1 are held at their values there, K
+    /// (2 T_l: the range a scene's polynomials are validated over).
+    pub property_cap: f64,
+    /// k_2 of the gas, W/(m K).
+    pub gas_conductivity: f64,
+}
+
+impl ThermalLaw {
+    /// From a resolved material; `latent` switches the latent heat term.
+    pub fn new(m: &Material, latent: bool) -> ThermalLaw {
+        ThermalLaw {
+            metal_density: m.density,
+            specific_heat: m.specific_heat,
+            conductivity: m.conductivity,
+            latent_heat: if latent { m.latent_heat } else { 0.0 },
+            melt_mid: 0.5 * (m.solidus + m.liquidus),
+            melt_scale: 4.0 / (m.liquidus - m.solidus),
+            gas_capacity: m.gas.density * m.gas.specific_heat,
+            gas_conductivity: m.gas.conductivity,
+            property_cap: 2.0 * m.liquidus,
+        }
+    }
+
+    /// Whether C_1 is constant (c1 = c2 = 0).
+    pub fn constant_capacity(&self) -> bool {
+        self.specific_heat[1] == 0.0 && self.specific_heat[2] == 0.0
+    }
+
+    /// Whether k_1 is constant.
+    pub fn constant_conductivity(&self) -> bool {
+        self.conductivity[1] == 0.0 && self.conductivity[2] == 0.0
+    }
+
+    /// Liquid fraction of the metal f_l(T) in [0, 1] (Eq. 18 / alpha_1).
+    #[inline]
+    pub fn liquid_fraction(&self, t: f64) -> f64 {
+        let x = self.melt_scale * (t - self.melt_mid);
+        if x <= -SATURATION {
+            0.0
+        } else if x >= SATURATION {
+            1.0
+        } else {
+            0.5 * (1.0 + libm::erf(x))
+        }
+    }
+
+    /// d f_l / dT, 1/K.
+    #[inline]
+    fn liquid_fraction_slope(&self, t: f64) -> f64 {
+        let x = self.melt_scale * (t - self.melt_mid);
+        if x.abs() >= SATURATION {
+            0.0
+        } else {
+            self.melt_scale * std::f64::consts::FRAC_2_SQRT_PI * 0.5 * (-x * x).exp()
+        }
+    }
+
+    /// -1 below the freezing range (f_l = 0 exactly), +1 above it, 0 inside.
+    #[inline]
+    pub fn phase_side(&self, t: f64) -> i8 {
+        let x = self.melt_scale * (t - self.melt_mid);
+        if x <= -SATURATION {
+            -1
+        } else if x >= SATURATION {
+            1
+        } else {
+            0
+        }
+    }
+
+    /// k of a cell with metal fraction `alpha` at `t`, W/(m K) (Eq. 7).
+    #[inline]
+    pub fn cell_conductivity(&self, alpha: f64, t: f64) -> f64 {
+        let k = &self.conductivity;
+        let t = t.min(self.property_cap);
+        alpha * (k[0] + t * (k[1] + t * k[2])) + (1.0 - alpha) * self.gas_conductivity
+    }
+
+    /// Sensible metal enthalpy per mass h_1(T), J/kg.
+    #[inline]
+    fn metal_sensible(&self, t: f64) -> f64 {
+        let c = &self.specific_heat;
+        let poly = |t: f64| t * (c[0] + t * (0.5 * c[1] + t * (c[2] / 3.0)));
+        if t <= self.property_cap {
+            poly(t)
+        } else {
+            let tc = self.property_cap;
+            poly(tc) + (c[0] + tc * (c[1] + tc * c[2])) * (t - tc)
+        }
+    }
+
+    /// C_1(T) with the cap, J/(kg K).
+    #[inline]
+    fn metal_specific_heat(&self, t: f64) -> f64 {
+        let c = &self.specific_heat;
+        let t = t.min(self.property_cap);
+        c[0] + t * (c[1] + t * c[2])
+    }
+
+    /// Volumetric enthalpy H(T) of a cell with metal fraction `alpha`, J/m3.
+    #[inline]
+    pub fn enthalpy(&self, alpha: f64, t: f64) -> f64 {
+        alpha * self.metal_density * (self.metal_sensible(t) + self.latent_heat * self.liquid_fraction(t))
+            + (1.0 - alpha) * self.gas_capacity * t
+    }
+
+    /// Latent part of H, J/m3.
+    #[inline]
+    pub fn latent_enthalpy(&self, alpha: f64, t: f64) -> f64 {
+        alpha * self.metal_density * self.latent_heat * self.liquid_fraction(t)
+    }
+
+    /// dH/dT, J/(m3 K).
+    #[inline]
+    pub fn capacity(&self, alpha: f64, t: f64) -> f64 {
+        alpha * self.metal_density * (self.metal_specific_heat(t) + self.latent_heat * self.liquid_fraction_slope(t))
+            + (1.0 - alpha) * self.gas_capacity
+    }
+
+    /// Solve `H(T) + beta T = H(t_old) + beta t_old + delta` for T, where
+    /// `beta >= 0` is the implicit part of the surface losses (J/(m3 K)) and
+    /// `delta` the energy added this step (J/m3). Returns `None` when no
+    /// positive finite temperature satisfies it (an unstable step).
+    #[inline]
+    pub fn solve(&self, alpha: f64, t_old: f64, delta: f64, beta: f64) -> Option<f64> {
+        let side = if self.latent_heat == 0.0 { -1 } else { self.phase_side(t_old) };
+        if side != 0 {
+            let t = if self.constant_capacity() {
+                // H is linear on this side: closed form.
+                let a = alpha * self.metal_density * self.specific_heat[0] + (1.0 - alpha) * self.gas_capacity;
+                t_old + delta / (a + beta)
+            } else {
+                self.newton_polynomial(alpha, t_old, delta, beta)?
+            };
+            if self.latent_heat == 0.0 || self.phase_side(t) == side {
+                return (t.is_finite() && t > 0.0).then_some(t);
+            }
+        }
+        self.newton_bracketed(alpha, t_old, delta, beta)
+    }
+
+    /// Newton on the polynomial part only (f_l constant on this side).
+    fn newton_polynomial(&self, alpha: f64, t_old: f64, delta: f64, beta: f64) -> Option<f64> {
+        let rm = alpha * self.metal_density;
+        let g0 = (1.0 - alpha) * self.gas_capacity + beta;
+        let target = rm * self.metal_sensible(t_old) + g0 * t_old + delta;
+        let mut t = t_old;
+        for _ in 0..50 {
+            let g = rm * self.metal_sensible(t) + g0 * t - target;
+            let dg = rm * self.metal_specific_heat(t) + g0;
+            let step = g / dg;
+            t -= step;
+            if !t.is_finite() {
+                return None;
+            }
+            if step.abs() <= 1e-13 * t.abs() {
+                return Some(t);
+            }
+        }
+        Some(t)
+    }
+
+    /// Safeguarded Newton (bisection fallback) on the full H(T).
+    fn newton_bracketed(&self, alpha: f64, t_old: f64, delta: f64, beta: f64) -> Option<f64> {
+        let target = self.enthalpy(alpha, t_old) + beta * t_old + delta;
+        let g = |t: f64| self.enthalpy(alpha, t) + beta * t - target;
+        if !target.is_finite() || target <= 0.0 {
+            return None;
+        }
+        // Bracket the root: H is increasing while the capacity stays positive
+        // (a fitted polynomial C(T) may turn negative far above its range).
+        let mut lo = 0.0_f64;
+        let mut hi = 2.0 * t_old + 100.0;
+        let mut tries = 0;
+        while g(hi) <= 0.0 {
+            lo = hi;
+            hi *= 2.0;
+            tries += 1;
+            if tries > 20 {
+                return None;
+            }
+        }
+        let mut t = t_old + delta / (self.capacity(alpha, t_old) + beta);
+        if !(t > lo && t < hi) {
+            t = 0.5 * (lo + hi);
+        }
+        for _ in 0..200 {
+            let gt = g(t);
+            if gt > 0.0 {
+                hi = t;
+            } else {
+                lo = t;
+            }
+            let dg = self.capacity(alpha, t) + beta;
+            let mut next = t - gt / dg;
+            if !(next > lo && next < hi) {
+                next = 0.5 * (lo + hi);
+            }
+            let moved = (next - t).abs();
+            t = next;
+            if moved <= 1e-13 * t || hi - lo <= 1e-13 * t {
+                return Some(t);
+            }
+        }
+        Some(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::material::{TI64_LITERATURE, TI64_PAPER};
+
+    #[test]
+    fn inversion_recovers_enthalpy_everywhere() {
+        for m in [TI64_PAPER, TI64_LITERATURE] {
+            let law = ThermalLaw::new(&m, true);
+            for &alpha in &[0.0, 0.3, 1.0] {
+                for i in 0..400 {
+                    let t0 = 300.0 + 10.0 * i as f64;
+                    for &dt in &[-50.0, -1.0, 0.5, 20.0, 300.0] {
+                        let t1 = t0 + dt;
+                        let delta = law.enthalpy(alpha, t1) - law.enthalpy(alpha, t0);
+                        let beta = 1.0e3 * alpha;
+                        let got = law.solve(alpha, t0, delta + beta * (t1 - t0), beta).unwrap_or_else(|| panic!("alpha {alpha} t0 {t0} t1 {t1} {}", m.preset));
+                        assert!((got - t1).abs() < 1e-7 * t1, "alpha {alpha} t0 {t0} want {t1} got {got}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn liquid_fraction_is_half_at_mid_and_saturates() {
+        let law = ThermalLaw::new(&TI64_PAPER, true);
+        assert!((law.liquid_fraction(law.melt_mid) - 0.5).abs() < 1e-15);
+        assert_eq!(law.liquid_fraction(300.0), 0.0);
+        assert_eq!(law.liquid_fraction(3000.0), 1.0);
+    }
+}

@@ -1,0 +1,12 @@
+//! The native solver: no I/O, no async. Everything here is a pure function of
+//! its inputs, threaded with rayon.
+
+pub mod enthalpy;
+pub mod grid;
+pub mod interface;
+pub mod laser;
+pub mod pool;
+pub mod stability;
+pub mod thermal;
+
+pub use grid::Grid;

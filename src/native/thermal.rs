@@ -1,0 +1,497 @@
+//! Native conduction melt stage: Eq. 10 of Wang et al. (2018) without the
+//! flow terms, on the uniform grid, explicit in time, conservative in
+//! enthalpy (see [`super::enthalpy`]):
+//!
+//! `H(T^{n+1}) = H(T^n) + dt [ div(k grad T^n) + |grad alpha| S_l
+//!     - |grad alpha| (eps sigma_sb (T^4 - T_ref^4) + h_c (T - T_ref)) ]`
+//!
+//! Face conductivities are harmonic means of the cell values (Eq. 7 mixture
+//! k per cell), so metal/gas faces conduct in series. Radiation and
+//! convection are linearised about T^n and taken at T^{n+1}
+//! (semi-implicit, PHYSICS.md section 3). Every term is a face flux or a
+//! cell source whose energy is booked, so the ledger closes to round-off.
+//!
+//! The explicit step is stable for `dt < min(H'(T) h^2 / (6 k))`; see
+//! [`super::stability`]. No I/O happens here.
+
+use super::enthalpy::ThermalLaw;
+use super::grid::Grid;
+use super::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
+use super::laser::{Beam, CUT_RADII};
+use crate::scene::scan::BeamState;
+use crate::scene::schema::Deposition;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Stefan-Boltzmann constant, W/(m2 K4).
+pub const STEFAN_BOLTZMANN: f64 = 5.670_374_419e-8;
+
+/// A thermal condition on one box face.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Boundary {
+    /// Zero normal gradient.
+    Adiabatic,
+    /// Temperature held at the face, K.
+    Fixed(f64),
+    /// Temperature held per face cell, K; ordered by the two in-face
+    /// indices, first fastest (x-faces: j + ny k; y-faces: i + nx k; z-faces: i + nx j).
+    FixedField(Vec<f64>),
+}
+
+impl Boundary {
+    #[inline]
+    fn value(&self, n: usize) -> Option<f64> {
+        match self {
+            Boundary::Adiabatic => None,
+            Boundary::Fixed(t) => Some(*t),
+            Boundary::FixedField(v) => Some(v[n]),
+        }
+    }
+}
+
+/// Faces of the box, in the order of [`ThermalSetup::boundaries`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Face {
+    XMin = 0,
+    XMax = 1,
+    YMin = 2,
+    YMax = 3,
+    ZMin = 4,
+    ZMax = 5,
+}
+
+/// Surface losses (radiation and convection) on |grad alpha|.
+#[derive(Debug, Clone, Copy)]
+pub struct SurfaceLosses {
+    /// eps (0 switches radiation off).
+    pub emissivity: f64,
+    /// h_c, W/(m2 K) (0 switches convection off).
+    pub convection_coefficient: f64,
+    /// T_ref, K.
+    pub ambient_temperature: f64,
+}
+
+/// Everything the thermal solver needs.
+#[derive(Debug, Clone)]
+pub struct ThermalSetup {
+    pub grid: Grid,
+    /// Metal fraction per cell (fixed: no flow in this stage).
+    pub alpha: Vec<f64>,
+    /// Initial temperature per cell, K.
+    pub temperature: Vec<f64>,
+    pub law: ThermalLaw,
+    pub beam: Beam,
+    pub losses: SurfaceLosses,
+    /// x-min, x-max, y-min, y-max, z-min, z-max.
+    pub boundaries: [Boundary; 6],
+}
+
+/// Energy booked over one step or a whole run, J.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Ledger {
+    /// Laser energy put into cells.
+    pub absorbed_j: f64,
+    /// Radiated away (negative if the surface absorbs from warmer ambient).
+    pub radiated_j: f64,
+    /// Convected away.
+    pub convected_j: f64,
+    /// Entered through fixed-temperature box faces.
+    pub boundary_in_j: f64,
+}
+
+impl Ledger {
+    fn add(self, o: Ledger) -> Ledger {
+        Ledger {
+            absorbed_j: self.absorbed_j + o.absorbed_j,
+            radiated_j: self.radiated_j + o.radiated_j,
+            convected_j: self.convected_j + o.convected_j,
+            boundary_in_j: self.boundary_in_j + o.boundary_in_j,
+        }
+    }
+
+    /// Net energy that should now be stored above the initial state, J.
+    pub fn net_in_j(&self) -> f64 {
+        self.absorbed_j - self.radiated_j - self.convected_j + self.boundary_in_j
+    }
+}
+
+/// Why a step failed.
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+pub enum ThermalError {
+    #[error(
+        "thermal step {step} at t = {time_s:e} s is unstable at cell ({i}, {j}, {k}) (T was {temperature_k:.1} K): \
+         the time step exceeds the stability limit; lower time.dt or use dt = \"auto\""
+    )]
+    Unstable { step: u64, time_s: f64, i: usize, j: usize, k: usize, temperature_k: f64 },
+    #[error("setup: {0}")]
+    Setup(String),
+}
+
+/// The explicit conduction solver.
+pub struct ThermalSolver {
+    grid: Grid,
+    law: ThermalLaw,
+    beam: Beam,
+    losses: SurfaceLosses,
+    boundaries: [Boundary; 6],
+    alpha: Vec<f64>,
+    surface: Vec<f64>,
+    columns: ColumnSurfaces,
+    first_hit: Vec<Option<usize>>,
+    temperature: Vec<f64>,
+    next: Vec<f64>,
+    conductivity: Vec<f64>,
+    source: Vec<f64>,
+    touched: Vec<usize>,
+    peak: Vec<f64>,
+    constant_k: bool,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Energy booked since the start.
+    pub ledger: Ledger,
+    initial_enthalpy_j: f64,
+}
+
+#[inline]
+fn harmonic(a: f64, b: f64) -> f64 {
+    // Symmetric in (a, b) bit for bit, so a face flux is the exact negative
+    // seen from the other side.
+    let p = a * b;
+    let s = a + b;
+    2.0 * p / s
+}
+
+impl ThermalSolver {
+    pub fn new(setup: ThermalSetup) -> Result<ThermalSolver, ThermalError> {
+        let grid = setup.grid;
+        let n = grid.cells();
+        if setup.alpha.len() != n || setup.temperature.len() != n {
+            return Err(ThermalError::Setup(format!(
+                "alpha has {} and temperature {} values for {n} cells",
+                setup.alpha.len(),
+                setup.temperature.len()
+            )));
+        }
+        let face_sizes = [grid.ny * grid.nz, grid.ny * grid.nz, grid.nx * grid.nz, grid.nx * grid.nz, grid.plane(), grid.plane()];
+        for (f, b) in setup.boundaries.iter().enumerate() {
+            if let Boundary::FixedField(v) = b {
+                if v.len() != face_sizes[f] {
+                    return Err(ThermalError::Setup(format!("boundary {f} has {} values, needs {}", v.len(), face_sizes[f])));
+                }
+            }
+        }
+        let surface = surface_density(&grid, &setup.alpha);
+        let columns = ColumnSurfaces::new(&grid, &surface);
+        let first_hit = first_metal_from_top(&grid, &setup.alpha);
+        let law = setup.law;
+        let constant_k = law.constant_conductivity();
+        let conductivity: Vec<f64> =
+            setup.alpha.iter().zip(&setup.temperature).map(|(&a, &t)| law.cell_conductivity(a, t)).collect();
+        let mut s = ThermalSolver {
+            grid,
+            law,
+            beam: setup.beam,
+            losses: setup.losses,
+            boundaries: setup.boundaries,
+            peak: setup.temperature.clone(),
+            next: vec![0.0; n],
+            source: vec![0.0; n],
+            touched: Vec::new(),
+            alpha: setup.alpha,
+            surface,
+            columns,
+            first_hit,
+            temperature: setup.temperature,
+            conductivity,
+            constant_k,
+            time: 0.0,
+            steps: 0,
+            ledger: Ledger::default(),
+            initial_enthalpy_j: 0.0,
+        };
+        s.initial_enthalpy_j = s.stored_enthalpy_j();
+        Ok(s)
+    }
+
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+    pub fn temperature(&self) -> &[f64] {
+        &self.temperature
+    }
+    pub fn peak_temperature(&self) -> &[f64] {
+        &self.peak
+    }
+    pub fn alpha(&self) -> &[f64] {
+        &self.alpha
+    }
+    pub fn law(&self) -> &ThermalLaw {
+        &self.law
+    }
+    /// |grad alpha| per cell, 1/m.
+    pub fn surface(&self) -> &[f64] {
+        &self.surface
+    }
+
+    /// Replace a boundary condition (e.g. analytic values for a verification run).
+    pub fn set_boundary(&mut self, face: Face, b: Boundary) {
+        self.boundaries[face as usize] = b;
+    }
+
+    /// Overwrite the state (resume from a checkpoint). The ledger's initial
+    /// enthalpy is kept from `initial_enthalpy_j`.
+    pub fn restore(&mut self, temperature: Vec<f64>, peak: Vec<f64>, time: f64, steps: u64, ledger: Ledger, initial_enthalpy_j: f64) -> Result<(), ThermalError> {
+        if temperature.len() != self.grid.cells() || peak.len() != self.grid.cells() {
+            return Err(ThermalError::Setup("checkpoint size does not match the grid".into()));
+        }
+        self.temperature = temperature;
+        self.peak = peak;
+        self.time = time;
+        self.steps = steps;
+        self.ledger = ledger;
+        self.initial_enthalpy_j = initial_enthalpy_j;
+        if !self.constant_k {
+            self.update_conductivity();
+        }
+        Ok(())
+    }
+
+    /// Enthalpy at the start, J.
+    pub fn initial_enthalpy_j(&self) -> f64 {
+        self.initial_enthalpy_j
+    }
+
+    /// Total stored enthalpy (sensible + latent), J.
+    pub fn stored_enthalpy_j(&self) -> f64 {
+        let v = self.grid.cell_volume();
+        let law = self.law;
+        self.alpha.par_iter().zip(&self.temperature).map(|(&a, &t)| law.enthalpy(a, t)).sum::<f64>() * v
+    }
+
+    /// Latent part of the stored enthalpy, J.
+    pub fn latent_enthalpy_j(&self) -> f64 {
+        let v = self.grid.cell_volume();
+        let law = self.law;
+        self.alpha.par_iter().zip(&self.temperature).map(|(&a, &t)| law.latent_enthalpy(a, t)).sum::<f64>() * v
+    }
+
+    /// Melt fraction alpha_m = alpha f_l(T) per cell (Eq. 18).
+    pub fn melt_fraction(&self) -> Vec<f64> {
+        self.alpha.iter().zip(&self.temperature).map(|(&a, &t)| a * self.law.liquid_fraction(t)).collect()
+    }
+
+    /// Relative energy-balance error |E - E0 - net_in| / max(absorbed, |net_in|, tiny).
+    pub fn balance_error(&self) -> f64 {
+        let stored = self.stored_enthalpy_j() - self.initial_enthalpy_j;
+        let net = self.ledger.net_in_j();
+        let scale = self.ledger.absorbed_j.abs().max(net.abs()).max(self.ledger.boundary_in_j.abs()).max(1e-300);
+        (stored - net).abs() / scale
+    }
+
+    fn update_conductivity(&mut self) {
+        let law = self.law;
+        self.conductivity
+            .par_iter_mut()
+            .zip(self.alpha.par_iter().zip(self.temperature.par_iter()))
+            .for_each(|(k, (&a, &t))| *k = law.cell_conductivity(a, t));
+    }
+
+    /// Put the laser's heat for this step into `source` (W/m3); returns the power absorbed, W.
+    fn deposit(&mut self, beam: &BeamState) -> f64 {
+        for &c in &self.touched {
+            self.source[c] = 0.0;
+        }
+        self.touched.clear();
+        if beam.power <= 0.0 || self.beam.absorptivity <= 0.0 {
+            return 0.0;
+        }
+        let g = self.grid;
+        let h = g.cell_size;
+        let reach = CUT_RADII * self.beam.max_radius(0.0, g.extent()[2]);
+        let range = |centre: f64, n: usize| {
+            let lo = ((centre - reach) / h).floor().max(0.0) as usize;
+            let hi = (((centre + reach) / h).ceil().max(0.0) as usize).min(n);
+            lo..hi
+        };
+        let (ir, jr) = (range(beam.position[0], g.nx), range(beam.position[1], g.ny));
+        let mut absorbed = 0.0;
+        let v = g.cell_volume();
+        for j in jr {
+            for i in ir.clone() {
+                let [x, y, _] = g.centre(i, j, 0);
+                match self.beam.deposition {
+                    Deposition::Interface => {
+                        for &(c, a) in self.columns.column(&g, i, j) {
+                            let z = (c / g.plane()) as f64 * h + 0.5 * h;
+                            let q = a * self.beam.flux(beam.power, beam.position, x, y, z);
+                            if q > 0.0 {
+                                self.source[c] = q;
+                                self.touched.push(c);
+                                absorbed += q * v;
+                            }
+                        }
+                    }
+                    Deposition::FirstHit => {
+                        if let Some(c) = self.first_hit[i + g.nx * j] {
+                            let z = (c / g.plane()) as f64 * h + h;
+                            let q = self.beam.flux(beam.power, beam.position, x, y, z) / h;
+                            if q > 0.0 {
+                                self.source[c] = q;
+                                self.touched.push(c);
+                                absorbed += q * v;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        absorbed
+    }
+
+    /// Advance by `dt` s with the beam in state `beam` (taken at mid-step by the caller).
+    pub fn step(&mut self, dt: f64, beam: &BeamState) -> Result<Ledger, ThermalError> {
+        let absorbed_w = self.deposit(beam);
+        if !self.constant_k {
+            self.update_conductivity();
+        }
+        let g = self.grid;
+        let plane = g.plane();
+        let mut next = std::mem::take(&mut self.next);
+        let mut peak = std::mem::take(&mut self.peak);
+        let outcome: Result<Ledger, (usize, usize, usize, f64)> = next
+            .par_chunks_mut(plane)
+            .zip(peak.par_chunks_mut(plane))
+            .enumerate()
+            .map(|(k, (out, pk))| self.plane_update(k, dt, out, pk))
+            .try_reduce(Ledger::default, |a, b| Ok(a.add(b)));
+        self.next = next;
+        self.peak = peak;
+        match outcome {
+            Ok(mut l) => {
+                std::mem::swap(&mut self.temperature, &mut self.next);
+                l.absorbed_j = absorbed_w * dt;
+                self.ledger = self.ledger.add(l);
+                self.time += dt;
+                self.steps += 1;
+                Ok(l)
+            }
+            Err((i, j, k, t)) => Err(ThermalError::Unstable {
+                step: self.steps + 1,
+                time_s: self.time + dt,
+                i,
+                j,
+                k,
+                temperature_k: t,
+            }),
+        }
+    }
+
+    /// New temperatures of plane `k` into `out`; returns the energy booked.
+    fn plane_update(&self, k: usize, dt: f64, out: &mut [f64], peak: &mut [f64]) -> Result<Ledger, (usize, usize, usize, f64)> {
+        let g = &self.grid;
+        let (nx, ny, nz) = (g.nx, g.ny, g.nz);
+        let plane = g.plane();
+        let h = g.cell_size;
+        let inv_h2 = 1.0 / (h * h);
+        let v = g.cell_volume();
+        let t = &self.temperature;
+        let kk = &self.conductivity;
+        let law = &self.law;
+        let eps_sigma = self.losses.emissivity * STEFAN_BOLTZMANN;
+        let hc = self.losses.convection_coefficient;
+        let t_ref = self.losses.ambient_temperature;
+        let t_ref4 = t_ref.powi(4);
+        let mut div = vec![0.0; nx];
+        let mut ledger = Ledger::default();
+        for j in 0..ny {
+            let base = g.index(0, j, k);
+            let tc = &t[base..base + nx];
+            let kc = &kk[base..base + nx];
+            // x faces, each flux computed from both sides identically.
+            div.iter_mut().for_each(|d| *d = 0.0);
+            for i in 1..nx {
+                div[i] += harmonic(kc[i - 1], kc[i]) * (tc[i - 1] - tc[i]);
+            }
+            for i in 0..nx - 1 {
+                div[i] += harmonic(kc[i], kc[i + 1]) * (tc[i + 1] - tc[i]);
+            }
+            let mut neighbour = |nb: usize| {
+                let tn = &t[nb..nb + nx];
+                let kn = &kk[nb..nb + nx];
+                for i in 0..nx {
+                    div[i] += harmonic(kc[i], kn[i]) * (tn[i] - tc[i]);
+                }
+            };
+            if j > 0 {
+                neighbour(base - nx);
+            }
+            if j + 1 < ny {
+                neighbour(base + nx);
+            }
+            if k > 0 {
+                neighbour(base - plane);
+            }
+            if k + 1 < nz {
+                neighbour(base + plane);
+            }
+            // Fixed-temperature box faces: flux k_c (T_b - T_c) / (h / 2).
+            let mut boundary_in = 0.0;
+            let mut face = |d: &mut f64, f: Face, n: usize, kcell: f64, tcell: f64| {
+                if let Some(tb) = self.boundaries[f as usize].value(n) {
+                    let q = 2.0 * kcell * (tb - tcell);
+                    *d += q;
+                    boundary_in += q;
+                }
+            };
+            face(&mut div[0], Face::XMin, j + ny * k, kc[0], tc[0]);
+            face(&mut div[nx - 1], Face::XMax, j + ny * k, kc[nx - 1], tc[nx - 1]);
+            for i in 0..nx {
+                if j == 0 {
+                    face(&mut div[i], Face::YMin, i + nx * k, kc[i], tc[i]);
+                }
+                if j + 1 == ny {
+                    face(&mut div[i], Face::YMax, i + nx * k, kc[i], tc[i]);
+                }
+                if k == 0 {
+                    face(&mut div[i], Face::ZMin, i + nx * j, kc[i], tc[i]);
+                }
+                if k + 1 == nz {
+                    face(&mut div[i], Face::ZMax, i + nx * j, kc[i], tc[i]);
+                }
+            }
+            ledger.boundary_in_j += boundary_in * inv_h2 * v * dt;
+            // Cell updates.
+            let row = &mut out[j * nx..(j + 1) * nx];
+            let prow = &mut peak[j * nx..(j + 1) * nx];
+            for i in 0..nx {
+                let c = base + i;
+                let to = tc[i];
+                let a_surf = self.surface[c];
+                let mut delta = dt * (div[i] * inv_h2 + self.source[c]);
+                let mut beta = 0.0;
+                if a_surf > 0.0 && (eps_sigma > 0.0 || hc > 0.0) {
+                    let to3 = to * to * to;
+                    let loss = a_surf * (eps_sigma * (to3 * to - t_ref4) + hc * (to - t_ref));
+                    delta -= dt * loss;
+                    beta = dt * a_surf * (4.0 * eps_sigma * to3 + hc);
+                }
+                let tn = match law.solve(self.alpha[c], to, delta, beta) {
+                    Some(tn) => tn,
+                    None => return Err((i, j, k, to)),
+                };
+                if beta > 0.0 {
+                    let to3 = to * to * to;
+                    ledger.radiated_j += dt * v * a_surf * eps_sigma * (4.0 * to3 * tn - 3.0 * to3 * to - t_ref4);
+                    ledger.convected_j += dt * v * a_surf * hc * (tn - t_ref);
+                }
+                row[i] = tn;
+                if tn > prow[i] {
+                    prow[i] = tn;
+                }
+            }
+        }
+        Ok(ledger)
+    }
+}

@@ -1,0 +1,504 @@
+//! The scene file as the user writes it (TOML, serde). Unknown keys are refused.
+//!
+//! Every option's doc comment shows the TOML a user writes. Units are SI and
+//! kelvin throughout. Validation of ranges lives in [`super::validate`].
+
+use serde::{Deserialize, Serialize};
+
+/// The whole scene file.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Free text shown in `slmsim check`. `title = "single track, 300 W"`
+    #[serde(default)]
+    pub title: String,
+    pub domain: Domain,
+    pub mesh: Mesh,
+    #[serde(default)]
+    pub time: Time,
+    #[serde(default)]
+    pub material: MaterialSpec,
+    pub laser: LaserSpec,
+    pub scan: ScanSpec,
+    #[serde(default)]
+    pub powder: Option<PowderSpec>,
+    #[serde(default)]
+    pub layers: Layers,
+    #[serde(default)]
+    pub physics: Physics,
+    #[serde(default)]
+    pub backend: Backend,
+    #[serde(default)]
+    pub boundary: BoundarySpec,
+    #[serde(default)]
+    pub output: Output,
+}
+
+/// `[domain]`: the simulated box, with its lower corner at the origin.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Box edge lengths in x, y, z, m. `size = [1.0e-3, 0.31e-3, 0.145e-3]`
+    pub size: [f64; 3],
+    /// Thickness of the solid substrate at the bottom of the box, m.
+    /// `substrate_thickness = 0.1e-3`
+    pub substrate_thickness: f64,
+    /// Initial (preheat) temperature of everything, K. `initial_temperature = 393.15`
+    #[serde(default = "default_preheat")]
+    pub initial_temperature: f64,
+}
+
+fn default_preheat() -> f64 {
+    393.15
+}
+
+/// `[mesh]`: a uniform Cartesian grid of cubic cells.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Mesh {
+    /// Cube edge length, m. `cell_size = 2.0e-6`
+    pub cell_size: f64,
+}
+
+/// A time step: a fixed number of seconds or `"auto"` (from the stability limits).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum TimeStep {
+    /// `dt = 1.0e-8`
+    Fixed(f64),
+    /// `dt = "auto"`
+    Keyword(AutoKeyword),
+}
+
+/// The only keyword a time step accepts.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum AutoKeyword {
+    Auto,
+}
+
+/// End of the melt stage: a time in seconds or `"scan_end"` (plus `cool_down`).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum EndTime {
+    /// `end = 2.0e-4`
+    Fixed(f64),
+    /// `end = "scan_end"`
+    Keyword(EndKeyword),
+}
+
+/// The only keyword an end time accepts.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum EndKeyword {
+    ScanEnd,
+}
+
+/// `[time]`
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Time {
+    /// `dt = "auto"` or `dt = 1.0e-8` (s).
+    #[serde(default = "default_dt")]
+    pub dt: TimeStep,
+    /// Fraction of the tightest stability limit used by `dt = "auto"`, (0, 1].
+    /// `safety = 0.9`
+    #[serde(default = "default_safety")]
+    pub safety: f64,
+    /// `end = "scan_end"` or a time in s.
+    #[serde(default = "default_end")]
+    pub end: EndTime,
+    /// Extra simulated time after the scan path ends, s (with `end = "scan_end"`).
+    /// `cool_down = 5.0e-5`
+    #[serde(default)]
+    pub cool_down: f64,
+    /// Largest fraction of the beam radius the beam may travel in one step.
+    /// `laser_travel_fraction = 0.25`
+    #[serde(default = "default_travel_fraction")]
+    pub laser_travel_fraction: f64,
+}
+
+fn default_dt() -> TimeStep {
+    TimeStep::Keyword(AutoKeyword::Auto)
+}
+fn default_safety() -> f64 {
+    0.9
+}
+fn default_end() -> EndTime {
+    EndTime::Keyword(EndKeyword::ScanEnd)
+}
+fn default_travel_fraction() -> f64 {
+    0.25
+}
+
+impl Default for Time {
+    fn default() -> Self {
+        Time {
+            dt: default_dt(),
+            safety: default_safety(),
+            end: default_end(),
+            cool_down: 0.0,
+            laser_travel_fraction: default_travel_fraction(),
+        }
+    }
+}
+
+/// Named material presets.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum MaterialPreset {
+    /// Ti-6Al-4V exactly as printed in the paper's Appendix A (PHYSICS.md section 4).
+    #[default]
+    Ti64Paper,
+    /// Ti-6Al-4V from the literature (Mills 2002), with the real freezing range.
+    Ti64Literature,
+}
+
+/// `[material]`: a preset plus per-field overrides. Any field left out keeps
+/// the preset's value.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// `preset = "ti64-paper"` or `"ti64-literature"`.
+    #[serde(default)]
+    pub preset: MaterialPreset,
+    /// Metal density, kg/m3. `density = 4510.0`
+    pub density: Option<f64>,
+    /// Specific heat C(T) = c0 + c1 T + c2 T^2 (Eq. 13), J/(kg K).
+    /// `specific_heat = [411.0, 0.0, 0.0]`
+    pub specific_heat: Option<[f64; 3]>,
+    /// Conductivity k(T) = k0 + k1 T + k2 T^2 (Eq. 14), W/(m K).
+    /// `conductivity = [8.0, 0.0, 0.0]`
+    pub conductivity: Option<[f64; 3]>,
+    /// Liquid viscosity mu_l, Pa s. `liquid_viscosity = 5.2e-3`
+    pub liquid_viscosity: Option<f64>,
+    /// Solid viscosity mu_s (Eq. 17), Pa s. `solid_viscosity = 1.0e3`
+    pub solid_viscosity: Option<f64>,
+    /// Surface tension at the liquidus sigma_l, N/m. `surface_tension = 1.5`
+    pub surface_tension: Option<f64>,
+    /// dsigma/dT above the liquidus, N/(m K). `surface_tension_gradient = -2.6e-4`
+    pub surface_tension_gradient: Option<f64>,
+    /// Solidus T_s, K. `solidus = 1473.15`
+    pub solidus: Option<f64>,
+    /// Liquidus T_l, K. `liquidus = 1932.15`
+    pub liquidus: Option<f64>,
+    /// Latent heat of fusion L, J/kg. `latent_heat = 2.88e5`
+    pub latent_heat: Option<f64>,
+    /// Emissivity eps of the metal surface (0..1]. `emissivity = 1.0`
+    pub emissivity: Option<f64>,
+    /// Convective heat transfer coefficient h_c, W/(m2 K). `convection_coefficient = 19.0`
+    pub convection_coefficient: Option<f64>,
+    /// Ambient temperature for radiation and convection, K. `ambient_temperature = 393.15`
+    pub ambient_temperature: Option<f64>,
+    /// Darcy constant Dc, kg/(m3 s). `darcy_constant = 1.0e9`
+    pub darcy_constant: Option<f64>,
+    /// `[material.gas]`
+    #[serde(default)]
+    pub gas: GasSpec,
+}
+
+/// `[material.gas]`: the shielding gas. Fields left out keep the preset's value.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct GasSpec {
+    /// kg/m3. `density = 1.0`
+    pub density: Option<f64>,
+    /// J/(kg K). `specific_heat = 1164.0`
+    pub specific_heat: Option<f64>,
+    /// W/(m K). `conductivity = 0.026`
+    pub conductivity: Option<f64>,
+    /// Pa s. `viscosity = 1.5e-5`
+    pub viscosity: Option<f64>,
+}
+
+/// Where the laser's heat goes.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Deposition {
+    /// The paper's `|grad alpha| S_l` on every interface cell of the column,
+    /// literally (it also heats the gas cell above a surface and shadowed
+    /// particle undersides).
+    Interface,
+    /// All of `S_l` into the first cell from the top with alpha >= 0.5
+    /// (the default: PHYSICS.md section 3's better option).
+    #[default]
+    FirstHit,
+}
+
+/// `[laser]`: a Gaussian beam (Eq. 12) with its caustic.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LaserSpec {
+    /// Beam power P, W. `power = 300.0`
+    pub power: f64,
+    /// Beam radius at focus R0 (1/e^2), m. `radius = 42.0e-6`
+    pub radius: f64,
+    /// Absorptivity eta (0..1]. `absorptivity = 0.5`
+    pub absorptivity: f64,
+    /// Wavelength lambda, m. `wavelength = 1.07e-6`
+    #[serde(default = "default_wavelength")]
+    pub wavelength: f64,
+    /// Height of the focal plane z_f, m; default: the substrate top.
+    /// `focus_height = 1.0e-4`
+    pub focus_height: Option<f64>,
+    /// `deposition = "first_hit"` (default) or `"interface"`.
+    #[serde(default)]
+    pub deposition: Deposition,
+}
+
+fn default_wavelength() -> f64 {
+    1.07e-6
+}
+
+/// Order of the tracks.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ScanPattern {
+    /// Every other track runs backwards.
+    #[default]
+    Serpentine,
+    /// Every track runs the same way; the beam jumps back off.
+    Raster,
+}
+
+/// `[scan]`: parallel tracks, or a scan-path file.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScanSpec {
+    /// Start of the first track (x, y), m. `start = [0.2e-3, 0.155e-3]`
+    pub start: Option<[f64; 2]>,
+    /// Direction of the first track, degrees from +x. `direction_deg = 0.0`
+    #[serde(default)]
+    pub direction_deg: f64,
+    /// Track length, m. `track_length = 0.6e-3`
+    pub track_length: Option<f64>,
+    /// Distance between tracks, m. `hatch_spacing = 95.0e-6`
+    #[serde(default)]
+    pub hatch_spacing: f64,
+    /// Number of tracks. `tracks = 3`
+    #[serde(default = "one")]
+    pub tracks: u32,
+    /// `pattern = "serpentine"` or `"raster"`.
+    #[serde(default)]
+    pub pattern: ScanPattern,
+    /// Scan speed, m/s. `speed = 1.25`
+    pub speed: Option<f64>,
+    /// Rotation of the pattern from one layer to the next, degrees. `rotation_per_layer_deg = 67.0`
+    #[serde(default)]
+    pub rotation_per_layer_deg: f64,
+    /// AdditiveFOAM-style scan path (`mode x y z power parameter` per line),
+    /// relative to the scene file. Replaces the track fields. `path_file = "path.txt"`
+    pub path_file: Option<String>,
+}
+
+fn one() -> u32 {
+    1
+}
+
+/// `[powder]`: used by the deposition stage.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PowderSpec {
+    /// Powder layer thickness, m. `layer_thickness = 40.0e-6`
+    pub layer_thickness: f64,
+    /// Particle density, kg/m3. `density = 4430.0`
+    #[serde(default = "default_powder_density")]
+    pub density: f64,
+    /// Log-normal diameters: `size_distribution = { median_diameter = 26.0e-6, sigma_ln = 0.3, min_diameter = 10.0e-6, max_diameter = 50.0e-6 }`
+    pub size_distribution: LogNormal,
+}
+
+fn default_powder_density() -> f64 {
+    4430.0
+}
+
+/// A log-normal diameter distribution, truncated to [min, max].
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LogNormal {
+    /// Median diameter exp(mu), m.
+    pub median_diameter: f64,
+    /// Standard deviation of ln(d).
+    pub sigma_ln: f64,
+    /// Smallest diameter kept, m.
+    pub min_diameter: f64,
+    /// Largest diameter kept, m.
+    pub max_diameter: f64,
+}
+
+/// `[layers]`
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Layers {
+    /// Number of layers. `count = 1`
+    #[serde(default = "one")]
+    pub count: u32,
+}
+
+impl Default for Layers {
+    fn default() -> Self {
+        Layers { count: 1 }
+    }
+}
+
+/// A physical term a scene can switch on by name.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum PhysicsModel {
+    Conduction,
+    LatentHeat,
+    Radiation,
+    Convection,
+    Flow,
+    SurfaceTension,
+    Marangoni,
+    Darcy,
+    Buoyancy,
+}
+
+impl PhysicsModel {
+    /// The scene keyword.
+    pub fn name(self) -> &'static str {
+        match self {
+            PhysicsModel::Conduction => "conduction",
+            PhysicsModel::LatentHeat => "latent_heat",
+            PhysicsModel::Radiation => "radiation",
+            PhysicsModel::Convection => "convection",
+            PhysicsModel::Flow => "flow",
+            PhysicsModel::SurfaceTension => "surface_tension",
+            PhysicsModel::Marangoni => "marangoni",
+            PhysicsModel::Darcy => "darcy",
+            PhysicsModel::Buoyancy => "buoyancy",
+        }
+    }
+}
+
+/// `[physics]`: the terms switched on; a scene pays only for what it names.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Physics {
+    /// `models = ["conduction", "latent_heat", "radiation", "convection"]`
+    pub models: Vec<PhysicsModel>,
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Physics {
+            models: vec![
+                PhysicsModel::Conduction,
+                PhysicsModel::LatentHeat,
+                PhysicsModel::Radiation,
+                PhysicsModel::Convection,
+            ],
+        }
+    }
+}
+
+impl Physics {
+    /// Whether a term is switched on.
+    pub fn has(&self, model: PhysicsModel) -> bool {
+        self.models.contains(&model)
+    }
+}
+
+/// Deposition backends.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DepositBackend {
+    #[default]
+    Native,
+    Liggghts,
+}
+
+/// Melt backends.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MeltBackend {
+    #[default]
+    Native,
+    Openfoam,
+}
+
+/// `[backend]`: `deposit = "native"`, `melt = "native"` (the defaults).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Backend {
+    #[serde(default)]
+    pub deposit: DepositBackend,
+    #[serde(default)]
+    pub melt: MeltBackend,
+}
+
+/// A thermal condition on one face of the box.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum ThermalBoundarySpec {
+    /// `bottom = "adiabatic"` (zero gradient, the paper's choice).
+    Keyword(AdiabaticKeyword),
+    /// `bottom = { fixed_temperature = 393.15 }`
+    Fixed { fixed_temperature: f64 },
+}
+
+/// The keyword form of a thermal boundary.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum AdiabaticKeyword {
+    Adiabatic,
+}
+
+impl Default for ThermalBoundarySpec {
+    fn default() -> Self {
+        ThermalBoundarySpec::Keyword(AdiabaticKeyword::Adiabatic)
+    }
+}
+
+/// `[boundary]`: thermal conditions on the box faces (default: all adiabatic).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct BoundarySpec {
+    #[serde(default)]
+    pub bottom: ThermalBoundarySpec,
+    #[serde(default)]
+    pub top: ThermalBoundarySpec,
+    #[serde(default)]
+    pub sides: ThermalBoundarySpec,
+}
+
+/// `[output]`
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Simulated time between rows of the melt-pool CSV, s. `history_interval = 2.0e-6`
+    #[serde(default = "default_history_interval")]
+    pub history_interval: f64,
+    /// Simulated time between checkpoints, s. `checkpoint_interval = 5.0e-5`
+    #[serde(default = "default_checkpoint_interval")]
+    pub checkpoint_interval: f64,
+    /// Write the final fields as VTK. `vtk = true`
+    #[serde(default = "yes")]
+    pub vtk: bool,
+    /// Write PNG plots. `plots = true`
+    #[serde(default = "yes")]
+    pub plots: bool,
+}
+
+fn default_history_interval() -> f64 {
+    2.0e-6
+}
+fn default_checkpoint_interval() -> f64 {
+    5.0e-5
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Output {
+            history_interval: default_history_interval(),
+            checkpoint_interval: default_checkpoint_interval(),
+            vtk: true,
+            plots: true,
+        }
+    }
+}

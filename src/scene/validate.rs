@@ -1,0 +1,335 @@
+//! Range checks on a parsed scene. The first violation is returned with the
+//! TOML path, the value and the allowed range.
+
+use super::material::Material;
+use super::scan::{ScanPath, Tracks};
+use super::schema::*;
+use std::path::{Path, PathBuf};
+
+/// One refused value.
+#[derive(Debug)]
+pub struct Violation {
+    /// TOML path, e.g. `laser.power`.
+    pub field: String,
+    /// The value as found.
+    pub value: String,
+    /// The allowed range in words.
+    pub allowed: String,
+    /// What is wrong.
+    pub message: String,
+    /// Set when the scan-path file itself failed.
+    pub scan_file_error: Option<(PathBuf, Box<dyn std::error::Error + Send + Sync>)>,
+}
+
+type Check = Result<(), Violation>;
+
+fn bad(field: &str, value: impl std::fmt::Display, allowed: &str, message: &str) -> Violation {
+    Violation {
+        field: field.to_string(),
+        value: value.to_string(),
+        allowed: allowed.to_string(),
+        message: message.to_string(),
+        scan_file_error: None,
+    }
+}
+
+/// `lo < v <= hi`, finite.
+fn open_closed(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Check {
+    if v.is_finite() && v > lo && v <= hi {
+        Ok(())
+    } else {
+        Err(bad(field, v, &format!("({lo:e}, {hi:e}] {unit}"), "out of range"))
+    }
+}
+
+/// `lo <= v <= hi`, finite.
+fn closed(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Check {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(bad(field, v, &format!("[{lo:e}, {hi:e}] {unit}"), "out of range"))
+    }
+}
+
+/// Largest box edge accepted, m.
+const MAX_DOMAIN: f64 = 0.1;
+/// Largest cell count accepted (about 100 GiB of fields).
+pub const MAX_CELLS: f64 = 2.0e9;
+
+/// Validate every section; returns the layer-1 scan path.
+pub fn validate(s: &SceneFile, m: &Material, base: &Path) -> Result<ScanPath, Violation> {
+    domain(&s.domain)?;
+    mesh(&s.mesh, &s.domain)?;
+    time(&s.time)?;
+    material(m, &s.material, &s.domain)?;
+    laser(&s.laser, &s.domain)?;
+    if let Some(p) = &s.powder {
+        powder(p, &s.domain)?;
+    }
+    closed("layers.count", s.layers.count as f64, 1.0, 1000.0, "layers")?;
+    physics(&s.physics)?;
+    boundary(&s.boundary)?;
+    output(&s.output)?;
+    scan(&s.scan, &s.laser, &s.domain, base)
+}
+
+fn domain(d: &Domain) -> Check {
+    for (i, v) in d.size.iter().enumerate() {
+        open_closed(&format!("domain.size[{i}]"), *v, 0.0, MAX_DOMAIN, "m")?;
+    }
+    let z = d.size[2];
+    if !(d.substrate_thickness.is_finite() && d.substrate_thickness >= 0.0 && d.substrate_thickness < z) {
+        return Err(bad(
+            "domain.substrate_thickness",
+            d.substrate_thickness,
+            &format!("[0, {z:e}) m (below the box height domain.size[2])"),
+            "out of range",
+        ));
+    }
+    open_closed("domain.initial_temperature", d.initial_temperature, 0.0, 5000.0, "K")
+}
+
+fn mesh(m: &Mesh, d: &Domain) -> Check {
+    let smallest = d.size.iter().cloned().fold(f64::INFINITY, f64::min);
+    open_closed("mesh.cell_size", m.cell_size, 1.0e-8, smallest / 2.0, "m (at least 2 cells along every edge)")?;
+    let cells: f64 = d.size.iter().map(|l| (l / m.cell_size).round().max(1.0)).product();
+    if cells > MAX_CELLS {
+        return Err(bad(
+            "mesh.cell_size",
+            m.cell_size,
+            &format!("a size giving at most {MAX_CELLS:e} cells"),
+            &format!("gives {cells:e} cells"),
+        ));
+    }
+    Ok(())
+}
+
+fn time(t: &Time) -> Check {
+    if let TimeStep::Fixed(dt) = t.dt {
+        open_closed("time.dt", dt, 0.0, 1.0e-3, "s, or \"auto\"")?;
+    }
+    open_closed("time.safety", t.safety, 0.0, 1.0, "")?;
+    if let EndTime::Fixed(e) = t.end {
+        open_closed("time.end", e, 0.0, 10.0, "s, or \"scan_end\"")?;
+    }
+    closed("time.cool_down", t.cool_down, 0.0, 10.0, "s")?;
+    open_closed("time.laser_travel_fraction", t.laser_travel_fraction, 0.0, 10.0, "beam radii per step")
+}
+
+fn material(m: &Material, spec: &MaterialSpec, d: &Domain) -> Check {
+    open_closed("material.density", m.density, 0.0, 1.0e5, "kg/m3")?;
+    open_closed("material.solidus", m.solidus, 0.0, 1.0e4, "K")?;
+    if !(m.liquidus.is_finite() && m.liquidus > m.solidus && m.liquidus <= 1.0e4) {
+        return Err(bad(
+            "material.liquidus",
+            m.liquidus,
+            &format!("({:e}, 1e4] K (above material.solidus)", m.solidus),
+            "out of range",
+        ));
+    }
+    // C(T) and k(T) must stay positive over every temperature the run can reach.
+    let (t_lo, t_hi) = (d.initial_temperature.min(m.ambient_temperature).min(300.0), 2.0 * m.liquidus);
+    let which = if spec.specific_heat.is_some() { "material.specific_heat" } else { "material.preset" };
+    for (name, field, coeffs) in [
+        ("specific heat", which, m.specific_heat),
+        (
+            "conductivity",
+            if spec.conductivity.is_some() { "material.conductivity" } else { "material.preset" },
+            m.conductivity,
+        ),
+    ] {
+        if !coeffs.iter().all(|c| c.is_finite()) {
+            return Err(bad(field, format!("{coeffs:?}"), "finite coefficients", "not finite"));
+        }
+        for i in 0..=100 {
+            let t = t_lo + (t_hi - t_lo) * i as f64 / 100.0;
+            let v = coeffs[0] + t * (coeffs[1] + t * coeffs[2]);
+            if v <= 0.0 {
+                return Err(bad(
+                    field,
+                    format!("{coeffs:?}"),
+                    &format!("coefficients with c0 + c1 T + c2 T^2 > 0 for T in [{t_lo}, {t_hi}] K"),
+                    &format!("{name} is {v:e} at {t:.1} K"),
+                ));
+            }
+        }
+    }
+    open_closed("material.liquid_viscosity", m.liquid_viscosity, 0.0, 1.0e3, "Pa s")?;
+    if !(m.solid_viscosity.is_finite() && m.solid_viscosity >= m.liquid_viscosity && m.solid_viscosity <= 1.0e12) {
+        return Err(bad(
+            "material.solid_viscosity",
+            m.solid_viscosity,
+            &format!("[{:e}, 1e12] Pa s (at least material.liquid_viscosity)", m.liquid_viscosity),
+            "out of range",
+        ));
+    }
+    closed("material.surface_tension", m.surface_tension, 0.0, 10.0, "N/m")?;
+    closed("material.surface_tension_gradient", m.surface_tension_gradient, -1.0e-2, 1.0e-2, "N/(m K)")?;
+    closed("material.latent_heat", m.latent_heat, 0.0, 1.0e7, "J/kg")?;
+    closed("material.emissivity", m.emissivity, 0.0, 1.0, "")?;
+    closed("material.convection_coefficient", m.convection_coefficient, 0.0, 1.0e6, "W/(m2 K)")?;
+    open_closed("material.ambient_temperature", m.ambient_temperature, 0.0, 1.0e4, "K")?;
+    closed("material.darcy_constant", m.darcy_constant, 0.0, 1.0e14, "kg/(m3 s)")?;
+    open_closed("material.gas.density", m.gas.density, 0.0, 1.0e3, "kg/m3")?;
+    open_closed("material.gas.specific_heat", m.gas.specific_heat, 0.0, 1.0e5, "J/(kg K)")?;
+    open_closed("material.gas.conductivity", m.gas.conductivity, 0.0, 1.0e3, "W/(m K)")?;
+    open_closed("material.gas.viscosity", m.gas.viscosity, 0.0, 1.0, "Pa s")
+}
+
+fn laser(l: &LaserSpec, d: &Domain) -> Check {
+    closed("laser.power", l.power, 0.0, 1.0e5, "W")?;
+    open_closed("laser.radius", l.radius, 0.0, 1.0e-2, "m")?;
+    closed("laser.absorptivity", l.absorptivity, 0.0, 1.0, "")?;
+    open_closed("laser.wavelength", l.wavelength, 0.0, 1.0e-4, "m")?;
+    if let Some(z) = l.focus_height {
+        let h = d.size[2];
+        closed("laser.focus_height", z, -10.0 * h, 10.0 * h, "m (within 10 box heights of the box)")?;
+    }
+    Ok(())
+}
+
+fn powder(p: &PowderSpec, d: &Domain) -> Check {
+    let room = d.size[2] - d.substrate_thickness;
+    open_closed("powder.layer_thickness", p.layer_thickness, 0.0, room, "m (the room above the substrate)")?;
+    open_closed("powder.density", p.density, 0.0, 1.0e5, "kg/m3")?;
+    let s = &p.size_distribution;
+    open_closed("powder.size_distribution.min_diameter", s.min_diameter, 0.0, 1.0e-3, "m")?;
+    if !(s.max_diameter.is_finite() && s.max_diameter > s.min_diameter && s.max_diameter <= 1.0e-3) {
+        return Err(bad(
+            "powder.size_distribution.max_diameter",
+            s.max_diameter,
+            &format!("({:e}, 1e-3] m (above min_diameter)", s.min_diameter),
+            "out of range",
+        ));
+    }
+    closed(
+        "powder.size_distribution.median_diameter",
+        s.median_diameter,
+        s.min_diameter,
+        s.max_diameter,
+        "m (between min_diameter and max_diameter)",
+    )?;
+    closed("powder.size_distribution.sigma_ln", s.sigma_ln, 0.0, 2.0, "")
+}
+
+fn physics(p: &Physics) -> Check {
+    let names: Vec<&str> = p.models.iter().map(|m| m.name()).collect();
+    for (i, m) in p.models.iter().enumerate() {
+        if p.models[..i].contains(m) {
+            return Err(bad(&format!("physics.models[{i}]"), m.name(), "each model named once", "named twice"));
+        }
+    }
+    if p.models.is_empty() {
+        return Err(bad("physics.models", "[]", "at least \"conduction\"", "no model named"));
+    }
+    let thermal = [PhysicsModel::LatentHeat, PhysicsModel::Radiation, PhysicsModel::Convection];
+    if !p.has(PhysicsModel::Conduction) && p.models.iter().any(|m| thermal.contains(m)) {
+        return Err(bad(
+            "physics.models",
+            format!("{names:?}"),
+            "\"conduction\" whenever a thermal term is named",
+            "thermal terms need the energy equation",
+        ));
+    }
+    let needs_flow = [
+        PhysicsModel::SurfaceTension,
+        PhysicsModel::Marangoni,
+        PhysicsModel::Darcy,
+        PhysicsModel::Buoyancy,
+    ];
+    if !p.has(PhysicsModel::Flow) {
+        if let Some((i, m)) = p.models.iter().enumerate().find(|(_, m)| needs_flow.contains(m)) {
+            return Err(bad(
+                &format!("physics.models[{i}]"),
+                m.name(),
+                "\"flow\" named as well",
+                "a momentum term needs the flow solve",
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn boundary(b: &BoundarySpec) -> Check {
+    for (name, spec) in [("boundary.bottom", b.bottom), ("boundary.top", b.top), ("boundary.sides", b.sides)] {
+        if let ThermalBoundarySpec::Fixed { fixed_temperature } = spec {
+            open_closed(&format!("{name}.fixed_temperature"), fixed_temperature, 0.0, 1.0e4, "K")?;
+        }
+    }
+    Ok(())
+}
+
+fn output(o: &Output) -> Check {
+    open_closed("output.history_interval", o.history_interval, 0.0, 10.0, "s")?;
+    open_closed("output.checkpoint_interval", o.checkpoint_interval, 0.0, 1.0e3, "s")
+}
+
+fn scan(s: &ScanSpec, l: &LaserSpec, d: &Domain, base: &Path) -> Result<ScanPath, Violation> {
+    let path = if let Some(file) = &s.path_file {
+        for (field, set) in [
+            ("scan.start", s.start.is_some()),
+            ("scan.track_length", s.track_length.is_some()),
+            ("scan.speed", s.speed.is_some()),
+        ] {
+            if set {
+                return Err(bad(field, "(set)", "left out when scan.path_file is given", "conflicts with scan.path_file"));
+            }
+        }
+        let full = base.join(file);
+        let text = std::fs::read_to_string(&full).map_err(|e| Violation {
+            scan_file_error: Some((full.clone(), Box::new(e))),
+            ..bad("scan.path_file", file, "a readable file", "cannot read")
+        })?;
+        crate::formats::scanpath::parse_scan_path(&text).map_err(|e| Violation {
+            scan_file_error: Some((full.clone(), Box::new(e))),
+            ..bad("scan.path_file", file, "a valid scan path", "cannot parse")
+        })?
+    } else {
+        let start = s.start.ok_or_else(|| bad("scan.start", "(missing)", "[x, y] in m", "required without scan.path_file"))?;
+        let length = s
+            .track_length
+            .ok_or_else(|| bad("scan.track_length", "(missing)", "> 0 m", "required without scan.path_file"))?;
+        let speed = s.speed.ok_or_else(|| bad("scan.speed", "(missing)", "(0, 100] m/s", "required without scan.path_file"))?;
+        closed("scan.start[0]", start[0], 0.0, d.size[0], "m (inside the box)")?;
+        closed("scan.start[1]", start[1], 0.0, d.size[1], "m (inside the box)")?;
+        open_closed("scan.track_length", length, 0.0, MAX_DOMAIN, "m")?;
+        open_closed("scan.speed", speed, 0.0, 100.0, "m/s")?;
+        closed("scan.tracks", s.tracks as f64, 1.0, 10000.0, "tracks")?;
+        closed("scan.direction_deg", s.direction_deg, -360.0, 360.0, "degrees")?;
+        if s.tracks > 1 {
+            open_closed("scan.hatch_spacing", s.hatch_spacing, 0.0, MAX_DOMAIN, "m (more than one track)")?;
+        } else {
+            closed("scan.hatch_spacing", s.hatch_spacing, 0.0, MAX_DOMAIN, "m")?;
+        }
+        ScanPath::from_tracks(&Tracks {
+            start,
+            direction: s.direction_deg.to_radians(),
+            length,
+            hatch: s.hatch_spacing,
+            count: s.tracks,
+            serpentine: s.pattern == ScanPattern::Serpentine,
+            speed,
+            power: l.power,
+        })
+    };
+    closed("scan.rotation_per_layer_deg", s.rotation_per_layer_deg, -360.0, 360.0, "degrees")?;
+    // Every lit point must lie inside the box (a small tolerance for rounding).
+    let tol = 1e-9;
+    for (i, seg) in path.segments.iter().enumerate() {
+        if seg.power <= 0.0 {
+            continue;
+        }
+        for p in [seg.from, seg.to] {
+            if p[0] < -tol || p[1] < -tol || p[0] > d.size[0] + tol || p[1] > d.size[1] + tol {
+                let field = if s.path_file.is_some() { "scan.path_file" } else { "scan.tracks" };
+                return Err(bad(
+                    field,
+                    format!("segment {} at ({:e}, {:e}) m", i + 1, p[0], p[1]),
+                    &format!("points inside [0, {:e}] x [0, {:e}] m", d.size[0], d.size[1]),
+                    "the beam leaves the domain",
+                ));
+            }
+        }
+    }
+    Ok(path)
+}
