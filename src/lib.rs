@@ -8,4 +8,7 @@ pub mod engines;
 pub mod formats;
 pub mod geometry;
 pub mod native;
+pub mod report;
 pub mod scene;
+pub mod pipeline;
+pub mod studies;

@@ -1,3 +1,296 @@
-fn main() {
-    println!("Hello, world!");
+//! The `slmsim` command line: parsing, logging, exit codes; nothing else.
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use slmsim::pipeline::{self, plan::Plan, RunOptions};
+use slmsim::scene::Scene;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Exit code for bad input (scene file, options).
+const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code for an internal or engine failure.
+const EXIT_FAILURE: u8 = 1;
+/// Exit code for an interrupted run (resumable).
+const EXIT_INTERRUPTED: u8 = 130;
+
+#[derive(Parser)]
+#[command(name = "slmsim", version, about = "Powder-scale simulation of selective laser melting")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate a scene and print it resolved, with its derived numbers.
+    Check {
+        scene: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run a scene: every stage of every layer, into a run directory.
+    Run {
+        scene: PathBuf,
+        /// Run directory (default: runs/<scene name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue an interrupted run: completed stages are skipped, a
+        /// checkpointed stage restarts from its last checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// Print the run report as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Throughput benchmarks.
+    Bench {
+        #[command(subcommand)]
+        which: Bench,
+    },
+}
+
+#[derive(Subcommand)]
+enum Bench {
+    /// Native conduction cell-updates per second against laplacianFoam.
+    Conduction {
+        /// Cells per edge of the cube grid.
+        #[arg(long, default_value_t = 100)]
+        n: usize,
+        /// Time steps.
+        #[arg(long, default_value_t = 100)]
+        steps: usize,
+        /// Skip the OpenFOAM run.
+        #[arg(long)]
+        no_openfoam: bool,
+        /// Where the OpenFOAM case goes (default: a temporary directory).
+        #[arg(long)]
+        work_dir: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Check { scene, json } => check(&scene, json),
+        Command::Run { scene, out, resume, json } => run(&scene, out, resume, json),
+        Command::Bench { which: Bench::Conduction { n, steps, no_openfoam, work_dir, json } } => {
+            init_stderr_logging();
+            match bench_conduction(n, steps, no_openfoam, work_dir, json) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(EXIT_FAILURE)
+                }
+            }
+        }
+    }
+}
+
+fn init_stderr_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("SLMSIM_LOG").unwrap_or_else(|_| "warn".into());
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
+}
+
+fn load(scene: &Path) -> Result<Scene, ExitCode> {
+    Scene::load(scene).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(EXIT_BAD_INPUT)
+    })
+}
+
+fn check(path: &Path, json: bool) -> ExitCode {
+    let scene = match load(path) {
+        Ok(s) => s,
+        Err(c) => return c,
+    };
+    let plan = match Plan::new(&scene) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let supported = pipeline::check_supported(&scene).err().map(|e| e.to_string());
+    if json {
+        let v = serde_json::json!({
+            "scene_file": path.display().to_string(),
+            "scene": scene.spec,
+            "material": scene.material,
+            "scan_segments": scene.scan.segments.len(),
+            "plan": plan,
+            "runnable": supported.is_none(),
+            "not_runnable_because": supported,
+        });
+        println!("{v}");
+        return ExitCode::SUCCESS;
+    }
+    println!("# {} — valid", path.display());
+    if !scene.spec.title.is_empty() {
+        println!("# {}", scene.spec.title);
+    }
+    println!("\n## Resolved scene");
+    match toml::to_string_pretty(&scene.spec) {
+        Ok(t) => println!("{t}"),
+        Err(e) => println!("(cannot print as TOML: {e})"),
+    }
+    println!("## Resolved material ({})", scene.material.preset);
+    match toml::to_string_pretty(&scene.material) {
+        Ok(t) => println!("{t}"),
+        Err(e) => println!("(cannot print as TOML: {e})"),
+    }
+    let g = plan.grid;
+    println!("## Derived numbers");
+    println!("grid                {} x {} x {} = {} cells of {:e} m", g.nx, g.ny, g.nz, plan.cells, g.cell_size);
+    println!("covered box         {:e} x {:e} x {:e} m", plan.covered_size_m[0], plan.covered_size_m[1], plan.covered_size_m[2]);
+    println!("memory (native)     {:.1} MiB", plan.memory_bytes as f64 / (1024.0 * 1024.0));
+    println!("physics             {}", plan.physics.join(", "));
+    println!("scan path           {} segments, ends at {:e} s", scene.scan.segments.len(), plan.scan_end_s);
+    println!("end time            {:e} s", plan.end_time_s);
+    println!("stability limits:");
+    for l in &plan.limits {
+        let mark = if l.name == plan.dt_set_by { "  <- sets dt" } else { "" };
+        let applies = if l.applies { "applies" } else { "n/a (term off)" };
+        println!("  {:<13} {:>12.4e} s  {:<15} {}{}", l.name, l.dt_s, applies, l.formula, mark);
+    }
+    println!("dt                  {:e} s (set by {})", plan.dt_s, plan.dt_set_by);
+    println!("steps               {}", plan.steps);
+    println!("laser travel/step   {:.4} beam radii", plan.laser_travel_per_step_radii);
+    println!("cell updates        {:.3e}", plan.cell_updates);
+    if let Some(why) = supported {
+        println!("\nnote: valid, but this build cannot run it yet: {why}");
+    }
+    ExitCode::SUCCESS
+}
+
+fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool) -> ExitCode {
+    let scene = match load(path) {
+        Ok(s) => s,
+        Err(c) => return c,
+    };
+    let out = out.unwrap_or_else(|| pipeline::default_out(path));
+    if let Err(e) = std::fs::create_dir_all(&out) {
+        eprintln!("error: {}: {e}", out.display());
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let _guard = match init_file_logging(&out) {
+        Ok(g) => g,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        if let Err(e) = ctrlc::set_handler(move || c.store(true, Ordering::SeqCst)) {
+            tracing::warn!("no Ctrl-C handler: {e}");
+        }
+    }
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("layer {prefix} [{bar:40}] {pos}/{len} steps  {msg}  ETA {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let mut progress = |layer: u32, p: pipeline::melt::StepProgress| {
+        bar.set_prefix(layer.to_string());
+        bar.set_length(p.steps);
+        bar.set_position(p.step);
+        bar.set_message(format!("t = {:.3e} s", p.time_s));
+    };
+    let result = pipeline::run_scene(&scene, RunOptions { out: out.clone(), resume, cancel: &cancel, progress: &mut progress });
+    bar.finish_and_clear();
+    match result {
+        Ok(report) => {
+            if json {
+                println!("{}", serde_json::to_string(&report).unwrap_or_default());
+            } else {
+                println!("run directory: {}", report.run_dir.display());
+                for s in &report.stages_skipped {
+                    println!("  skipped (complete): {s}");
+                }
+                for s in &report.stages_run {
+                    println!("  ran: {s}");
+                }
+                for (i, m) in report.melt.iter().enumerate() {
+                    println!(
+                        "  layer {}: {} steps, {:.2} s wall, {:.3e} cell-updates/s, peak {:.0} K, melt pool up to {:.1} x {:.1} x {:.1} um (L x W x D), energy balance error {:.1e}",
+                        i + 1,
+                        m.steps,
+                        m.wall_time_s,
+                        m.cell_updates_per_s,
+                        m.peak_temperature_k,
+                        m.max_melt.length_m * 1e6,
+                        m.max_melt.width_m * 1e6,
+                        m.max_melt.depth_m * 1e6,
+                        m.energy_balance_error
+                    );
+                }
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            tracing::error!("{e}");
+            eprintln!("error: {e}");
+            if e.is_interrupted() {
+                ExitCode::from(EXIT_INTERRUPTED)
+            } else if e.is_bad_input() {
+                ExitCode::from(EXIT_BAD_INPUT)
+            } else {
+                ExitCode::from(EXIT_FAILURE)
+            }
+        }
+    }
+}
+
+/// Log INFO and above to `<out>/slmsim.log`, warnings also to stderr.
+fn init_file_logging(out: &Path) -> anyhow::Result<()> {
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    use tracing_subscriber::Layer;
+    let path = out.join("slmsim.log");
+    let file = std::fs::OpenOptions::new().create(true).append(true).open(&path).with_context(|| format!("{}", path.display()))?;
+    let file_layer = tracing_subscriber::fmt::layer()
+        .with_ansi(false)
+        .with_writer(std::sync::Mutex::new(file))
+        .with_filter(tracing_subscriber::filter::LevelFilter::INFO);
+    let stderr_layer =
+        tracing_subscriber::fmt::layer().with_writer(std::io::stderr).with_filter(tracing_subscriber::filter::LevelFilter::WARN);
+    let _ = tracing_subscriber::registry().with(file_layer).with(stderr_layer).try_init();
+    Ok(())
+}
+
+fn bench_conduction(n: usize, steps: usize, no_openfoam: bool, work_dir: Option<PathBuf>, json: bool) -> anyhow::Result<()> {
+    let tmp;
+    let dir = match work_dir {
+        Some(d) => d,
+        None => {
+            tmp = std::env::temp_dir().join(format!("slmsim-bench-{}", std::process::id()));
+            tmp
+        }
+    };
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
+    let r = slmsim::studies::bench::conduction(n, steps, &dir, no_openfoam);
+    if json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        println!("conduction step, {} cells, {} steps, dt {:e} s, {} threads", r.cells, r.steps, r.dt_s, r.threads);
+        for c in &r.native_cases {
+            println!("  native {:<16} {:>8.3} s  {:.3e} cell-updates/s", c.material, c.wall_time_s, c.cell_updates_per_s);
+        }
+        match (r.laplacianfoam_wall_time_s, r.laplacianfoam_cell_updates_per_s, r.speed_ratio) {
+            (Some(w), Some(c), Some(q)) => {
+                println!("  laplacianFoam           {w:>8.3} s  {c:.3e} cell-updates/s");
+                println!("  speed ratio native/laplacianFoam: {q:.1}x");
+            }
+            _ => println!("  laplacianFoam skipped: {}", r.laplacianfoam_skipped.as_deref().unwrap_or("?")),
+        }
+    }
+    Ok(())
 }

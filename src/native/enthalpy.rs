@@ -13,7 +13,10 @@
 //!
 //! f_l is clipped to exactly 0 or 1 where |4 (T - T_mid) / (T_l - T_s)| > 6
 //! (erfc(6) / 2 = 1e-17, below f64 resolution of 1), which lets cells far
-//! from the freezing range take a closed-form update.
+//! from the freezing range take a closed-form update. Inside, (1 + erf x)/2
+//! comes from a cubic Hermite table of exact values and slopes (error below
+//! 3e-11), about ten times cheaper than libm's erf; H and dH/dT use the same
+//! interpolant, so energy stays conserved to round-off.
 
 use crate::scene::Material;
 
@@ -73,25 +76,21 @@ impl ThermalLaw {
     /// Liquid fraction of the metal f_l(T) in [0, 1] (Eq. 18 / alpha_1).
     #[inline]
     pub fn liquid_fraction(&self, t: f64) -> f64 {
-        let x = self.melt_scale * (t - self.melt_mid);
-        if x <= -SATURATION {
-            0.0
-        } else if x >= SATURATION {
-            1.0
-        } else {
-            0.5 * (1.0 + libm::erf(x))
-        }
+        half_erf_table(self.melt_scale * (t - self.melt_mid)).0
     }
 
-    /// d f_l / dT, 1/K.
+    /// d f_l / dT, 1/K: the exact derivative of [`Self::liquid_fraction`]
+    /// as tabulated, so Newton sees a consistent slope.
     #[inline]
     fn liquid_fraction_slope(&self, t: f64) -> f64 {
-        let x = self.melt_scale * (t - self.melt_mid);
-        if x.abs() >= SATURATION {
-            0.0
-        } else {
-            self.melt_scale * std::f64::consts::FRAC_2_SQRT_PI * 0.5 * (-x * x).exp()
-        }
+        self.melt_scale * half_erf_table(self.melt_scale * (t - self.melt_mid)).1
+    }
+
+    /// f_l and its slope together (one table lookup).
+    #[inline]
+    fn liquid_fraction_and_slope(&self, t: f64) -> (f64, f64) {
+        let (f, d) = half_erf_table(self.melt_scale * (t - self.melt_mid));
+        (f, self.melt_scale * d)
     }
 
     /// -1 below the freezing range (f_l = 0 exactly), +1 above it, 0 inside.
@@ -201,48 +200,95 @@ impl ThermalLaw {
 
     /// Safeguarded Newton (bisection fallback) on the full H(T).
     fn newton_bracketed(&self, alpha: f64, t_old: f64, delta: f64, beta: f64) -> Option<f64> {
-        let target = self.enthalpy(alpha, t_old) + beta * t_old + delta;
-        let g = |t: f64| self.enthalpy(alpha, t) + beta * t - target;
+        let rm = alpha * self.metal_density;
+        let gas = (1.0 - alpha) * self.gas_capacity + beta;
+        // g(T) = H(T) + beta T - target and g'(T), one table lookup each.
+        let eval = |t: f64| {
+            let (f, df) = self.liquid_fraction_and_slope(t);
+            let h = rm * (self.metal_sensible(t) + self.latent_heat * f) + gas * t;
+            let dh = rm * (self.metal_specific_heat(t) + self.latent_heat * df) + gas;
+            (h, dh)
+        };
+        let (h0, dh0) = eval(t_old);
+        let target = h0 + delta;
         if !target.is_finite() || target <= 0.0 {
             return None;
         }
-        // Bracket the root: H is increasing while the capacity stays positive
-        // (a fitted polynomial C(T) may turn negative far above its range).
-        let mut lo = 0.0_f64;
-        let mut hi = 2.0 * t_old + 100.0;
-        let mut tries = 0;
-        while g(hi) <= 0.0 {
-            lo = hi;
-            hi *= 2.0;
-            tries += 1;
-            if tries > 20 {
-                return None;
-            }
-        }
-        let mut t = t_old + delta / (self.capacity(alpha, t_old) + beta);
-        if !(t > lo && t < hi) {
-            t = 0.5 * (lo + hi);
+        // H is increasing: keep a bracket [lo, hi] (hi unknown at first).
+        let (mut lo, mut hi) = (0.0_f64, f64::INFINITY);
+        let mut t = t_old + delta / dh0;
+        if !(t > 0.0 && t.is_finite()) {
+            t = 0.5 * t_old;
         }
         for _ in 0..200 {
-            let gt = g(t);
-            if gt > 0.0 {
+            let (h, dh) = eval(t);
+            let g = h - target;
+            if g == 0.0 {
+                return Some(t);
+            }
+            if g > 0.0 {
                 hi = t;
             } else {
                 lo = t;
             }
-            let dg = self.capacity(alpha, t) + beta;
-            let mut next = t - gt / dg;
+            let mut next = t - g / dh;
             if !(next > lo && next < hi) {
-                next = 0.5 * (lo + hi);
+                next = if hi.is_finite() { 0.5 * (lo + hi) } else { 2.0 * t.max(1.0) };
             }
             let moved = (next - t).abs();
             t = next;
-            if moved <= 1e-13 * t || hi - lo <= 1e-13 * t {
-                return Some(t);
+            if moved <= 1e-12 * t {
+                return (t.is_finite() && t < 1.0e9).then_some(t);
             }
         }
-        Some(t)
+        (t.is_finite() && t < 1.0e9).then_some(t)
     }
+}
+
+/// Nodes per unit of x in the table of (1 + erf x) / 2.
+const TABLE_DENSITY: f64 = 128.0;
+/// Intervals in [-SATURATION, SATURATION].
+const TABLE_INTERVALS: usize = (2.0 * SATURATION * TABLE_DENSITY) as usize;
+
+/// (1 + erf x) / 2 and its derivative at the nodes x_i = -6 + i / 128.
+static HALF_ERF: std::sync::LazyLock<Vec<[f64; 2]>> = std::sync::LazyLock::new(|| {
+    (0..=TABLE_INTERVALS)
+        .map(|i| {
+            let x = -SATURATION + i as f64 / TABLE_DENSITY;
+            [0.5 * (1.0 + libm::erf(x)), (-x * x).exp() / std::f64::consts::PI.sqrt()]
+        })
+        .collect()
+});
+
+/// (1 + erf x) / 2 and its derivative by cubic Hermite interpolation of
+/// exact node values and slopes (error below 3e-11; exactly 0 / 1 beyond
+/// |x| = 6). The derivative returned is that of the interpolant.
+#[inline]
+pub fn half_erf_table(x: f64) -> (f64, f64) {
+    if x <= -SATURATION {
+        return (0.0, 0.0);
+    }
+    if x >= SATURATION {
+        return (1.0, 0.0);
+    }
+    let table = &*HALF_ERF;
+    let u = (x + SATURATION) * TABLE_DENSITY;
+    let i = (u as usize).min(TABLE_INTERVALS - 1);
+    let s = u - i as f64;
+    let (a, b) = (table[i], table[i + 1]);
+    let w = 1.0 / TABLE_DENSITY;
+    let (s2, s3) = (s * s, s * s * s);
+    let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+    let h10 = s3 - 2.0 * s2 + s;
+    let h01 = -2.0 * s3 + 3.0 * s2;
+    let h11 = s3 - s2;
+    let f = h00 * a[0] + h10 * w * a[1] + h01 * b[0] + h11 * w * b[1];
+    let d00 = 6.0 * s2 - 6.0 * s;
+    let d10 = 3.0 * s2 - 4.0 * s + 1.0;
+    let d01 = -6.0 * s2 + 6.0 * s;
+    let d11 = 3.0 * s2 - 2.0 * s;
+    let df = (d00 * a[0] + d01 * b[0]) * TABLE_DENSITY + d10 * a[1] + d11 * b[1];
+    (f, df)
 }
 
 #[cfg(test)]
@@ -267,6 +313,18 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn erf_table_matches_libm() {
+        let mut worst: f64 = 0.0;
+        for i in 0..=120_000 {
+            let x = -6.0 + i as f64 * 1e-4;
+            let (f, d) = half_erf_table(x);
+            worst = worst.max((f - 0.5 * (1.0 + libm::erf(x))).abs());
+            assert!((d - (-x * x).exp() / std::f64::consts::PI.sqrt()).abs() < 1e-6);
+        }
+        assert!(worst < 3e-11, "worst table error {worst:e}");
     }
 
     #[test]

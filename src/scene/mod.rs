@@ -138,3 +138,20 @@ fn toml_error(source: &str, path: &Path, field: String, e: &toml::de::Error) -> 
     let field = if field == "." || field.is_empty() { "(file)".to_string() } else { field };
     SceneError::Parse { file: path.to_path_buf(), field, line, column, message: e.message().trim().to_string() }
 }
+
+impl Scene {
+    /// A refusal of one of this scene's values found after loading (e.g. a
+    /// fixed time step above a stability limit), located in the file.
+    pub fn invalid(&self, field: &str, value: impl std::fmt::Display, allowed: impl Into<String>, message: impl Into<String>) -> SceneError {
+        let (line, column) = locate::line_col_of(&self.source, field);
+        SceneError::Invalid {
+            file: self.path.clone(),
+            field: field.to_string(),
+            line,
+            column,
+            value: value.to_string(),
+            allowed: allowed.into(),
+            message: message.into(),
+        }
+    }
+}

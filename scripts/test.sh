@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The test command: installs what the tests need when it is missing (the
+# reference engines from Debian, meshio from PyPI), then runs the whole suite
+# optimised. CI runs exactly this (.ci/run). Outside CI, tests that need an
+# engine skip with a printed reason when it is absent and SLMSIM_NO_INSTALL=1.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_apt=()
+command -v laplacianFoam >/dev/null 2>&1 || need_apt+=(openfoam)
+command -v liggghts >/dev/null 2>&1 || need_apt+=(liggghts)
+if [ ${#need_apt[@]} -gt 0 ] && [ "${SLMSIM_NO_INSTALL:-0}" != 1 ]; then
+    echo "installing reference engines: ${need_apt[*]}"
+    if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need_apt[@]}" >/dev/null
+fi
+if ! python3 -c "import meshio" >/dev/null 2>&1 && [ "${SLMSIM_NO_INSTALL:-0}" != 1 ]; then
+    echo "installing meshio (independent VTK reader for the output tests)"
+    python3 -m pip install -q meshio numpy
+fi
+
+cargo test --release --all-targets

@@ -1,0 +1,166 @@
+//! The typed outputs that flow from one stage to the next (DESIGN.md):
+//! `ParticleBed -> AlphaField -> MeltResult -> SurfaceMesh`, and how they are
+//! stored in the run directory.
+
+use crate::native::pool::PoolSize;
+use crate::native::thermal::Ledger;
+use crate::native::Grid;
+use serde::{Deserialize, Serialize};
+use std::io::{Read, Write};
+use std::path::Path;
+
+/// Deposited powder: sphere centres, radii and velocities (SI).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+pub struct ParticleBed {
+    pub centres: Vec<[f64; 3]>,
+    pub radii: Vec<f64>,
+    pub velocities: Vec<[f64; 3]>,
+}
+
+/// Metal fraction on the melt grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlphaField {
+    pub grid: Grid,
+    /// One value in [0, 1] per cell.
+    pub alpha: Vec<f64>,
+    /// Height of the top of the solid (substrate or previous layer), m.
+    pub surface_height: f64,
+}
+
+/// What a melt stage leaves: the fields the next layer starts from and the
+/// metrics people look at.
+#[derive(Debug, Clone)]
+pub struct MeltResult {
+    pub grid: Grid,
+    /// T per cell at the end, K.
+    pub temperature: Vec<f64>,
+    /// Highest T each cell reached, K.
+    pub peak_temperature: Vec<f64>,
+    pub alpha: Vec<f64>,
+    pub summary: MeltSummary,
+}
+
+/// The numbers of a finished melt stage.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct MeltSummary {
+    pub steps: u64,
+    pub dt_s: f64,
+    pub end_time_s: f64,
+    pub cells: usize,
+    pub wall_time_s: f64,
+    pub cell_updates_per_s: f64,
+    pub peak_temperature_k: f64,
+    /// Largest melt pool seen (T above the liquidus).
+    pub max_melt: PoolSize,
+    /// Largest mushy region seen (T above the solidus).
+    pub max_mushy: PoolSize,
+    /// Cross-section of the track that ever went above the liquidus.
+    pub melted_track_width_m: f64,
+    pub melted_track_depth_m: f64,
+    pub ledger: Ledger,
+    pub stored_enthalpy_change_j: f64,
+    pub energy_balance_error: f64,
+}
+
+/// A triangulated surface (the solidified top), SI.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SurfaceMesh {
+    pub vertices: Vec<[f64; 3]>,
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// Why an artifact file could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum ArtifactError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: not a slmsim field file or damaged ({reason})", path.display())]
+    Format { path: std::path::PathBuf, reason: String },
+}
+
+const MAGIC: &[u8; 8] = b"SLMFLD01";
+
+/// A JSON header and named f64 arrays, written to a temporary file and
+/// renamed into place so a kill never leaves half a file.
+pub fn write_fields(path: &Path, header: &serde_json::Value, fields: &[(&str, &[f64])]) -> Result<(), ArtifactError> {
+    let io = |source| ArtifactError::Io { path: path.to_path_buf(), source };
+    let tmp = path.with_extension("partial");
+    {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(io)?);
+        let head = serde_json::json!({
+            "header": header,
+            "fields": fields.iter().map(|(n, v)| serde_json::json!({"name": n, "len": v.len()})).collect::<Vec<_>>(),
+        })
+        .to_string();
+        f.write_all(MAGIC).map_err(io)?;
+        f.write_all(&(head.len() as u64).to_le_bytes()).map_err(io)?;
+        f.write_all(head.as_bytes()).map_err(io)?;
+        let mut buf = Vec::new();
+        for (_, v) in fields {
+            buf.clear();
+            buf.reserve(v.len() * 8);
+            for x in v.iter() {
+                buf.extend_from_slice(&x.to_le_bytes());
+            }
+            f.write_all(&buf).map_err(io)?;
+        }
+        f.flush().map_err(io)?;
+        f.get_ref().sync_all().map_err(io)?;
+    }
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// Read what [`write_fields`] wrote: the header and the arrays by name.
+pub fn read_fields(path: &Path) -> Result<(serde_json::Value, Vec<(String, Vec<f64>)>), ArtifactError> {
+    let io = |source| ArtifactError::Io { path: path.to_path_buf(), source };
+    let bad = |reason: &str| ArtifactError::Format { path: path.to_path_buf(), reason: reason.to_string() };
+    let mut f = std::io::BufReader::new(std::fs::File::open(path).map_err(io)?);
+    let mut magic = [0u8; 8];
+    f.read_exact(&mut magic).map_err(|_| bad("too short"))?;
+    if &magic != MAGIC {
+        return Err(bad("wrong magic"));
+    }
+    let mut len = [0u8; 8];
+    f.read_exact(&mut len).map_err(|_| bad("no header length"))?;
+    let len = u64::from_le_bytes(len) as usize;
+    if len > 1 << 30 {
+        return Err(bad("header too long"));
+    }
+    let mut head = vec![0u8; len];
+    f.read_exact(&mut head).map_err(|_| bad("truncated header"))?;
+    let head: serde_json::Value = serde_json::from_slice(&head).map_err(|_| bad("header is not JSON"))?;
+    let mut out = Vec::new();
+    let list = head["fields"].as_array().ok_or_else(|| bad("no field list"))?;
+    for entry in list {
+        let name = entry["name"].as_str().ok_or_else(|| bad("field without name"))?.to_string();
+        let n = entry["len"].as_u64().ok_or_else(|| bad("field without length"))? as usize;
+        let mut bytes = vec![0u8; n * 8];
+        f.read_exact(&mut bytes).map_err(|_| bad("truncated field data"))?;
+        let v = bytes.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect();
+        out.push((name, v));
+    }
+    Ok((head["header"].clone(), out))
+}
+
+impl AlphaField {
+    pub fn save(&self, path: &Path) -> Result<(), ArtifactError> {
+        let header = serde_json::json!({"kind": "alpha", "grid": self.grid, "surface_height": self.surface_height});
+        write_fields(path, &header, &[("alpha", &self.alpha)])
+    }
+
+    pub fn load(path: &Path) -> Result<AlphaField, ArtifactError> {
+        let bad = |reason: &str| ArtifactError::Format { path: path.to_path_buf(), reason: reason.to_string() };
+        let (header, mut fields) = read_fields(path)?;
+        let grid: Grid = serde_json::from_value(header["grid"].clone()).map_err(|_| bad("no grid"))?;
+        let surface_height = header["surface_height"].as_f64().ok_or_else(|| bad("no surface height"))?;
+        let alpha = fields.pop().filter(|(n, _)| n == "alpha").map(|(_, v)| v).ok_or_else(|| bad("no alpha"))?;
+        if alpha.len() != grid.cells() {
+            return Err(bad("alpha size does not match the grid"));
+        }
+        Ok(AlphaField { grid, alpha, surface_height })
+    }
+}

@@ -1,0 +1,317 @@
+//! The native conduction melt stage as the pipeline runs it: time loop,
+//! melt-pool history, checkpoints, cancellation and resume.
+
+use super::artifacts::{read_fields, write_fields, AlphaField, ArtifactError, MeltResult, MeltSummary};
+use super::plan::Plan;
+use crate::native::enthalpy::ThermalLaw;
+use crate::native::laser::Beam;
+use crate::native::pool::{isotherm_extents, pool_size, PoolSize};
+use crate::native::thermal::{Boundary, Ledger, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
+use crate::scene::scan::ScanPath;
+use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec};
+use crate::scene::Scene;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Columns of `history.csv`.
+pub const HISTORY_COLUMNS: [&str; 20] = [
+    "time_s",
+    "laser_x_m",
+    "laser_y_m",
+    "laser_power_w",
+    "peak_temperature_k",
+    "melt_length_m",
+    "melt_width_m",
+    "melt_depth_m",
+    "mushy_length_m",
+    "mushy_width_m",
+    "mushy_depth_m",
+    "absorbed_energy_j",
+    "stored_enthalpy_change_j",
+    "latent_enthalpy_j",
+    "radiated_j",
+    "convected_j",
+    "boundary_in_j",
+    "energy_balance_error",
+    "step",
+    "wall_time_s",
+];
+
+/// Progress of the time loop, for a progress bar.
+#[derive(Debug, Clone, Copy)]
+pub struct StepProgress {
+    pub step: u64,
+    pub steps: u64,
+    pub time_s: f64,
+}
+
+/// Why the melt stage stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum MeltError {
+    #[error("melt stage, native conduction: {0}")]
+    Thermal(#[from] ThermalError),
+    #[error("melt stage: interrupted at step {step} (t = {time_s:e} s); checkpoint written, rerun with --resume")]
+    Interrupted { step: u64, time_s: f64 },
+    #[error("melt stage: {0}")]
+    Artifact(#[from] ArtifactError),
+}
+
+/// A snapshot of the fields at one instant, for plots.
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    pub time_s: f64,
+    pub temperature: Vec<f64>,
+    pub laser: [f64; 2],
+}
+
+/// Everything the stage produced in memory.
+pub struct MeltRun {
+    pub result: MeltResult,
+    pub history: Vec<Vec<f64>>,
+    /// Fields at the end of the scan path (before any cool-down).
+    pub scan_end: Snapshot,
+}
+
+fn thermal_boundary(b: ThermalBoundarySpec) -> Boundary {
+    match b {
+        ThermalBoundarySpec::Keyword(_) => Boundary::Adiabatic,
+        ThermalBoundarySpec::Fixed { fixed_temperature } => Boundary::Fixed(fixed_temperature),
+    }
+}
+
+/// The thermal solver a scene asks for, on `alpha`.
+pub fn build_solver(scene: &Scene, alpha: &AlphaField) -> Result<ThermalSolver, ThermalError> {
+    let s = &scene.spec;
+    let m = &scene.material;
+    let p = &s.physics;
+    let b = &s.boundary;
+    let sides = thermal_boundary(b.sides);
+    let setup = ThermalSetup {
+        grid: alpha.grid,
+        alpha: alpha.alpha.clone(),
+        temperature: vec![s.domain.initial_temperature; alpha.grid.cells()],
+        law: ThermalLaw::new(m, p.has(PhysicsModel::LatentHeat)),
+        beam: Beam {
+            radius: s.laser.radius,
+            absorptivity: s.laser.absorptivity,
+            wavelength: s.laser.wavelength,
+            focus_height: s.laser.focus_height.unwrap_or(alpha.surface_height),
+            deposition: s.laser.deposition,
+        },
+        losses: SurfaceLosses {
+            emissivity: if p.has(PhysicsModel::Radiation) { m.emissivity } else { 0.0 },
+            convection_coefficient: if p.has(PhysicsModel::Convection) { m.convection_coefficient } else { 0.0 },
+            ambient_temperature: m.ambient_temperature,
+        },
+        boundaries: [
+            sides.clone(),
+            sides.clone(),
+            sides.clone(),
+            sides,
+            thermal_boundary(b.bottom),
+            thermal_boundary(b.top),
+        ],
+    };
+    ThermalSolver::new(setup)
+}
+
+/// Melt-pool metrics of the current state: (liquid, mushy).
+pub fn pool_now(solver: &ThermalSolver, scene: &Scene, direction: [f64; 2], surface: f64) -> (PoolSize, PoolSize) {
+    let g = solver.grid();
+    let m = &scene.material;
+    let liquid = isotherm_extents(g, solver.temperature(), solver.alpha(), m.liquidus);
+    let mushy = isotherm_extents(g, solver.temperature(), solver.alpha(), m.solidus);
+    (pool_size(liquid, direction, surface), pool_size(mushy, direction, surface))
+}
+
+fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: f64, wall: f64) -> Vec<f64> {
+    let beam = path.beam_at(solver.time);
+    let (liq, mushy) = pool_now(solver, scene, beam.direction, surface);
+    let peak = solver.temperature().iter().cloned().fold(0.0, f64::max);
+    let l = solver.ledger;
+    vec![
+        solver.time,
+        beam.position[0],
+        beam.position[1],
+        beam.power,
+        peak,
+        liq.length_m,
+        liq.width_m,
+        liq.depth_m,
+        mushy.length_m,
+        mushy.width_m,
+        mushy.depth_m,
+        l.absorbed_j,
+        solver.stored_enthalpy_j() - solver.initial_enthalpy_j(),
+        solver.latent_enthalpy_j(),
+        l.radiated_j,
+        l.convected_j,
+        l.boundary_in_j,
+        solver.balance_error(),
+        solver.steps as f64,
+        wall,
+    ]
+}
+
+/// Save the solver state and the history so far (atomic).
+fn write_checkpoint(path: &Path, solver: &ThermalSolver, history: &[Vec<f64>], inputs_hash: &str, scan_end: Option<&Snapshot>, wall: f64) -> Result<(), ArtifactError> {
+    let header = serde_json::json!({
+        "kind": "melt-checkpoint",
+        "inputs_hash": inputs_hash,
+        "time_s": solver.time,
+        "steps": solver.steps,
+        "ledger": solver.ledger,
+        "initial_enthalpy_j": solver.initial_enthalpy_j(),
+        "history": history,
+        "wall_time_s": wall,
+        "scan_end": scan_end.map(|s| serde_json::json!({"time_s": s.time_s, "laser": s.laser})),
+    });
+    let mut fields: Vec<(&str, &[f64])> = vec![("temperature", solver.temperature()), ("peak_temperature", solver.peak_temperature())];
+    if let Some(s) = scan_end {
+        fields.push(("scan_end_temperature", &s.temperature));
+    }
+    write_fields(path, &header, &fields)
+}
+
+struct Restored {
+    history: Vec<Vec<f64>>,
+    scan_end: Option<Snapshot>,
+    wall: f64,
+}
+
+fn read_checkpoint(path: &Path, solver: &mut ThermalSolver, inputs_hash: &str) -> Result<Option<Restored>, ArtifactError> {
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let (h, fields) = read_fields(path)?;
+    if h["inputs_hash"].as_str() != Some(inputs_hash) {
+        tracing::warn!("checkpoint {} belongs to other inputs; starting over", path.display());
+        return Ok(None);
+    }
+    let bad = |r: &str| ArtifactError::Format { path: path.to_path_buf(), reason: r.to_string() };
+    let get = |name: &str| fields.iter().find(|(n, _)| n == name).map(|(_, v)| v.clone());
+    let t = get("temperature").ok_or_else(|| bad("no temperature"))?;
+    let p = get("peak_temperature").ok_or_else(|| bad("no peak temperature"))?;
+    let ledger: Ledger = serde_json::from_value(h["ledger"].clone()).map_err(|_| bad("no ledger"))?;
+    let history: Vec<Vec<f64>> = serde_json::from_value(h["history"].clone()).map_err(|_| bad("no history"))?;
+    let time = h["time_s"].as_f64().ok_or_else(|| bad("no time"))?;
+    let steps = h["steps"].as_u64().ok_or_else(|| bad("no step"))?;
+    let e0 = h["initial_enthalpy_j"].as_f64().ok_or_else(|| bad("no initial enthalpy"))?;
+    solver.restore(t, p, time, steps, ledger, e0).map_err(|e| bad(&e.to_string()))?;
+    let scan_end = match (get("scan_end_temperature"), h["scan_end"].as_object()) {
+        (Some(temperature), Some(o)) => Some(Snapshot {
+            time_s: o.get("time_s").and_then(|v| v.as_f64()).unwrap_or(time),
+            laser: serde_json::from_value(o.get("laser").cloned().unwrap_or_default()).unwrap_or([0.0, 0.0]),
+            temperature,
+        }),
+        _ => None,
+    };
+    Ok(Some(Restored { history, scan_end, wall: h["wall_time_s"].as_f64().unwrap_or(0.0) }))
+}
+
+/// Run the stage from the start or from `checkpoint` (if it matches `inputs_hash`).
+pub fn run_melt(
+    scene: &Scene,
+    plan: &Plan,
+    alpha: &AlphaField,
+    path: &ScanPath,
+    checkpoint: &Path,
+    inputs_hash: &str,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(StepProgress),
+) -> Result<MeltRun, MeltError> {
+    let mut solver = build_solver(scene, alpha)?;
+    let out = &scene.spec.output;
+    let dt = plan.dt_s;
+    let surface = alpha.surface_height;
+    let mut history = Vec::new();
+    let mut scan_end: Option<Snapshot> = None;
+    let mut wall_before = 0.0;
+    if let Some(r) = read_checkpoint(checkpoint, &mut solver, inputs_hash)? {
+        tracing::info!("resuming melt stage from step {} (t = {:e} s)", solver.steps, solver.time);
+        history = r.history;
+        scan_end = r.scan_end;
+        wall_before = r.wall;
+    }
+    let start = Instant::now();
+    let wall = |s: &Instant| wall_before + s.elapsed().as_secs_f64();
+    if history.is_empty() {
+        history.push(history_row(&solver, scene, path, surface, 0.0));
+    }
+    let eps_t = 1e-9 * dt;
+    let next_at = |t: f64, every: f64| ((t + eps_t) / every).floor() * every + every;
+    let mut next_history = next_at(solver.time, out.history_interval);
+    let mut next_checkpoint = next_at(solver.time, out.checkpoint_interval);
+    let (mut max_melt, mut max_mushy) = (PoolSize::default(), PoolSize::default());
+    for row in &history {
+        max_melt = bigger(max_melt, PoolSize { length_m: row[5], width_m: row[6], depth_m: row[7] });
+        max_mushy = bigger(max_mushy, PoolSize { length_m: row[8], width_m: row[9], depth_m: row[10] });
+    }
+    while solver.steps < plan.steps {
+        let beam = path.beam_at(solver.time + 0.5 * dt);
+        solver.step(dt, &beam)?;
+        let t = solver.time;
+        if scan_end.is_none() && t + eps_t >= plan.scan_end_s.min(plan.end_time_s) {
+            scan_end = Some(Snapshot { time_s: t, temperature: solver.temperature().to_vec(), laser: beam.position });
+        }
+        let last = solver.steps == plan.steps;
+        if t + eps_t >= next_history || last {
+            let row = history_row(&solver, scene, path, surface, wall(&start));
+            max_melt = bigger(max_melt, PoolSize { length_m: row[5], width_m: row[6], depth_m: row[7] });
+            max_mushy = bigger(max_mushy, PoolSize { length_m: row[8], width_m: row[9], depth_m: row[10] });
+            history.push(row);
+            next_history = next_at(t, out.history_interval);
+        }
+        let cancelled = cancel.load(Ordering::Relaxed);
+        if (t + eps_t >= next_checkpoint && !last) || cancelled {
+            write_checkpoint(checkpoint, &solver, &history, inputs_hash, scan_end.as_ref(), wall(&start))?;
+            next_checkpoint = next_at(t, out.checkpoint_interval);
+            tracing::info!("checkpoint at step {} (t = {:e} s)", solver.steps, t);
+        }
+        if cancelled {
+            return Err(MeltError::Interrupted { step: solver.steps, time_s: t });
+        }
+        if solver.steps % 25 == 0 || last {
+            progress(StepProgress { step: solver.steps, steps: plan.steps, time_s: t });
+        }
+    }
+    let wall_time_s = wall(&start);
+    let m = &scene.material;
+    let g = *solver.grid();
+    let track = isotherm_extents(&g, solver.peak_temperature(), solver.alpha(), m.liquidus);
+    let track_size = pool_size(track, path.beam_at(0.0).direction, surface);
+    let summary = MeltSummary {
+        steps: solver.steps,
+        dt_s: dt,
+        end_time_s: solver.time,
+        cells: g.cells(),
+        wall_time_s,
+        cell_updates_per_s: g.cells() as f64 * (solver.steps as f64) / wall_time_s.max(1e-12),
+        peak_temperature_k: solver.peak_temperature().iter().cloned().fold(0.0, f64::max),
+        max_melt,
+        max_mushy,
+        melted_track_width_m: track_size.width_m,
+        melted_track_depth_m: track_size.depth_m,
+        ledger: solver.ledger,
+        stored_enthalpy_change_j: solver.stored_enthalpy_j() - solver.initial_enthalpy_j(),
+        energy_balance_error: solver.balance_error(),
+    };
+    let scan_end = scan_end.unwrap_or_else(|| Snapshot {
+        time_s: solver.time,
+        temperature: solver.temperature().to_vec(),
+        laser: path.beam_at(solver.time).position,
+    });
+    let result = MeltResult {
+        grid: g,
+        temperature: solver.temperature().to_vec(),
+        peak_temperature: solver.peak_temperature().to_vec(),
+        alpha: solver.alpha().to_vec(),
+        summary,
+    };
+    Ok(MeltRun { result, history, scan_end })
+}
+
+fn bigger(a: PoolSize, b: PoolSize) -> PoolSize {
+    PoolSize { length_m: a.length_m.max(b.length_m), width_m: a.width_m.max(b.width_m), depth_m: a.depth_m.max(b.depth_m) }
+}

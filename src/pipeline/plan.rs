@@ -1,0 +1,149 @@
+//! The derived numbers of a scene: grid, memory, stability limits, time step
+//! and step count. `slmsim check` prints them; `slmsim run` follows them.
+
+use crate::native::enthalpy::ThermalLaw;
+use crate::native::stability::{capillary_limit, thermal_limit, viscous_limit, Limit};
+use crate::native::Grid;
+use crate::scene::schema::{EndTime, PhysicsModel, ThermalBoundarySpec, TimeStep};
+use crate::scene::{Scene, SceneError};
+use serde::Serialize;
+
+/// Bytes per cell the native conduction stage holds (alpha, |grad alpha|,
+/// T, T_next, k, laser source, peak T: seven f64 fields).
+pub const CONDUCTION_BYTES_PER_CELL: usize = 7 * 8;
+
+/// Reference speed for the advection limit before a flow field exists, m/s.
+pub const REFERENCE_FLOW_SPEED: f64 = 1.0;
+
+/// A scene's derived numbers.
+#[derive(Debug, Clone, Serialize)]
+pub struct Plan {
+    pub grid: Grid,
+    pub cells: usize,
+    /// Box actually covered by whole cells, m.
+    pub covered_size_m: [f64; 3],
+    /// Native memory estimate of the melt stage, bytes.
+    pub memory_bytes: usize,
+    pub limits: Vec<Limit>,
+    /// The time step used, s.
+    pub dt_s: f64,
+    /// Which limit set it (`fixed` for a fixed dt).
+    pub dt_set_by: String,
+    /// End of the melt stage, s.
+    pub end_time_s: f64,
+    /// End of the scan path, s.
+    pub scan_end_s: f64,
+    pub steps: u64,
+    /// Beam travel per step over the beam radius.
+    pub laser_travel_per_step_radii: f64,
+    /// Cell updates the melt stage will do per layer.
+    pub cell_updates: f64,
+    /// Physics terms named, in scene order.
+    pub physics: Vec<&'static str>,
+}
+
+impl Plan {
+    /// Derive the plan; refuses a fixed dt above an applicable stability limit.
+    pub fn new(scene: &Scene) -> Result<Plan, SceneError> {
+        let s = &scene.spec;
+        let grid = Grid::covering(s.domain.size, s.mesh.cell_size);
+        let h = grid.cell_size;
+        let m = &scene.material;
+        let physics = &s.physics;
+        let law = ThermalLaw::new(m, physics.has(PhysicsModel::LatentHeat));
+        let mut limits = Vec::new();
+        // Thermal: exact over a 3 x 3 column of the flat-substrate alpha
+        // (every column of a flat substrate is alike).
+        let column = Grid { nx: 3, ny: 3, nz: grid.nz, cell_size: h };
+        let alpha = crate::geometry::substrate_alpha(&column, s.domain.substrate_thickness);
+        let fixed = |b: ThermalBoundarySpec| matches!(b, ThermalBoundarySpec::Fixed { .. });
+        let b = &s.boundary;
+        let faces = [fixed(b.sides), fixed(b.sides), fixed(b.sides), fixed(b.sides), fixed(b.bottom), fixed(b.top)];
+        let t_lo = s.domain.initial_temperature.min(m.ambient_temperature);
+        let mut lateral = [false; 6];
+        lateral[4] = faces[4];
+        lateral[5] = faces[5];
+        // Interior columns see the same alpha on all four sides: add them as
+        // neighbours by evaluating the centre column of the 3 x 3 block.
+        let dt_thermal = thermal_limit(&column, &alpha, &law, t_lo, law.property_cap, lateral).min(
+            // Side faces held fixed add 2 k_c to the edge columns.
+            if faces[0] { thermal_limit(&column, &alpha, &law, t_lo, law.property_cap, faces) } else { f64::INFINITY },
+        );
+        limits.push(Limit {
+            name: "thermal",
+            dt_s: dt_thermal,
+            applies: physics.has(PhysicsModel::Conduction),
+            formula: "min over cells of H'(T) h^2 / sum_faces k_f (explicit conduction)".into(),
+        });
+        let speed = scene.scan.max_speed();
+        let travel = s.time.laser_travel_fraction * s.laser.radius / speed.max(1e-300);
+        limits.push(Limit {
+            name: "laser_travel",
+            dt_s: travel,
+            applies: speed > 0.0 && scene.scan.max_power() > 0.0,
+            formula: format!("{} R0 / v_max", s.time.laser_travel_fraction),
+        });
+        let flow = physics.has(PhysicsModel::Flow);
+        limits.push(Limit {
+            name: "capillary",
+            dt_s: capillary_limit(m.density, m.gas.density, m.surface_tension, h),
+            applies: flow && physics.has(PhysicsModel::SurfaceTension),
+            formula: "sqrt(rho_avg h^3 / (2 pi sigma_l)) (Brackbill)".into(),
+        });
+        limits.push(Limit {
+            name: "viscous",
+            dt_s: viscous_limit(m.gas.density, m.gas.viscosity, h).min(viscous_limit(m.density, m.liquid_viscosity, h)),
+            applies: flow,
+            formula: "min(rho h^2 / (6 mu)) over gas and liquid metal".into(),
+        });
+        limits.push(Limit {
+            name: "advection",
+            dt_s: 0.5 * h / REFERENCE_FLOW_SPEED,
+            applies: flow,
+            formula: format!("0.5 h / |U| at |U| = {REFERENCE_FLOW_SPEED} m/s (checked against the real |U| each step)"),
+        });
+        let tightest = limits
+            .iter()
+            .filter(|l| l.applies)
+            .min_by(|a, b| a.dt_s.total_cmp(&b.dt_s))
+            .cloned()
+            .ok_or_else(|| scene.invalid("physics.models", "(none)", "a model that sets a time step", "nothing limits dt"))?;
+        let (dt, set_by) = match s.time.dt {
+            TimeStep::Fixed(dt) => {
+                if let Some(l) = limits.iter().find(|l| l.applies && l.name != "laser_travel" && dt > l.dt_s) {
+                    return Err(scene.invalid(
+                        "time.dt",
+                        format!("{dt:e}"),
+                        format!("(0, {:e}] s (the {} stability limit), or \"auto\"", l.dt_s, l.name),
+                        format!("exceeds the {} limit {:e} s ({})", l.name, l.dt_s, l.formula),
+                    ));
+                }
+                (dt, "fixed".to_string())
+            }
+            TimeStep::Keyword(_) => (s.time.safety * tightest.dt_s, tightest.name.to_string()),
+        };
+        let scan_end = scene.scan.end_time();
+        let end = match s.time.end {
+            EndTime::Fixed(e) => e,
+            EndTime::Keyword(_) => scan_end + s.time.cool_down,
+        };
+        let steps = (end / dt).ceil().max(1.0) as u64;
+        let dt = end / steps as f64;
+        let cells = grid.cells();
+        Ok(Plan {
+            grid,
+            cells,
+            covered_size_m: grid.extent(),
+            memory_bytes: cells * CONDUCTION_BYTES_PER_CELL,
+            limits,
+            dt_s: dt,
+            dt_set_by: set_by,
+            end_time_s: end,
+            scan_end_s: scan_end,
+            steps,
+            laser_travel_per_step_radii: speed * dt / s.laser.radius,
+            cell_updates: cells as f64 * steps as f64,
+            physics: physics.models.iter().map(|m| m.name()).collect(),
+        })
+    }
+}

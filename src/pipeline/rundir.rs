@@ -1,0 +1,141 @@
+//! The run directory: one folder per layer and stage, and `manifest.json`
+//! recording each completed stage (inputs hash, outputs, wall time). All
+//! writes are write-to-temporary-then-rename, so a kill leaves it consistent.
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+
+/// One completed stage.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StageRecord {
+    /// 1-based layer.
+    pub layer: u32,
+    /// `deposit`, `alpha`, `melt`, `surface`.
+    pub stage: String,
+    /// `native`, `liggghts`, `openfoam`, or `analytic`.
+    pub backend: String,
+    /// SHA-256 of everything the stage read.
+    pub inputs_hash: String,
+    /// Output files, relative to the run directory.
+    pub outputs: Vec<String>,
+    pub wall_time_s: f64,
+    /// Seconds since the Unix epoch.
+    pub completed_at_unix_s: u64,
+    /// Stage-specific numbers.
+    pub summary: serde_json::Value,
+}
+
+/// `manifest.json`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+pub struct Manifest {
+    pub slmsim_version: String,
+    pub scene_file: String,
+    pub scene_hash: String,
+    pub stages: Vec<StageRecord>,
+}
+
+/// Run-directory errors name the path.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: manifest is damaged: {reason}", path.display())]
+    Manifest { path: PathBuf, reason: String },
+    #[error("{} already holds a run; pass --resume to continue it or --out to choose another directory", path.display())]
+    Exists { path: PathBuf },
+}
+
+/// An open run directory.
+#[derive(Debug)]
+pub struct RunDir {
+    pub root: PathBuf,
+    pub manifest: Manifest,
+}
+
+/// Hex SHA-256 of the parts, each length-prefixed.
+pub fn hash_parts(parts: &[&[u8]]) -> String {
+    let mut h = Sha256::new();
+    for p in parts {
+        h.update((p.len() as u64).to_le_bytes());
+        h.update(p);
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Write `bytes` to `path` atomically.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunDirError> {
+    let io = |source| RunDirError::Io { path: path.to_path_buf(), source };
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, bytes).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+impl RunDir {
+    /// Open (or create) `root`. An existing run is refused unless `resume`.
+    pub fn open(root: &Path, scene_file: &Path, scene_hash: &str, resume: bool) -> Result<RunDir, RunDirError> {
+        let manifest_path = root.join("manifest.json");
+        let io = |source| RunDirError::Io { path: root.to_path_buf(), source };
+        if manifest_path.exists() {
+            if !resume {
+                return Err(RunDirError::Exists { path: root.to_path_buf() });
+            }
+            let text = std::fs::read_to_string(&manifest_path)
+                .map_err(|source| RunDirError::Io { path: manifest_path.clone(), source })?;
+            let mut manifest: Manifest = serde_json::from_str(&text)
+                .map_err(|e| RunDirError::Manifest { path: manifest_path.clone(), reason: e.to_string() })?;
+            manifest.scene_hash = scene_hash.to_string();
+            return Ok(RunDir { root: root.to_path_buf(), manifest });
+        }
+        std::fs::create_dir_all(root).map_err(io)?;
+        let manifest = Manifest {
+            slmsim_version: env!("CARGO_PKG_VERSION").to_string(),
+            scene_file: scene_file.display().to_string(),
+            scene_hash: scene_hash.to_string(),
+            stages: Vec::new(),
+        };
+        let dir = RunDir { root: root.to_path_buf(), manifest };
+        dir.save()?;
+        Ok(dir)
+    }
+
+    /// The folder of one layer's stage (`layer-01/melt`), created.
+    pub fn stage_dir(&self, layer: u32, stage: &str) -> Result<PathBuf, RunDirError> {
+        let p = self.root.join(format!("layer-{layer:02}")).join(stage);
+        std::fs::create_dir_all(&p).map_err(|source| RunDirError::Io { path: p.clone(), source })?;
+        Ok(p)
+    }
+
+    /// The record of a stage whose inputs match and whose outputs all exist.
+    pub fn completed(&self, layer: u32, stage: &str, inputs_hash: &str) -> Option<&StageRecord> {
+        self.manifest.stages.iter().find(|r| {
+            r.layer == layer
+                && r.stage == stage
+                && r.inputs_hash == inputs_hash
+                && r.outputs.iter().all(|o| self.root.join(o).is_file())
+        })
+    }
+
+    /// Record a completed stage (replacing an older record of it) and save.
+    pub fn record(&mut self, rec: StageRecord) -> Result<(), RunDirError> {
+        self.manifest.stages.retain(|r| !(r.layer == rec.layer && r.stage == rec.stage));
+        self.manifest.stages.push(rec);
+        self.save()
+    }
+
+    /// Path relative to the root, as stored in the manifest.
+    pub fn relative(&self, p: &Path) -> String {
+        p.strip_prefix(&self.root).unwrap_or(p).display().to_string()
+    }
+
+    fn save(&self) -> Result<(), RunDirError> {
+        let path = self.root.join("manifest.json");
+        let text = serde_json::to_string_pretty(&self.manifest)
+            .map_err(|e| RunDirError::Manifest { path: path.clone(), reason: e.to_string() })?;
+        write_atomic(&path, text.as_bytes())
+    }
+}

@@ -1,0 +1,3 @@
+//! Reports: plots and summaries of simulation results.
+
+pub mod plots;

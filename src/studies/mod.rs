@@ -1,0 +1,3 @@
+//! Studies: benchmarks, convergence, comparisons.
+
+pub mod bench;
