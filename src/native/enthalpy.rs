@@ -177,16 +177,32 @@ impl ThermalLaw {
         self.newton_bracketed(alpha, t_old, delta, beta)
     }
 
-    /// Newton on the polynomial part only (f_l constant on this side).
+    /// Newton on the polynomial part only (f_l constant on this side),
+    /// written in differences from `t_old` so that small steps keep their
+    /// digits.
     fn newton_polynomial(&self, alpha: f64, t_old: f64, delta: f64, beta: f64) -> Option<f64> {
         let rm = alpha * self.metal_density;
         let g0 = (1.0 - alpha) * self.gas_capacity + beta;
-        let target = rm * self.metal_sensible(t_old) + g0 * t_old + delta;
-        let mut t = t_old;
+        if rm == 0.0 {
+            return Some(t_old + delta / g0);
+        }
+        if delta == 0.0 {
+            return Some(t_old);
+        }
+        let c = &self.specific_heat;
+        let cap = self.property_cap;
+        // h_1(t) - h_1(t_old), exact for the polynomial below the cap.
+        let dh = |t: f64| {
+            if t <= cap && t_old <= cap {
+                (t - t_old) * (c[0] + 0.5 * c[1] * (t + t_old) + (c[2] / 3.0) * (t * t + t * t_old + t_old * t_old))
+            } else {
+                self.metal_sensible(t) - self.metal_sensible(t_old)
+            }
+        };
+        let mut t = t_old + delta / (rm * self.metal_specific_heat(t_old) + g0);
         for _ in 0..50 {
-            let g = rm * self.metal_sensible(t) + g0 * t - target;
-            let dg = rm * self.metal_specific_heat(t) + g0;
-            let step = g / dg;
+            let g = rm * dh(t) + g0 * (t - t_old) - delta;
+            let step = g / (rm * self.metal_specific_heat(t) + g0);
             t -= step;
             if !t.is_finite() {
                 return None;

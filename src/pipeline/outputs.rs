@@ -92,7 +92,7 @@ fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) ->
     heat_map(
         &p,
         &format!("T at z = {:.1} um, t = {:.1} us (end of scan); solidus and liquidus contours", (k_top as f64 + 0.5) * h * 1e6, run.scan_end.time_s * 1e6),
-        &Slice { values: &top, nx: g.nx, ny: g.ny, extent: [0.0, ext[0], 0.0, ext[1]], axis_labels: ["x [um]", "y [um]"] },
+        &Slice { values: &top, nx: g.nx, ny: g.ny, extent: [0.0, ext[0], 0.0, ext[1]], axis_labels: ["x", "y"] },
         "T [K]",
         Some(&top),
         &levels,
@@ -106,7 +106,7 @@ fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) ->
     heat_map(
         &p,
         &format!("T in the x-z plane y = {:.1} um at the end of the scan", (j as f64 + 0.5) * h * 1e6),
-        &Slice { values: &sec, nx: g.nx, ny: g.nz, extent: [0.0, ext[0], 0.0, ext[2]], axis_labels: ["x [um]", "z [um]"] },
+        &Slice { values: &sec, nx: g.nx, ny: g.nz, extent: [0.0, ext[0], 0.0, ext[2]], axis_labels: ["x", "z"] },
         "T [K]",
         Some(&sec),
         &levels,
@@ -122,7 +122,7 @@ fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) ->
     heat_map(
         &p,
         &format!("Peak T ever in the y-z plane x = {:.1} um; liquidus contour = melted track", (i as f64 + 0.5) * h * 1e6),
-        &Slice { values: &cross, nx: g.ny, ny: g.nz, extent: [0.0, ext[1], 0.0, ext[2]], axis_labels: ["y [um]", "z [um]"] },
+        &Slice { values: &cross, nx: g.ny, ny: g.nz, extent: [0.0, ext[1], 0.0, ext[2]], axis_labels: ["y", "z"] },
         "peak T [K]",
         Some(&cross),
         &[m.liquidus],
@@ -130,11 +130,11 @@ fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) ->
     .map_err(|e| err(&p, e))?;
     files.push(p);
     // Melt-pool size against time.
-    let col = |n: usize| run.history.iter().map(|r| r[n] * 1e6).collect::<Vec<f64>>();
+    let col = |n: usize| run.history.iter().map(|r| r[n]).collect::<Vec<f64>>();
     let time: Vec<f64> = run.history.iter().map(|r| r[0]).collect();
     let (l, w, d) = (col(5), col(6), col(7));
     let p = dir.join("pool.png");
-    line_plot(&p, "Melt pool (T above liquidus)", &time, "t [s]", &[("length", &l), ("width", &w), ("depth", &d)], "size [um]")
+    line_plot(&p, "Melt pool (T above liquidus)", &time, "t [s]", &[("length", &l), ("width", &w), ("depth", &d)], "size [m]")
         .map_err(|e| err(&p, e))?;
     files.push(p);
     Ok(files)
