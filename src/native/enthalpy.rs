@@ -155,6 +155,41 @@ impl ThermalLaw {
             + (1.0 - alpha) * self.gas_capacity
     }
 
+    /// Whether f_l is the same constant (0 or 1) at both temperatures (always
+    /// true without latent heat).
+    #[inline(always)]
+    pub fn same_phase_side(&self, t0: f64, t1: f64) -> bool {
+        let x0 = self.melt_scale * (t0 - self.melt_mid);
+        let x1 = self.melt_scale * (t1 - self.melt_mid);
+        (self.latent_heat == 0.0) | ((x0 <= -SATURATION) & (x1 <= -SATURATION)) | ((x0 >= SATURATION) & (x1 >= SATURATION))
+    }
+
+    /// Branch-free update for the common case, written so a row of cells
+    /// vectorises: second-order Taylor inversion of H about `t_old` plus one
+    /// chord correction, valid while both temperatures lie on one side of
+    /// the freezing range and below the property cap. Returns the new T
+    /// and whether it is valid; callers use [`Self::solve`] where it is not.
+    #[inline(always)]
+    pub fn fast_update(&self, alpha: f64, t_old: f64, delta: f64, beta: f64) -> (f64, bool) {
+        let c = &self.specific_heat;
+        let rm = alpha * self.metal_density;
+        let g0 = (1.0 - alpha) * self.gas_capacity + beta;
+        let inv = 1.0 / (rm * (c[0] + t_old * (c[1] + t_old * c[2])) + g0);
+        let x = delta * inv;
+        let slope = rm * (c[1] + 2.0 * c[2] * t_old);
+        let t1 = t_old + x - 0.5 * slope * inv * x * x;
+        let dt1 = t1 - t_old;
+        let dh = dt1 * (c[0] + 0.5 * c[1] * (t1 + t_old) + (c[2] / 3.0) * (t1 * t1 + t1 * t_old + t_old * t_old));
+        let step = (rm * dh + g0 * dt1 - delta) * inv;
+        let t = t1 - step;
+        let x0 = self.melt_scale * (t_old - self.melt_mid);
+        let x1 = self.melt_scale * (t - self.melt_mid);
+        let same_side = (self.latent_heat == 0.0) | ((x0 <= -SATURATION) & (x1 <= -SATURATION)) | ((x0 >= SATURATION) & (x1 >= SATURATION));
+        let below_cap = (t_old <= self.property_cap) & (t <= self.property_cap);
+        let converged = step.abs() <= 1e-9 * t;
+        (t, same_side & below_cap & converged & (t > 0.0))
+    }
+
     /// Solve `H(T) + beta T = H(t_old) + beta t_old + delta` for T, where
     /// `beta >= 0` is the implicit part of the surface losses (J/(m3 K)) and
     /// `delta` the energy added this step (J/m3). Returns `None` when no
@@ -199,7 +234,20 @@ impl ThermalLaw {
                 self.metal_sensible(t) - self.metal_sensible(t_old)
             }
         };
-        let mut t = t_old + delta / (rm * self.metal_specific_heat(t_old) + g0);
+        // Second-order Taylor inversion about t_old, then one chord
+        // correction with the same 1 / H'(t_old): one division per cell.
+        // The chord step's own error is |step| |1 - H'(t) / H'(t_old)|; a
+        // step below 1e-9 t therefore leaves under 1e-12 relative for the
+        // steps a stable explicit update takes.
+        let inv = 1.0 / (rm * self.metal_specific_heat(t_old) + g0);
+        let x = delta * inv;
+        let slope = if t_old <= cap { rm * (c[1] + 2.0 * c[2] * t_old) } else { 0.0 };
+        let t1 = t_old + x - 0.5 * slope * inv * x * x;
+        let step = (rm * dh(t1) + g0 * (t1 - t_old) - delta) * inv;
+        let mut t = t1 - step;
+        if step.abs() <= 1e-9 * t.abs() {
+            return t.is_finite().then_some(t);
+        }
         for _ in 0..50 {
             let g = rm * dh(t) + g0 * (t - t_old) - delta;
             let step = g / (rm * self.metal_specific_heat(t) + g0);
@@ -207,7 +255,10 @@ impl ThermalLaw {
             if !t.is_finite() {
                 return None;
             }
-            if step.abs() <= 1e-13 * t.abs() {
+            // Newton converges quadratically: after a correction of
+            // relative size 1e-7 the remaining error is about
+            // (C'/2C) step^2, below 1e-14 relative for any validated C(T).
+            if step.abs() <= 1e-7 * t.abs() {
                 return Some(t);
             }
         }

@@ -141,6 +141,11 @@ pub struct ThermalSolver {
     temperature: Vec<f64>,
     next: Vec<f64>,
     conductivity: Vec<f64>,
+    /// Harmonic-mean conductance of the +x, +y, +z face of each cell,
+    /// W/(m K); 0 on the box faces.
+    face_k: [Vec<f64>; 3],
+    /// 1 / H' per cell when C and alpha are constant (the closed-form update).
+    inverse_capacity: Option<Vec<f64>>,
     source: Vec<f64>,
     touched: Vec<usize>,
     peak: Vec<f64>,
@@ -205,6 +210,8 @@ impl ThermalSolver {
             first_hit,
             temperature: setup.temperature,
             conductivity,
+            face_k: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            inverse_capacity: None,
             constant_k,
             time: 0.0,
             steps: 0,
@@ -212,6 +219,15 @@ impl ThermalSolver {
             initial_enthalpy_j: 0.0,
         };
         s.initial_enthalpy_j = s.stored_enthalpy_j();
+        s.update_face_conductances();
+        if law.constant_capacity() {
+            s.inverse_capacity = Some(
+                s.alpha
+                    .iter()
+                    .map(|&a| 1.0 / (a * law.metal_density * law.specific_heat[0] + (1.0 - a) * law.gas_capacity))
+                    .collect(),
+            );
+        }
         Ok(s)
     }
 
@@ -296,6 +312,46 @@ impl ThermalSolver {
             .par_iter_mut()
             .zip(self.alpha.par_iter().zip(self.temperature.par_iter()))
             .for_each(|(k, (&a, &t))| *k = law.cell_conductivity(a, t));
+        self.update_face_conductances();
+    }
+
+    /// Face conductances from the cell conductivities, one z-plane per task.
+    fn update_face_conductances(&mut self) {
+        let g = self.grid;
+        let (nx, ny, nz, plane) = (g.nx, g.ny, g.nz, g.plane());
+        let k = &self.conductivity;
+        let [fx, fy, fz] = &mut self.face_k;
+        fx.par_chunks_mut(plane)
+            .zip(fy.par_chunks_mut(plane))
+            .zip(fz.par_chunks_mut(plane))
+            .enumerate()
+            .for_each(|(kz, ((px, py), pz))| {
+                let base = kz * plane;
+                for j in 0..ny {
+                    let r = j * nx;
+                    let kc = &k[base + r..base + r + nx];
+                    for i in 0..nx - 1 {
+                        px[r + i] = harmonic(kc[i], kc[i + 1]);
+                    }
+                    px[r + nx - 1] = 0.0;
+                    if j + 1 < ny {
+                        let kn = &k[base + r + nx..base + r + 2 * nx];
+                        for i in 0..nx {
+                            py[r + i] = harmonic(kc[i], kn[i]);
+                        }
+                    } else {
+                        py[r..r + nx].iter_mut().for_each(|v| *v = 0.0);
+                    }
+                    if kz + 1 < nz {
+                        let kn = &k[base + plane + r..base + plane + r + nx];
+                        for i in 0..nx {
+                            pz[r + i] = harmonic(kc[i], kn[i]);
+                        }
+                    } else {
+                        pz[r..r + nx].iter_mut().for_each(|v| *v = 0.0);
+                    }
+                }
+            });
     }
 
     /// Put the laser's heat for this step into `source` (W/m3); returns the power absorbed, W.
@@ -364,7 +420,7 @@ impl ThermalSolver {
             .par_chunks_mut(plane)
             .zip(peak.par_chunks_mut(plane))
             .enumerate()
-            .map(|(k, (out, pk))| self.plane_update(k, dt, out, pk))
+            .map(|(k, (out, pk))| self.plane_update_dispatch(k, dt, out, pk))
             .try_reduce(Ledger::default, |a, b| Ok(a.add(b)));
         self.next = next;
         self.peak = peak;
@@ -388,7 +444,28 @@ impl ThermalSolver {
         }
     }
 
+    /// Runs [`Self::plane_update`] compiled for AVX2 + FMA where the CPU has
+    /// them (detected at run time; the arithmetic is the same, Rust does not
+    /// contract into FMA, so results are bit-identical either way).
+    fn plane_update_dispatch(&self, k: usize, dt: f64, out: &mut [f64], peak: &mut [f64]) -> Result<Ledger, (usize, usize, usize, f64)> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                // SAFETY: the features the function is compiled for were just detected.
+                return unsafe { self.plane_update_avx2(k, dt, out, peak) };
+            }
+        }
+        self.plane_update(k, dt, out, peak)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn plane_update_avx2(&self, k: usize, dt: f64, out: &mut [f64], peak: &mut [f64]) -> Result<Ledger, (usize, usize, usize, f64)> {
+        self.plane_update(k, dt, out, peak)
+    }
+
     /// New temperatures of plane `k` into `out`; returns the energy booked.
+    #[inline(always)]
     fn plane_update(&self, k: usize, dt: f64, out: &mut [f64], peak: &mut [f64]) -> Result<Ledger, (usize, usize, usize, f64)> {
         let g = &self.grid;
         let (nx, ny, nz) = (g.nx, g.ny, g.nz);
@@ -404,37 +481,42 @@ impl ThermalSolver {
         let t_ref = self.losses.ambient_temperature;
         let t_ref4 = t_ref.powi(4);
         let mut div = vec![0.0; nx];
+        let mut deltas = vec![0.0; nx];
+        let mut betas = vec![0.0; nx];
+        let mut slow = vec![false; nx];
+        let lossy = eps_sigma > 0.0 || hc > 0.0;
         let mut ledger = Ledger::default();
         for j in 0..ny {
             let base = g.index(0, j, k);
             let tc = &t[base..base + nx];
             let kc = &kk[base..base + nx];
-            // x faces, each flux computed from both sides identically.
-            div.iter_mut().for_each(|d| *d = 0.0);
-            for i in 1..nx {
-                div[i] += harmonic(kc[i - 1], kc[i]) * (tc[i - 1] - tc[i]);
+            // Face fluxes k_f (T_n - T_c); a face's flux is the exact
+            // negative seen from the other side.
+            let fxr = &self.face_k[0][base..base + nx];
+            div[0] = 0.0;
+            for i in 0..nx - 1 {
+                div[i + 1] = fxr[i] * (tc[i] - tc[i + 1]);
             }
             for i in 0..nx - 1 {
-                div[i] += harmonic(kc[i], kc[i + 1]) * (tc[i + 1] - tc[i]);
+                div[i] += fxr[i] * (tc[i + 1] - tc[i]);
             }
-            let mut neighbour = |nb: usize| {
+            let mut neighbour = |faces: &[f64], nb: usize| {
                 let tn = &t[nb..nb + nx];
-                let kn = &kk[nb..nb + nx];
                 for i in 0..nx {
-                    div[i] += harmonic(kc[i], kn[i]) * (tn[i] - tc[i]);
+                    div[i] += faces[i] * (tn[i] - tc[i]);
                 }
             };
             if j > 0 {
-                neighbour(base - nx);
+                neighbour(&self.face_k[1][base - nx..base], base - nx);
             }
             if j + 1 < ny {
-                neighbour(base + nx);
+                neighbour(&self.face_k[1][base..base + nx], base + nx);
             }
             if k > 0 {
-                neighbour(base - plane);
+                neighbour(&self.face_k[2][base - plane..base - plane + nx], base - plane);
             }
             if k + 1 < nz {
-                neighbour(base + plane);
+                neighbour(&self.face_k[2][base..base + nx], base + plane);
             }
             // Fixed-temperature box faces: flux k_c (T_b - T_c) / (h / 2).
             let mut boundary_in = 0.0;
@@ -462,34 +544,54 @@ impl ThermalSolver {
                 }
             }
             ledger.boundary_in_j += boundary_in * inv_h2 * v * dt;
-            // Cell updates.
+            // Cell updates: a branch-free pass that vectorises, then the
+            // general solver for the cells it could not take.
             let row = &mut out[j * nx..(j + 1) * nx];
             let prow = &mut peak[j * nx..(j + 1) * nx];
+            let arow = &self.alpha[base..base + nx];
+            let srow = &self.surface[base..base + nx];
+            let qrow = &self.source[base..base + nx];
+            let icap = self.inverse_capacity.as_ref().map(|v| &v[base..base + nx]);
             for i in 0..nx {
-                let c = base + i;
                 let to = tc[i];
-                let a_surf = self.surface[c];
-                let mut delta = dt * (div[i] * inv_h2 + self.source[c]);
-                let mut beta = 0.0;
-                if a_surf > 0.0 && (eps_sigma > 0.0 || hc > 0.0) {
-                    let to3 = to * to * to;
-                    let loss = a_surf * (eps_sigma * (to3 * to - t_ref4) + hc * (to - t_ref));
-                    delta -= dt * loss;
-                    beta = dt * a_surf * (4.0 * eps_sigma * to3 + hc);
-                }
-                let tn = match law.solve(self.alpha[c], to, delta, beta) {
-                    Some(tn) => tn,
-                    None => return Err((i, j, k, to)),
+                let a_surf = srow[i];
+                let to3 = to * to * to;
+                let loss = a_surf * (eps_sigma * (to3 * to - t_ref4) + hc * (to - t_ref));
+                let delta = dt * (div[i] * inv_h2 + qrow[i] - loss);
+                let beta = dt * a_surf * (4.0 * eps_sigma * to3 + hc);
+                let (tn, ok) = match icap {
+                    Some(ic) => {
+                        let tn = to + delta * ic[i];
+                        (tn, (beta == 0.0) & law.same_phase_side(to, tn) & (tn > 0.0))
+                    }
+                    None => law.fast_update(arow[i], to, delta, beta),
                 };
-                if beta > 0.0 {
-                    let to3 = to * to * to;
-                    ledger.radiated_j += dt * v * a_surf * eps_sigma * (4.0 * to3 * tn - 3.0 * to3 * to - t_ref4);
-                    ledger.convected_j += dt * v * a_surf * hc * (tn - t_ref);
-                }
                 row[i] = tn;
-                if tn > prow[i] {
-                    prow[i] = tn;
+                slow[i] = !ok;
+                deltas[i] = delta;
+                betas[i] = beta;
+            }
+            for i in 0..nx {
+                if slow[i] {
+                    row[i] = match law.solve(arow[i], tc[i], deltas[i], betas[i]) {
+                        Some(tn) => tn,
+                        None => return Err((i, j, k, tc[i])),
+                    };
                 }
+            }
+            if lossy {
+                for i in 0..nx {
+                    let a_surf = srow[i];
+                    if a_surf > 0.0 {
+                        let (to, tn) = (tc[i], row[i]);
+                        let to3 = to * to * to;
+                        ledger.radiated_j += dt * v * a_surf * eps_sigma * (4.0 * to3 * tn - 3.0 * to3 * to - t_ref4);
+                        ledger.convected_j += dt * v * a_surf * hc * (tn - t_ref);
+                    }
+                }
+            }
+            for i in 0..nx {
+                prow[i] = prow[i].max(row[i]);
             }
         }
         Ok(ledger)

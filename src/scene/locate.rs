@@ -11,6 +11,29 @@ pub fn offset_to_line_col(source: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// The dotted TOML path of the `key = value` line at byte `offset`, from
+/// the nearest `[table]` header above it (for syntax errors such as a
+/// duplicate key, which the parser reports without a path).
+pub fn path_at_offset(source: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(source.len());
+    let line_start = source[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line = source[line_start..].lines().next().unwrap_or("");
+    let key = line.split('=').next()?.trim();
+    if key.is_empty() || line.trim_start().starts_with('[') || !line.contains('=') {
+        return None;
+    }
+    let table = source[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('[') && l.ends_with(']'))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{key}"),
+        _ => key.to_string(),
+    })
+}
+
 enum Step<'a> {
     Key(&'a str),
     Index(usize),

@@ -42,10 +42,12 @@ pub enum SceneError {
         allowed: String,
         message: String,
     },
-    #[error("{}: {field}: scan path file {}: {source}", file.display(), path.display())]
+    #[error("{}:{line}:{column}: {field}: scan path file {}: {source}", file.display(), path.display())]
     ScanFile {
         file: PathBuf,
         field: String,
+        line: usize,
+        column: usize,
         path: PathBuf,
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
@@ -95,7 +97,7 @@ impl Scene {
         let scan = validate::validate(&spec, &material, base).map_err(|v| {
             let (line, column) = locate::line_col_of(source, &v.field);
             match v.scan_file_error {
-                Some((p, e)) => SceneError::ScanFile { file: path.to_path_buf(), field: v.field, path: p, source: e },
+                Some((p, e)) => SceneError::ScanFile { file: path.to_path_buf(), field: v.field, line, column, path: p, source: e },
                 None => SceneError::Invalid {
                     file: path.to_path_buf(),
                     field: v.field,
@@ -135,7 +137,11 @@ fn toml_error(source: &str, path: &Path, field: String, e: &toml::de::Error) -> 
         Some(span) => locate::offset_to_line_col(source, span.start),
         None => locate::line_col_of(source, &field),
     };
-    let field = if field == "." || field.is_empty() { "(file)".to_string() } else { field };
+    let field = if field == "." || field.is_empty() || field == "(file)" {
+        e.span().and_then(|s| locate::path_at_offset(source, s.start)).unwrap_or_else(|| "(file)".to_string())
+    } else {
+        field
+    };
     SceneError::Parse { file: path.to_path_buf(), field, line, column, message: e.message().trim().to_string() }
 }
 
