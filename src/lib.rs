@@ -8,7 +8,7 @@ pub mod engines;
 pub mod formats;
 pub mod geometry;
 pub mod native;
+pub mod pipeline;
 pub mod report;
 pub mod scene;
-pub mod pipeline;
 pub mod studies;

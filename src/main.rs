@@ -147,7 +147,10 @@ fn check(path: &Path, json: bool) -> ExitCode {
     let g = plan.grid;
     println!("## Derived numbers");
     println!("grid                {} x {} x {} = {} cells of {:e} m", g.nx, g.ny, g.nz, plan.cells, g.cell_size);
-    println!("covered box         {:e} x {:e} x {:e} m", plan.covered_size_m[0], plan.covered_size_m[1], plan.covered_size_m[2]);
+    println!(
+        "covered box         {:e} x {:e} x {:e} m",
+        plan.covered_size_m[0], plan.covered_size_m[1], plan.covered_size_m[2]
+    );
     println!("memory (native)     {:.1} MiB", plan.memory_bytes as f64 / (1024.0 * 1024.0));
     println!("physics             {}", plan.physics.join(", "));
     println!("scan path           {} segments, ends at {:e} s", scene.scan.segments.len(), plan.scan_end_s);
@@ -178,13 +181,10 @@ fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool) -> ExitCode 
         eprintln!("error: {}: {e}", out.display());
         return ExitCode::from(EXIT_BAD_INPUT);
     }
-    let _guard = match init_file_logging(&out) {
-        Ok(g) => g,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            return ExitCode::from(EXIT_FAILURE);
-        }
-    };
+    if let Err(e) = init_file_logging(&out) {
+        eprintln!("error: {e:#}");
+        return ExitCode::from(EXIT_FAILURE);
+    }
     let cancel = Arc::new(AtomicBool::new(false));
     {
         let c = cancel.clone();
@@ -204,7 +204,8 @@ fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool) -> ExitCode 
         bar.set_position(p.step);
         bar.set_message(format!("t = {:.3e} s", p.time_s));
     };
-    let result = pipeline::run_scene(&scene, RunOptions { out: out.clone(), resume, cancel: &cancel, progress: &mut progress });
+    let result =
+        pipeline::run_scene(&scene, RunOptions { out: out.clone(), resume, cancel: &cancel, progress: &mut progress });
     bar.finish_and_clear();
     match result {
         Ok(report) => {
@@ -255,18 +256,29 @@ fn init_file_logging(out: &Path) -> anyhow::Result<()> {
     use tracing_subscriber::util::SubscriberInitExt;
     use tracing_subscriber::Layer;
     let path = out.join("slmsim.log");
-    let file = std::fs::OpenOptions::new().create(true).append(true).open(&path).with_context(|| format!("{}", path.display()))?;
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .with_context(|| format!("{}", path.display()))?;
     let file_layer = tracing_subscriber::fmt::layer()
         .with_ansi(false)
         .with_writer(std::sync::Mutex::new(file))
         .with_filter(tracing_subscriber::filter::LevelFilter::INFO);
-    let stderr_layer =
-        tracing_subscriber::fmt::layer().with_writer(std::io::stderr).with_filter(tracing_subscriber::filter::LevelFilter::WARN);
+    let stderr_layer = tracing_subscriber::fmt::layer()
+        .with_writer(std::io::stderr)
+        .with_filter(tracing_subscriber::filter::LevelFilter::WARN);
     let _ = tracing_subscriber::registry().with(file_layer).with(stderr_layer).try_init();
     Ok(())
 }
 
-fn bench_conduction(n: usize, steps: usize, no_openfoam: bool, work_dir: Option<PathBuf>, json: bool) -> anyhow::Result<()> {
+fn bench_conduction(
+    n: usize,
+    steps: usize,
+    no_openfoam: bool,
+    work_dir: Option<PathBuf>,
+    json: bool,
+) -> anyhow::Result<()> {
     let tmp;
     let dir = match work_dir {
         Some(d) => d,
@@ -282,7 +294,10 @@ fn bench_conduction(n: usize, steps: usize, no_openfoam: bool, work_dir: Option<
     } else {
         println!("conduction step, {} cells, {} steps, dt {:e} s, {} threads", r.cells, r.steps, r.dt_s, r.threads);
         for c in &r.native_cases {
-            println!("  native {:<16} {:>8.3} s  {:.3e} cell-updates/s", c.material, c.wall_time_s, c.cell_updates_per_s);
+            println!(
+                "  native {:<16} {:>8.3} s  {:.3e} cell-updates/s",
+                c.material, c.wall_time_s, c.cell_updates_per_s
+            );
         }
         match (r.laplacianfoam_wall_time_s, r.laplacianfoam_cell_updates_per_s, r.speed_ratio) {
             (Some(w), Some(c), Some(q)) => {

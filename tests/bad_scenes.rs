@@ -45,7 +45,11 @@ fn every_bad_scene_is_refused_by_the_library_naming_the_field() {
         }
         // file:line:column: prefix
         let after = err.split(name).nth(1).unwrap_or_default();
-        assert!(after.starts_with(':') && after[1..].chars().next().is_some_and(|c| c.is_ascii_digit()), "{}: no line number: {err}", path.display());
+        assert!(
+            after.starts_with(':') && after[1..].chars().next().is_some_and(|c| c.is_ascii_digit()),
+            "{}: no line number: {err}",
+            path.display()
+        );
     }
 }
 

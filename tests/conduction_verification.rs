@@ -51,7 +51,15 @@ fn energy_balance_closes_to_round_off() {
             losses: SurfaceLosses { emissivity: 0.8, convection_coefficient: 1.0e4, ambient_temperature: 300.0 },
             boundaries,
         };
-        let dt = 0.9 * thermal_limit(&grid, &alpha, &law, 300.0, 2.0 * material.liquidus, [false, false, false, false, true, false]);
+        let dt = 0.9
+            * thermal_limit(
+                &grid,
+                &alpha,
+                &law,
+                300.0,
+                2.0 * material.liquidus,
+                [false, false, false, false, true, false],
+            );
         let path = ScanPath::from_tracks(&Tracks {
             start: [40e-6, 48e-6],
             direction: 0.0,
@@ -70,7 +78,11 @@ fn energy_balance_closes_to_round_off() {
         }
         let peak = s.temperature().iter().cloned().fold(0.0, f64::max);
         let peak_ever = s.peak_temperature().iter().cloned().fold(0.0, f64::max);
-        assert!(!melts || peak_ever > material.liquidus, "{}: the beam should melt the substrate (peak {peak_ever} K)", material.preset);
+        assert!(
+            !melts || peak_ever > material.liquidus,
+            "{}: the beam should melt the substrate (peak {peak_ever} K)",
+            material.preset
+        );
         assert!(s.latent_enthalpy_j() >= 0.0 && peak > 393.0);
         let err = s.balance_error();
         println!(
@@ -94,7 +106,9 @@ struct Rosenthal {
 impl Rosenthal {
     fn temperature(&self, xi: f64, y: f64, z: f64) -> f64 {
         let r = (xi * xi + y * y + z * z).sqrt().max(1e-9);
-        self.t0 + self.power / (2.0 * std::f64::consts::PI * self.conductivity * r) * (-self.speed * (xi + r) / (2.0 * self.diffusivity)).exp()
+        self.t0
+            + self.power / (2.0 * std::f64::consts::PI * self.conductivity * r)
+                * (-self.speed * (xi + r) / (2.0 * self.diffusivity)).exp()
     }
 
     /// For a given xi, the R at which T = level (largest root, R >= |xi|), if any.
@@ -168,7 +182,13 @@ fn rosenthal_errors(cells_per_radius: f64) -> [f64; 3] {
     let lz = grid.extent()[2];
     let x_start = behind;
     // A Gaussian of radius 1.5 h: it shrinks to a point with the grid.
-    let beam = Beam { radius: 1.5 * h, absorptivity: 1.0, wavelength: 1.07e-6, focus_height: lz, deposition: Deposition::FirstHit };
+    let beam = Beam {
+        radius: 1.5 * h,
+        absorptivity: 1.0,
+        wavelength: 1.07e-6,
+        focus_height: lz,
+        deposition: Deposition::FirstHit,
+    };
     let at = |x_laser: f64, x: f64, y: f64, z: f64| exact.temperature(x - x_laser, y, lz - z).min(3.0 * level);
     let mut temperature = vec![0.0; grid.cells()];
     for k in 0..grid.nz {
@@ -181,15 +201,7 @@ fn rosenthal_errors(cells_per_radius: f64) -> [f64; 3] {
     }
     let alpha = vec![1.0; grid.cells()];
     let dt = 0.9 * thermal_limit(&grid, &alpha, &law, t0, 3.0 * level, [true, true, false, true, true, false]);
-    let setup = ThermalSetup {
-        grid,
-        temperature,
-        alpha,
-        law,
-        beam,
-        losses: no_losses(),
-        boundaries: adiabatic(),
-    };
+    let setup = ThermalSetup { grid, temperature, alpha, law, beam, losses: no_losses(), boundaries: adiabatic() };
     let mut s = ThermalSolver::new(setup).expect("setup");
     let duration = travel / speed;
     let steps = (duration / dt).ceil() as usize;
@@ -199,10 +211,15 @@ fn rosenthal_errors(cells_per_radius: f64) -> [f64; 3] {
     for n in 0..steps {
         // Exact values on the open faces at the end of this step.
         let xl = x_start + speed * (n + 1) as f64 * dt;
-        let xmin: Vec<f64> = (0..ny * nz).map(|c| at(xl, 0.0, grid.centre(0, c % ny, c / ny)[1], grid.centre(0, 0, c / ny)[2])).collect();
-        let xmax: Vec<f64> = (0..ny * nz).map(|c| at(xl, ex, grid.centre(0, c % ny, 0)[1], grid.centre(0, 0, c / ny)[2])).collect();
-        let ymax: Vec<f64> = (0..nx * nz).map(|c| at(xl, grid.centre(c % nx, 0, 0)[0], ey, grid.centre(0, 0, c / nx)[2])).collect();
-        let zmin: Vec<f64> = (0..nx * ny).map(|c| at(xl, grid.centre(c % nx, 0, 0)[0], grid.centre(0, c / nx, 0)[1], 0.0)).collect();
+        let xmin: Vec<f64> = (0..ny * nz)
+            .map(|c| at(xl, 0.0, grid.centre(0, c % ny, c / ny)[1], grid.centre(0, 0, c / ny)[2]))
+            .collect();
+        let xmax: Vec<f64> =
+            (0..ny * nz).map(|c| at(xl, ex, grid.centre(0, c % ny, 0)[1], grid.centre(0, 0, c / ny)[2])).collect();
+        let ymax: Vec<f64> =
+            (0..nx * nz).map(|c| at(xl, grid.centre(c % nx, 0, 0)[0], ey, grid.centre(0, 0, c / nx)[2])).collect();
+        let zmin: Vec<f64> =
+            (0..nx * ny).map(|c| at(xl, grid.centre(c % nx, 0, 0)[0], grid.centre(0, c / nx, 0)[1], 0.0)).collect();
         let _ = ez;
         s.set_boundary(Face::XMin, Boundary::FixedField(xmin));
         s.set_boundary(Face::XMax, Boundary::FixedField(xmax));
@@ -255,7 +272,9 @@ fn rosenthal_melt_isotherm_converges() {
 fn neumann_lambda(stefan_l: f64, ratio_subcool: f64) -> f64 {
     // exp(-l^2)/erf(l) - r exp(-l^2)/erfc(l) = l sqrt(pi) / St
     let f = |l: f64| {
-        (-l * l).exp() / libm::erf(l) - ratio_subcool * (-l * l).exp() / libm::erfc(l) - l * std::f64::consts::PI.sqrt() / stefan_l
+        (-l * l).exp() / libm::erf(l)
+            - ratio_subcool * (-l * l).exp() / libm::erfc(l)
+            - l * std::f64::consts::PI.sqrt() / stefan_l
     };
     let (mut lo, mut hi) = (1e-6, 3.0);
     for _ in 0..200 {
@@ -294,7 +313,13 @@ fn stefan_front_matches_neumann() {
         temperature: vec![t_i; grid.cells()],
         alpha: alpha.clone(),
         law,
-        beam: Beam { radius: 1e-5, absorptivity: 0.0, wavelength: 1.07e-6, focus_height: 0.0, deposition: Deposition::FirstHit },
+        beam: Beam {
+            radius: 1e-5,
+            absorptivity: 0.0,
+            wavelength: 1.07e-6,
+            focus_height: 0.0,
+            deposition: Deposition::FirstHit,
+        },
         losses: no_losses(),
         boundaries,
     };
@@ -312,7 +337,11 @@ fn stefan_front_matches_neumann() {
         let exact = 2.0 * lambda * (a * s.time).sqrt();
         let err = (melted - exact) / exact;
         worst = worst.max(err.abs());
-        println!("Stefan t = {:.3e} s: melted {melted:.4e} m, Neumann {exact:.4e} m (lambda {lambda:.5}), error {:.3} %", s.time, err * 100.0);
+        println!(
+            "Stefan t = {:.3e} s: melted {melted:.4e} m, Neumann {exact:.4e} m (lambda {lambda:.5}), error {:.3} %",
+            s.time,
+            err * 100.0
+        );
         assert!(err.abs() < 0.02, "front error {:.2} % at t = {:e}", err * 100.0, s.time);
     }
     // The far end stays near the initial temperature: the domain is effectively semi-infinite.

@@ -34,9 +34,7 @@ pub fn parse_scan_path(text: &str) -> Result<ScanPath, ScanPathError> {
             Ok(v) => v,
             // A header line (e.g. `Mode X(m) Y(m) Z(m) Power(W) tParam`) is allowed first.
             Err(_) if segments.is_empty() && at.is_none() => continue,
-            Err(_) => {
-                return Err(ScanPathError { line, message: format!("expected 6 numbers, found `{content}`") })
-            }
+            Err(_) => return Err(ScanPathError { line, message: format!("expected 6 numbers, found `{content}`") }),
         };
         if nums.len() != 6 {
             return Err(ScanPathError {
@@ -75,7 +73,9 @@ pub fn parse_scan_path(text: &str) -> Result<ScanPath, ScanPathError> {
                 }
                 time += param;
             }
-            _ => return Err(ScanPathError { line, message: format!("mode must be 0 (line) or 1 (spot), found {mode}") }),
+            _ => {
+                return Err(ScanPathError { line, message: format!("mode must be 0 (line) or 1 (spot), found {mode}") })
+            }
         }
         at = Some(p);
     }
@@ -91,7 +91,8 @@ mod tests {
 
     #[test]
     fn reads_lines_and_spots() {
-        let text = "Mode X Y Z Power tParam\n1 0 0 0 0 0\n0 1e-3 0 0 200 1.0\n1 1e-3 1e-4 0 0 1e-4\n0 0 1e-4 0 200 2.0\n";
+        let text =
+            "Mode X Y Z Power tParam\n1 0 0 0 0 0\n0 1e-3 0 0 200 1.0\n1 1e-3 1e-4 0 0 1e-4\n0 0 1e-4 0 200 2.0\n";
         let p = parse_scan_path(text).expect("valid");
         assert!((p.end_time() - (1e-3 + 1e-4 + 0.5e-3)).abs() < 1e-15);
         let b = p.beam_at(0.5e-3);

@@ -161,7 +161,9 @@ impl ThermalLaw {
     pub fn same_phase_side(&self, t0: f64, t1: f64) -> bool {
         let x0 = self.melt_scale * (t0 - self.melt_mid);
         let x1 = self.melt_scale * (t1 - self.melt_mid);
-        (self.latent_heat == 0.0) | ((x0 <= -SATURATION) & (x1 <= -SATURATION)) | ((x0 >= SATURATION) & (x1 >= SATURATION))
+        (self.latent_heat == 0.0)
+            | ((x0 <= -SATURATION) & (x1 <= -SATURATION))
+            | ((x0 >= SATURATION) & (x1 >= SATURATION))
     }
 
     /// Branch-free update for the common case, written so a row of cells
@@ -184,7 +186,9 @@ impl ThermalLaw {
         let t = t1 - step;
         let x0 = self.melt_scale * (t_old - self.melt_mid);
         let x1 = self.melt_scale * (t - self.melt_mid);
-        let same_side = (self.latent_heat == 0.0) | ((x0 <= -SATURATION) & (x1 <= -SATURATION)) | ((x0 >= SATURATION) & (x1 >= SATURATION));
+        let same_side = (self.latent_heat == 0.0)
+            | ((x0 <= -SATURATION) & (x1 <= -SATURATION))
+            | ((x0 >= SATURATION) & (x1 >= SATURATION));
         let below_cap = (t_old <= self.property_cap) & (t <= self.property_cap);
         let converged = step.abs() <= 1e-9 * t;
         (t, same_side & below_cap & converged & (t > 0.0))
@@ -374,7 +378,9 @@ mod tests {
                         let t1 = t0 + dt;
                         let delta = law.enthalpy(alpha, t1) - law.enthalpy(alpha, t0);
                         let beta = 1.0e3 * alpha;
-                        let got = law.solve(alpha, t0, delta + beta * (t1 - t0), beta).unwrap_or_else(|| panic!("alpha {alpha} t0 {t0} t1 {t1} {}", m.preset));
+                        let got = law
+                            .solve(alpha, t0, delta + beta * (t1 - t0), beta)
+                            .unwrap_or_else(|| panic!("alpha {alpha} t0 {t0} t1 {t1} {}", m.preset));
                         assert!((got - t1).abs() < 1e-7 * t1, "alpha {alpha} t0 {t0} want {t1} got {got}");
                     }
                 }

@@ -87,8 +87,7 @@ mod tests {
     #[test]
     fn flat_interface_integrates_to_one() {
         let grid = Grid { nx: 3, ny: 3, nz: 10, cell_size: 1e-6 };
-        let alpha: Vec<f64> =
-            (0..grid.cells()).map(|c| if c / grid.plane() < 4 { 1.0 } else { 0.0 }).collect();
+        let alpha: Vec<f64> = (0..grid.cells()).map(|c| if c / grid.plane() < 4 { 1.0 } else { 0.0 }).collect();
         let s = surface_density(&grid, &alpha);
         let column: f64 = (0..grid.nz).map(|k| s[grid.index(1, 1, k)] * grid.cell_size).sum();
         assert!((column - 1.0).abs() < 1e-12);

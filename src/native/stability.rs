@@ -22,7 +22,14 @@ pub struct Limit {
 /// convex combination), with H' at its smallest (no latent part) and k at its
 /// largest over [t_min, t_max]. `fixed_faces` adds 2 k_c for each
 /// fixed-temperature face a box-face cell has (x-, x+, y-, y+, z-, z+).
-pub fn thermal_limit(grid: &Grid, alpha: &[f64], law: &ThermalLaw, t_min: f64, t_max: f64, fixed_faces: [bool; 6]) -> f64 {
+pub fn thermal_limit(
+    grid: &Grid,
+    alpha: &[f64],
+    law: &ThermalLaw,
+    t_min: f64,
+    t_max: f64,
+    fixed_faces: [bool; 6],
+) -> f64 {
     // Sample the temperature range for the extreme metal properties.
     let samples = (0..=64).map(|i| t_min + (t_max - t_min) * i as f64 / 64.0);
     let (mut c_min, mut k_max) = (f64::INFINITY, 0.0_f64);

@@ -179,11 +179,16 @@ impl ThermalSolver {
                 setup.temperature.len()
             )));
         }
-        let face_sizes = [grid.ny * grid.nz, grid.ny * grid.nz, grid.nx * grid.nz, grid.nx * grid.nz, grid.plane(), grid.plane()];
+        let face_sizes =
+            [grid.ny * grid.nz, grid.ny * grid.nz, grid.nx * grid.nz, grid.nx * grid.nz, grid.plane(), grid.plane()];
         for (f, b) in setup.boundaries.iter().enumerate() {
             if let Boundary::FixedField(v) = b {
                 if v.len() != face_sizes[f] {
-                    return Err(ThermalError::Setup(format!("boundary {f} has {} values, needs {}", v.len(), face_sizes[f])));
+                    return Err(ThermalError::Setup(format!(
+                        "boundary {f} has {} values, needs {}",
+                        v.len(),
+                        face_sizes[f]
+                    )));
                 }
             }
         }
@@ -258,7 +263,15 @@ impl ThermalSolver {
 
     /// Overwrite the state (resume from a checkpoint). The ledger's initial
     /// enthalpy is kept from `initial_enthalpy_j`.
-    pub fn restore(&mut self, temperature: Vec<f64>, peak: Vec<f64>, time: f64, steps: u64, ledger: Ledger, initial_enthalpy_j: f64) -> Result<(), ThermalError> {
+    pub fn restore(
+        &mut self,
+        temperature: Vec<f64>,
+        peak: Vec<f64>,
+        time: f64,
+        steps: u64,
+        ledger: Ledger,
+        initial_enthalpy_j: f64,
+    ) -> Result<(), ThermalError> {
         if temperature.len() != self.grid.cells() || peak.len() != self.grid.cells() {
             return Err(ThermalError::Setup("checkpoint size does not match the grid".into()));
         }
@@ -321,11 +334,8 @@ impl ThermalSolver {
         let (nx, ny, nz, plane) = (g.nx, g.ny, g.nz, g.plane());
         let k = &self.conductivity;
         let [fx, fy, fz] = &mut self.face_k;
-        fx.par_chunks_mut(plane)
-            .zip(fy.par_chunks_mut(plane))
-            .zip(fz.par_chunks_mut(plane))
-            .enumerate()
-            .for_each(|(kz, ((px, py), pz))| {
+        fx.par_chunks_mut(plane).zip(fy.par_chunks_mut(plane)).zip(fz.par_chunks_mut(plane)).enumerate().for_each(
+            |(kz, ((px, py), pz))| {
                 let base = kz * plane;
                 for j in 0..ny {
                     let r = j * nx;
@@ -351,7 +361,8 @@ impl ThermalSolver {
                         pz[r..r + nx].iter_mut().for_each(|v| *v = 0.0);
                     }
                 }
-            });
+            },
+        );
     }
 
     /// Put the laser's heat for this step into `source` (W/m3); returns the power absorbed, W.
@@ -433,21 +444,22 @@ impl ThermalSolver {
                 self.steps += 1;
                 Ok(l)
             }
-            Err((i, j, k, t)) => Err(ThermalError::Unstable {
-                step: self.steps + 1,
-                time_s: self.time + dt,
-                i,
-                j,
-                k,
-                temperature_k: t,
-            }),
+            Err((i, j, k, t)) => {
+                Err(ThermalError::Unstable { step: self.steps + 1, time_s: self.time + dt, i, j, k, temperature_k: t })
+            }
         }
     }
 
     /// Runs [`Self::plane_update`] compiled for AVX2 + FMA where the CPU has
     /// them (detected at run time; the arithmetic is the same, Rust does not
     /// contract into FMA, so results are bit-identical either way).
-    fn plane_update_dispatch(&self, k: usize, dt: f64, out: &mut [f64], peak: &mut [f64]) -> Result<Ledger, (usize, usize, usize, f64)> {
+    fn plane_update_dispatch(
+        &self,
+        k: usize,
+        dt: f64,
+        out: &mut [f64],
+        peak: &mut [f64],
+    ) -> Result<Ledger, (usize, usize, usize, f64)> {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
@@ -460,13 +472,25 @@ impl ThermalSolver {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn plane_update_avx2(&self, k: usize, dt: f64, out: &mut [f64], peak: &mut [f64]) -> Result<Ledger, (usize, usize, usize, f64)> {
+    unsafe fn plane_update_avx2(
+        &self,
+        k: usize,
+        dt: f64,
+        out: &mut [f64],
+        peak: &mut [f64],
+    ) -> Result<Ledger, (usize, usize, usize, f64)> {
         self.plane_update(k, dt, out, peak)
     }
 
     /// New temperatures of plane `k` into `out`; returns the energy booked.
     #[inline(always)]
-    fn plane_update(&self, k: usize, dt: f64, out: &mut [f64], peak: &mut [f64]) -> Result<Ledger, (usize, usize, usize, f64)> {
+    fn plane_update(
+        &self,
+        k: usize,
+        dt: f64,
+        out: &mut [f64],
+        peak: &mut [f64],
+    ) -> Result<Ledger, (usize, usize, usize, f64)> {
         let g = &self.grid;
         let (nx, ny, nz) = (g.nx, g.ny, g.nz);
         let plane = g.plane();

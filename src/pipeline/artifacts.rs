@@ -84,6 +84,9 @@ pub enum ArtifactError {
 
 const MAGIC: &[u8; 8] = b"SLMFLD01";
 
+/// Named f64 arrays as read back from a field file.
+pub type NamedFields = Vec<(String, Vec<f64>)>;
+
 /// A JSON header and named f64 arrays, written to a temporary file and
 /// renamed into place so a kill never leaves half a file.
 pub fn write_fields(path: &Path, header: &serde_json::Value, fields: &[(&str, &[f64])]) -> Result<(), ArtifactError> {
@@ -115,7 +118,7 @@ pub fn write_fields(path: &Path, header: &serde_json::Value, fields: &[(&str, &[
 }
 
 /// Read what [`write_fields`] wrote: the header and the arrays by name.
-pub fn read_fields(path: &Path) -> Result<(serde_json::Value, Vec<(String, Vec<f64>)>), ArtifactError> {
+pub fn read_fields(path: &Path) -> Result<(serde_json::Value, NamedFields), ArtifactError> {
     let io = |source| ArtifactError::Io { path: path.to_path_buf(), source };
     let bad = |reason: &str| ArtifactError::Format { path: path.to_path_buf(), reason: reason.to_string() };
     let mut f = std::io::BufReader::new(std::fs::File::open(path).map_err(io)?);

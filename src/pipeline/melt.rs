@@ -155,7 +155,14 @@ fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: 
 }
 
 /// Save the solver state and the history so far (atomic).
-fn write_checkpoint(path: &Path, solver: &ThermalSolver, history: &[Vec<f64>], inputs_hash: &str, scan_end: Option<&Snapshot>, wall: f64) -> Result<(), ArtifactError> {
+fn write_checkpoint(
+    path: &Path,
+    solver: &ThermalSolver,
+    history: &[Vec<f64>],
+    inputs_hash: &str,
+    scan_end: Option<&Snapshot>,
+    wall: f64,
+) -> Result<(), ArtifactError> {
     let header = serde_json::json!({
         "kind": "melt-checkpoint",
         "inputs_hash": inputs_hash,
@@ -167,7 +174,8 @@ fn write_checkpoint(path: &Path, solver: &ThermalSolver, history: &[Vec<f64>], i
         "wall_time_s": wall,
         "scan_end": scan_end.map(|s| serde_json::json!({"time_s": s.time_s, "laser": s.laser})),
     });
-    let mut fields: Vec<(&str, &[f64])> = vec![("temperature", solver.temperature()), ("peak_temperature", solver.peak_temperature())];
+    let mut fields: Vec<(&str, &[f64])> =
+        vec![("temperature", solver.temperature()), ("peak_temperature", solver.peak_temperature())];
     if let Some(s) = scan_end {
         fields.push(("scan_end_temperature", &s.temperature));
     }
@@ -180,7 +188,11 @@ struct Restored {
     wall: f64,
 }
 
-fn read_checkpoint(path: &Path, solver: &mut ThermalSolver, inputs_hash: &str) -> Result<Option<Restored>, ArtifactError> {
+fn read_checkpoint(
+    path: &Path,
+    solver: &mut ThermalSolver,
+    inputs_hash: &str,
+) -> Result<Option<Restored>, ArtifactError> {
     if !path.is_file() {
         return Ok(None);
     }
@@ -210,17 +222,27 @@ fn read_checkpoint(path: &Path, solver: &mut ThermalSolver, inputs_hash: &str) -
     Ok(Some(Restored { history, scan_end, wall: h["wall_time_s"].as_f64().unwrap_or(0.0) }))
 }
 
-/// Run the stage from the start or from `checkpoint` (if it matches `inputs_hash`).
+/// What one melt stage reads.
+pub struct MeltJob<'a> {
+    pub scene: &'a Scene,
+    pub plan: &'a Plan,
+    pub alpha: &'a AlphaField,
+    /// This layer's scan path.
+    pub path: &'a ScanPath,
+    /// Where checkpoints go (and are resumed from).
+    pub checkpoint: &'a Path,
+    /// Hash of everything the stage reads; a checkpoint of other inputs is ignored.
+    pub inputs_hash: &'a str,
+}
+
+/// Run the stage from the start or from the job's checkpoint (if it matches
+/// the inputs hash); stops cleanly with a checkpoint when `cancel` is set.
 pub fn run_melt(
-    scene: &Scene,
-    plan: &Plan,
-    alpha: &AlphaField,
-    path: &ScanPath,
-    checkpoint: &Path,
-    inputs_hash: &str,
+    job: &MeltJob,
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(StepProgress),
 ) -> Result<MeltRun, MeltError> {
+    let MeltJob { scene, plan, alpha, path, checkpoint, inputs_hash } = *job;
     let mut solver = build_solver(scene, alpha)?;
     let out = &scene.spec.output;
     let dt = plan.dt_s;
@@ -313,5 +335,9 @@ pub fn run_melt(
 }
 
 fn bigger(a: PoolSize, b: PoolSize) -> PoolSize {
-    PoolSize { length_m: a.length_m.max(b.length_m), width_m: a.width_m.max(b.width_m), depth_m: a.depth_m.max(b.depth_m) }
+    PoolSize {
+        length_m: a.length_m.max(b.length_m),
+        width_m: a.width_m.max(b.width_m),
+        depth_m: a.depth_m.max(b.depth_m),
+    }
 }

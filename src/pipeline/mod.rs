@@ -53,7 +53,12 @@ pub enum PipelineError {
 impl PipelineError {
     /// Whether the user's input is at fault (exit code 2) rather than the program (1).
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, PipelineError::Scene(_) | PipelineError::Unsupported { .. } | PipelineError::RunDir(RunDirError::Exists { .. }))
+        matches!(
+            self,
+            PipelineError::Scene(_)
+                | PipelineError::Unsupported { .. }
+                | PipelineError::RunDir(RunDirError::Exists { .. })
+        )
     }
 
     /// Whether the run was interrupted (Ctrl-C / SIGTERM) and can be resumed.
@@ -96,13 +101,24 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
             DepositBackend::Native => "powder deposition with the native DEM",
             DepositBackend::Liggghts => "powder deposition with LIGGGHTS",
         };
-        return Err(unsupported("powder", what, "the deposition stage lands with issues 4 and 5; run a bare-substrate scene, without [powder]"));
+        return Err(unsupported(
+            "powder",
+            what,
+            "the deposition stage lands with issues 4 and 5; run a bare-substrate scene, without [powder]",
+        ));
     }
     if s.backend.melt == MeltBackend::Openfoam {
-        return Err(unsupported("backend.melt", "the OpenFOAM melt backend", "it lands with issue 8; use melt = \"native\""));
+        return Err(unsupported(
+            "backend.melt",
+            "the OpenFOAM melt backend",
+            "it lands with issue 8; use melt = \"native\"",
+        ));
     }
     if let Some((i, m)) = s.physics.models.iter().enumerate().find(|(_, m)| {
-        !matches!(m, PhysicsModel::Conduction | PhysicsModel::LatentHeat | PhysicsModel::Radiation | PhysicsModel::Convection)
+        !matches!(
+            m,
+            PhysicsModel::Conduction | PhysicsModel::LatentHeat | PhysicsModel::Radiation | PhysicsModel::Convection
+        )
     }) {
         return Err(unsupported(
             &format!("physics.models[{i}]"),
@@ -111,7 +127,11 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
         ));
     }
     if s.layers.count > 1 {
-        return Err(unsupported("layers.count", "more than one layer", "the surface stage and layer loop land with issue 6"));
+        return Err(unsupported(
+            "layers.count",
+            "more than one layer",
+            "the surface stage and layer loop land with issue 6",
+        ));
     }
     Ok(())
 }
@@ -176,10 +196,24 @@ pub fn run_scene(scene: &Scene, opts: RunOptions) -> Result<RunReport, PipelineE
         }
         let path = scene.scan_for_layer(layer - 1);
         let t0 = Instant::now();
-        tracing::info!(layer, cells = plan.cells, steps = plan.steps, dt_s = plan.dt_s, "melt stage (native conduction) starts");
+        tracing::info!(
+            layer,
+            cells = plan.cells,
+            steps = plan.steps,
+            dt_s = plan.dt_s,
+            "melt stage (native conduction) starts"
+        );
         let checkpoint = melt_dir.join("checkpoint.bin");
         let progress = &mut *opts.progress;
-        let run = melt::run_melt(scene, &plan, &alpha, &path, &checkpoint, &melt_hash, opts.cancel, &mut |p| progress(layer, p))
+        let job = melt::MeltJob {
+            scene,
+            plan: &plan,
+            alpha: &alpha,
+            path: &path,
+            checkpoint: &checkpoint,
+            inputs_hash: &melt_hash,
+        };
+        let run = melt::run_melt(&job, opts.cancel, &mut |p| progress(layer, p))
             .map_err(|source| PipelineError::Melt { layer, source })?;
         let files = outputs::write_melt_outputs(&melt_dir, scene, &run, alpha.surface_height)
             .map_err(|source| PipelineError::Output { layer, stage: "melt", source })?;

@@ -23,7 +23,12 @@ fn err(path: &Path, reason: impl ToString) -> OutputError {
 }
 
 /// Write everything; returns the files written.
-pub fn write_melt_outputs(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) -> Result<Vec<PathBuf>, OutputError> {
+pub fn write_melt_outputs(
+    dir: &Path,
+    scene: &Scene,
+    run: &MeltRun,
+    surface_height: f64,
+) -> Result<Vec<PathBuf>, OutputError> {
     let mut files = Vec::new();
     let r = &run.result;
     // History CSV.
@@ -35,8 +40,12 @@ pub fn write_melt_outputs(dir: &Path, scene: &Scene, run: &MeltRun, surface_heig
     // Final state (the next layer starts from it).
     let state = dir.join("state.bin");
     let header = serde_json::json!({"kind": "melt-state", "grid": r.grid, "time_s": r.summary.end_time_s});
-    write_fields(&state, &header, &[("temperature", &r.temperature), ("peak_temperature", &r.peak_temperature), ("alpha", &r.alpha)])
-        .map_err(|e| err(&state, e))?;
+    write_fields(
+        &state,
+        &header,
+        &[("temperature", &r.temperature), ("peak_temperature", &r.peak_temperature), ("alpha", &r.alpha)],
+    )
+    .map_err(|e| err(&state, e))?;
     files.push(state);
     // Summary.
     let summary = dir.join("result.json");
@@ -91,7 +100,11 @@ fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) ->
     let p = dir.join("top.png");
     heat_map(
         &p,
-        &format!("T at z = {:.1} um, t = {:.1} us (end of scan); solidus and liquidus contours", (k_top as f64 + 0.5) * h * 1e6, run.scan_end.time_s * 1e6),
+        &format!(
+            "T at z = {:.1} um, t = {:.1} us (end of scan); solidus and liquidus contours",
+            (k_top as f64 + 0.5) * h * 1e6,
+            run.scan_end.time_s * 1e6
+        ),
         &Slice { values: &top, nx: g.nx, ny: g.ny, extent: [0.0, ext[0], 0.0, ext[1]], axis_labels: ["x", "y"] },
         "T [K]",
         Some(&top),
@@ -101,7 +114,8 @@ fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) ->
     files.push(p);
     // Longitudinal section through the beam at the end of the scan.
     let j = ((run.scan_end.laser[1] / h).floor().max(0.0) as usize).min(g.ny - 1);
-    let sec: Vec<f64> = (0..g.nz).flat_map(|k| (0..g.nx).map(move |i| (i, k))).map(|(i, k)| t[g.index(i, j, k)]).collect();
+    let sec: Vec<f64> =
+        (0..g.nz).flat_map(|k| (0..g.nx).map(move |i| (i, k))).map(|(i, k)| t[g.index(i, j, k)]).collect();
     let p = dir.join("section.png");
     heat_map(
         &p,
@@ -117,11 +131,17 @@ fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) ->
     let first = scene.scan.segments.iter().find(|s| s.power > 0.0 && s.duration > 0.0);
     let xm = first.map_or(0.5 * ext[0], |s| 0.5 * (s.from[0] + s.to[0]));
     let i = ((xm / h).floor().max(0.0) as usize).min(g.nx - 1);
-    let cross: Vec<f64> = (0..g.nz).flat_map(|k| (0..g.ny).map(move |j| (j, k))).map(|(j, k)| r.peak_temperature[g.index(i, j, k)]).collect();
+    let cross: Vec<f64> = (0..g.nz)
+        .flat_map(|k| (0..g.ny).map(move |j| (j, k)))
+        .map(|(j, k)| r.peak_temperature[g.index(i, j, k)])
+        .collect();
     let p = dir.join("track_section.png");
     heat_map(
         &p,
-        &format!("Peak T ever in the y-z plane x = {:.1} um; liquidus contour = melted track", (i as f64 + 0.5) * h * 1e6),
+        &format!(
+            "Peak T ever in the y-z plane x = {:.1} um; liquidus contour = melted track",
+            (i as f64 + 0.5) * h * 1e6
+        ),
         &Slice { values: &cross, nx: g.ny, ny: g.nz, extent: [0.0, ext[1], 0.0, ext[2]], axis_labels: ["y", "z"] },
         "peak T [K]",
         Some(&cross),
@@ -134,8 +154,15 @@ fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) ->
     let time: Vec<f64> = run.history.iter().map(|r| r[0]).collect();
     let (l, w, d) = (col(5), col(6), col(7));
     let p = dir.join("pool.png");
-    line_plot(&p, "Melt pool (T above liquidus)", &time, "t [s]", &[("length", &l), ("width", &w), ("depth", &d)], "size [m]")
-        .map_err(|e| err(&p, e))?;
+    line_plot(
+        &p,
+        "Melt pool (T above liquidus)",
+        &time,
+        "t [s]",
+        &[("length", &l), ("width", &w), ("depth", &d)],
+        "size [m]",
+    )
+    .map_err(|e| err(&p, e))?;
     files.push(p);
     Ok(files)
 }

@@ -100,14 +100,14 @@ impl Plan {
             name: "advection",
             dt_s: 0.5 * h / REFERENCE_FLOW_SPEED,
             applies: flow,
-            formula: format!("0.5 h / |U| at |U| = {REFERENCE_FLOW_SPEED} m/s (checked against the real |U| each step)"),
+            formula: format!(
+                "0.5 h / |U| at |U| = {REFERENCE_FLOW_SPEED} m/s (checked against the real |U| each step)"
+            ),
         });
-        let tightest = limits
-            .iter()
-            .filter(|l| l.applies)
-            .min_by(|a, b| a.dt_s.total_cmp(&b.dt_s))
-            .cloned()
-            .ok_or_else(|| scene.invalid("physics.models", "(none)", "a model that sets a time step", "nothing limits dt"))?;
+        let tightest =
+            limits.iter().filter(|l| l.applies).min_by(|a, b| a.dt_s.total_cmp(&b.dt_s)).cloned().ok_or_else(|| {
+                scene.invalid("physics.models", "(none)", "a model that sets a time step", "nothing limits dt")
+            })?;
         let (dt, set_by) = match s.time.dt {
             TimeStep::Fixed(dt) => {
                 if let Some(l) = limits.iter().find(|l| l.applies && l.name != "laser_travel" && dt > l.dt_s) {

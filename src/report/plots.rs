@@ -137,22 +137,14 @@ pub fn font_source() -> Option<&'static Path> {
 
 fn load_font() -> Option<PathBuf> {
     let env = std::env::var_os(FONT_ENV).map(PathBuf::from);
-    for path in env
-        .into_iter()
-        .chain(FONT_CANDIDATES.iter().map(PathBuf::from))
-    {
+    for path in env.into_iter().chain(FONT_CANDIDATES.iter().map(PathBuf::from)) {
         let Ok(bytes) = std::fs::read(&path) else {
             continue;
         };
         // sfnt version tags of TrueType / OpenType / collections; checked
         // before leaking so that junk files cost nothing.
         let tag = bytes.get(..4);
-        let known = [
-            &[0u8, 1, 0, 0][..],
-            &b"true"[..],
-            &b"OTTO"[..],
-            &b"ttcf"[..],
-        ];
+        let known = [&[0u8, 1, 0, 0][..], &b"true"[..], &b"OTTO"[..], &b"ttcf"[..]];
         if !tag.is_some_and(|t| known.contains(&t)) {
             continue;
         }
@@ -230,9 +222,7 @@ fn value_range<'a>(values: impl IntoIterator<Item = &'a f64>) -> (f64, f64) {
     let (lo, hi) = values
         .into_iter()
         .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-            (lo.min(v), hi.max(v))
-        });
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
     if lo > hi {
         (0.0, 1.0)
     } else if lo == hi {
@@ -259,11 +249,7 @@ fn tick_label(v: f64, lo: f64, hi: f64) -> String {
     }
     let step = span / 8.0;
     // One digit more than the step needs, trailing zeros trimmed.
-    let decimals = if step > 0.0 {
-        (-step.log10()).ceil().clamp(-1.0, 6.0) as i64 + 1
-    } else {
-        2
-    } as usize;
+    let decimals = if step > 0.0 { (-step.log10()).ceil().clamp(-1.0, 6.0) as i64 + 1 } else { 2 } as usize;
     let s = format!("{v:.decimals$}");
     if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.').to_string()
@@ -289,11 +275,8 @@ fn si_prefixed(label: &str, max_abs: f64) -> (f64, String) {
     }
     // Largest prefix that keeps the largest magnitude >= 1.
     let prefixes = [(1.0, ""), (1e3, "m"), (1e6, "µ"), (1e9, "n")];
-    let (factor, prefix) = prefixes
-        .iter()
-        .copied()
-        .find(|(f, _)| max_abs * f >= 1.0)
-        .unwrap_or(prefixes[prefixes.len() - 1]);
+    let (factor, prefix) =
+        prefixes.iter().copied().find(|(f, _)| max_abs * f >= 1.0).unwrap_or(prefixes[prefixes.len() - 1]);
     (factor, format!("{}[{prefix}{unit}]", &label[..open]))
 }
 
@@ -323,11 +306,7 @@ fn contour_lines(field: &[f64], nx: usize, ny: usize, level: f64) -> Vec<Polylin
         let node = key / 2;
         let (i, j) = (node % nx, node / nx);
         let horizontal = key.is_multiple_of(2);
-        let (a, b) = if horizontal {
-            (at(i, j), at(i + 1, j))
-        } else {
-            (at(i, j), at(i, j + 1))
-        };
+        let (a, b) = if horizontal { (at(i, j), at(i + 1, j)) } else { (at(i, j), at(i, j + 1)) };
         let t = ((level - a) / (b - a)).clamp(0.0, 1.0);
         if horizontal {
             (i as f64 + t, j as f64)
@@ -386,9 +365,7 @@ fn contour_lines(field: &[f64], nx: usize, ny: usize, level: f64) -> Vec<Polylin
     }
     let mut used = vec![false; segments.len()];
     let next_from = |key: usize, used: &[bool]| -> Option<usize> {
-        by_key
-            .get(&key)
-            .and_then(|list| list.iter().copied().find(|&s| !used[s]))
+        by_key.get(&key).and_then(|list| list.iter().copied().find(|&s| !used[s]))
     };
     let mut lines = Vec::new();
     for start in 0..segments.len() {
@@ -400,11 +377,7 @@ fn contour_lines(field: &[f64], nx: usize, ny: usize, level: f64) -> Vec<Polylin
         let mut keys = std::collections::VecDeque::from([a, b]);
         for forward in [true, false] {
             loop {
-                let end = if forward {
-                    *keys.back().unwrap()
-                } else {
-                    *keys.front().unwrap()
-                };
+                let end = if forward { *keys.back().unwrap() } else { *keys.front().unwrap() };
                 let Some(s) = next_from(end, &used) else {
                     break;
                 };
@@ -430,23 +403,15 @@ fn contour_lines(field: &[f64], nx: usize, ny: usize, level: f64) -> Vec<Polylin
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
 fn draw_err<E: Display>(path: &Path) -> impl Fn(E) -> PlotError + '_ {
-    move |e| PlotError::Draw {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
+    move |e| PlotError::Draw { path: path.to_path_buf(), message: e.to_string() }
 }
 
 fn check_png(path: &Path) -> Result<(), PlotError> {
-    let ok = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    let ok = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if ok {
         Ok(())
     } else {
-        Err(PlotError::NotPng {
-            path: path.to_path_buf(),
-        })
+        Err(PlotError::NotPng { path: path.to_path_buf() })
     }
 }
 
@@ -464,8 +429,7 @@ fn render_png(
         root.present().map_err(draw_err(path))?;
     }
     let mut file = BitMapBackend::new(path, (w, h));
-    file.blit_bitmap((0, 0), (w, h), &buf)
-        .map_err(draw_err(path))?;
+    file.blit_bitmap((0, 0), (w, h), &buf).map_err(draw_err(path))?;
     file.present().map_err(draw_err(path))
 }
 
@@ -475,15 +439,11 @@ fn draw_title(area: &Area<'_>, title: &str, path: &Path) -> Result<(), PlotError
         return Ok(());
     }
     let (w, h) = area.dim_in_pixel();
-    let style = (FAMILY, 22)
-        .into_font()
-        .color(&BLACK)
-        .pos(plotters::style::text_anchor::Pos::new(
-            plotters::style::text_anchor::HPos::Center,
-            plotters::style::text_anchor::VPos::Center,
-        ));
-    area.draw_text(title, &style, (w as i32 / 2, h as i32 / 2 + 2))
-        .map_err(draw_err(path))
+    let style = (FAMILY, 22).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Center,
+    ));
+    area.draw_text(title, &style, (w as i32 / 2, h as i32 / 2 + 2)).map_err(draw_err(path))
 }
 
 /// Backend pixel of pixel-centre `k` of an axis of `n` pixels mapped by
@@ -520,14 +480,12 @@ fn draw_haloed(
     let shifted = |dx: i32, dy: i32| pts.iter().map(move |&(x, y)| (x + dx, y + dy));
     for dx in -1..=2 {
         for dy in -1..=2 {
-            area.draw(&PathElement::new(shifted(dx, dy).collect::<Vec<_>>(), halo))
-                .map_err(draw_err(path))?;
+            area.draw(&PathElement::new(shifted(dx, dy).collect::<Vec<_>>(), halo)).map_err(draw_err(path))?;
         }
     }
     for dx in 0..=1 {
         for dy in 0..=1 {
-            area.draw(&PathElement::new(shifted(dx, dy).collect::<Vec<_>>(), core))
-                .map_err(draw_err(path))?;
+            area.draw(&PathElement::new(shifted(dx, dy).collect::<Vec<_>>(), core)).map_err(draw_err(path))?;
         }
     }
     Ok(())
@@ -611,10 +569,7 @@ fn heat_map_with(
 ) -> Result<(), PlotError> {
     let (nx, ny) = (slice.nx, slice.ny);
     if slice.values.is_empty() || nx == 0 || ny == 0 {
-        return Err(PlotError::Empty {
-            path: path.to_path_buf(),
-            what: "slice".into(),
-        });
+        return Err(PlotError::Empty { path: path.to_path_buf(), what: "slice".into() });
     }
     let n = nx.saturating_mul(ny);
     if slice.values.len() != n {
@@ -637,10 +592,7 @@ fn heat_map_with(
     }
     let [x0, x1, y0, y1] = slice.extent;
     if !(slice.extent.iter().all(|v| v.is_finite()) && x0 < x1 && y0 < y1) {
-        return Err(PlotError::InvalidExtent {
-            path: path.to_path_buf(),
-            extent: slice.extent,
-        });
+        return Err(PlotError::InvalidExtent { path: path.to_path_buf(), extent: slice.extent });
     }
     check_png(path)?;
 
@@ -660,8 +612,7 @@ fn heat_map_with(
             .collect(),
         None => Vec::new(),
     };
-    let same_field =
-        contour_field.is_some_and(|cf| std::ptr::eq(cf.as_ptr(), slice.values.as_ptr()));
+    let same_field = contour_field.is_some_and(|cf| std::ptr::eq(cf.as_ptr(), slice.values.as_ptr()));
 
     // Axes in µm.
     let um = 1e6;
@@ -729,19 +680,14 @@ fn heat_map_with(
             for line in lines {
                 let mut pts: Vec<(i32, i32)> = line
                     .iter()
-                    .map(|&(i, j)| {
-                        chart.backend_coord(&(ux0 + (i + 0.5) * dx, uy0 + (j + 0.5) * dy))
-                    })
+                    .map(|&(i, j)| chart.backend_coord(&(ux0 + (i + 0.5) * dx, uy0 + (j + 0.5) * dy)))
                     .collect();
                 pts.dedup();
                 draw_haloed(root, &pts, style, path)?;
             }
         }
 
-        chart
-            .plotting_area()
-            .draw(&Rectangle::new([(ux0, uy0), (ux1, uy1)], BLACK))
-            .map_err(draw_err(path))?;
+        chart.plotting_area().draw(&Rectangle::new([(ux0, uy0), (ux1, uy1)], BLACK)).map_err(draw_err(path))?;
 
         // --- colour bar ---
         let mut cbar = ChartBuilder::on(&bar)
@@ -789,9 +735,7 @@ fn heat_map_with(
                 }
             }
         }
-        cbar.plotting_area()
-            .draw(&Rectangle::new([(0.0, lo), (1.0, hi)], BLACK))
-            .map_err(draw_err(path))?;
+        cbar.plotting_area().draw(&Rectangle::new([(0.0, lo), (1.0, hi)], BLACK)).map_err(draw_err(path))?;
         Ok(())
     })
 }
@@ -840,16 +784,10 @@ fn line_plot_with(
     text: bool,
 ) -> Result<(), PlotError> {
     if x.is_empty() {
-        return Err(PlotError::Empty {
-            path: path.to_path_buf(),
-            what: "x".into(),
-        });
+        return Err(PlotError::Empty { path: path.to_path_buf(), what: "x".into() });
     }
     if series.is_empty() {
-        return Err(PlotError::Empty {
-            path: path.to_path_buf(),
-            what: "series list".into(),
-        });
+        return Err(PlotError::Empty { path: path.to_path_buf(), what: "series list".into() });
     }
     for (name, ys) in series {
         if ys.len() != x.len() {
@@ -863,15 +801,9 @@ fn line_plot_with(
     }
     check_png(path)?;
 
-    let max_abs = |v: &mut dyn Iterator<Item = f64>| {
-        v.filter(|a| a.is_finite())
-            .fold(0.0f64, |m, a| m.max(a.abs()))
-    };
+    let max_abs = |v: &mut dyn Iterator<Item = f64>| v.filter(|a| a.is_finite()).fold(0.0f64, |m, a| m.max(a.abs()));
     let (fx, xl) = si_prefixed(x_label, max_abs(&mut x.iter().copied()));
-    let (fy, yl) = si_prefixed(
-        y_label,
-        max_abs(&mut series.iter().flat_map(|(_, y)| y.iter().copied())),
-    );
+    let (fy, yl) = si_prefixed(y_label, max_abs(&mut series.iter().flat_map(|(_, y)| y.iter().copied())));
     let (xlo, xhi) = value_range(x);
     let (ylo, yhi) = value_range(series.iter().flat_map(|(_, y)| y.iter()));
     let pad = 0.05 * (yhi - ylo);
@@ -891,10 +823,7 @@ fn line_plot_with(
             let left = u < 0.45;
             let upper = v > 0.6;
             let lower = v < 0.4;
-            for (k, hit) in [right && upper, left && upper, right && lower, left && lower]
-                .into_iter()
-                .enumerate()
-            {
+            for (k, hit) in [right && upper, left && upper, right && lower, left && lower].into_iter().enumerate() {
                 counts[k] += hit as usize;
             }
         }
@@ -963,14 +892,12 @@ fn line_plot_with(
             }
             for run in runs.iter().filter(|r| !r.is_empty()) {
                 if run.len() == 1 {
-                    root.draw(&Circle::new(run[0], 3, colour.filled()))
-                        .map_err(draw_err(path))?;
+                    root.draw(&Circle::new(run[0], 3, colour.filled())).map_err(draw_err(path))?;
                     continue;
                 }
                 for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
                     let pts: Vec<_> = run.iter().map(|&(px, py)| (px + dx, py + dy)).collect();
-                    root.draw(&PathElement::new(pts, colour))
-                        .map_err(draw_err(path))?;
+                    root.draw(&PathElement::new(pts, colour)).map_err(draw_err(path))?;
                 }
             }
             if text && !name.is_empty() {
@@ -984,10 +911,7 @@ fn line_plot_with(
             }
         }
 
-        chart
-            .plotting_area()
-            .draw(&Rectangle::new([(xlo, ylo), (xhi, yhi)], BLACK))
-            .map_err(draw_err(path))?;
+        chart.plotting_area().draw(&Rectangle::new([(xlo, ylo), (xhi, yhi)], BLACK)).map_err(draw_err(path))?;
 
         if text && series.iter().any(|(n, _)| !n.is_empty()) {
             chart
@@ -1028,17 +952,8 @@ mod tests {
 
     fn check_png_file(p: &Path) {
         let bytes = std::fs::read(p).unwrap();
-        assert!(
-            bytes.starts_with(&PNG_SIGNATURE),
-            "{} is no PNG",
-            p.display()
-        );
-        assert!(
-            bytes.len() > 5_000,
-            "{} is only {} bytes",
-            p.display(),
-            bytes.len()
-        );
+        assert!(bytes.starts_with(&PNG_SIGNATURE), "{} is no PNG", p.display());
+        assert!(bytes.len() > 5_000, "{} is only {} bytes", p.display(), bytes.len());
     }
 
     fn keep(p: &Path) {
@@ -1053,33 +968,17 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let (nx, ny) = (160, 60);
         let t = gaussian(nx, ny);
-        let slice = Slice {
-            values: &t,
-            nx,
-            ny,
-            extent: [0.0, 800e-6, -300e-6, 0.0],
-            axis_labels: ["x", "z"],
-        };
+        let slice = Slice { values: &t, nx, ny, extent: [0.0, 800e-6, -300e-6, 0.0], axis_labels: ["x", "z"] };
         let p = dir.path().join("heat.png");
-        let out = heat_map(
-            &p,
-            "Melt pool, longitudinal section",
-            &slice,
-            "T [K]",
-            Some(&t),
-            &[1600.0, 1700.0],
-        )
-        .unwrap();
+        let out =
+            heat_map(&p, "Melt pool, longitudinal section", &slice, "T [K]", Some(&t), &[1600.0, 1700.0]).unwrap();
         assert_eq!(out.text_drawn, font_source().is_some());
         check_png_file(&p);
         keep(&p);
 
         // Without text (no font) and with an unrelated contour field.
         let p2 = dir.path().join("heat_notext.png");
-        let frac: Vec<f64> = t
-            .iter()
-            .map(|v| ((v - 1600.0) / 100.0).clamp(0.0, 1.0))
-            .collect();
+        let frac: Vec<f64> = t.iter().map(|v| ((v - 1600.0) / 100.0).clamp(0.0, 1.0)).collect();
         heat_map_with(&p2, "no text", &slice, "T [K]", Some(&frac), &[0.5], false).unwrap();
         check_png_file(&p2);
         keep(&p2);
@@ -1093,13 +992,7 @@ mod tests {
                 (i * i + j * j).sqrt()
             })
             .collect();
-        let coarse = Slice {
-            values: &f,
-            nx,
-            ny,
-            extent: [-60e-6, 60e-6, -60e-6, 60e-6],
-            axis_labels: ["x", "y"],
-        };
+        let coarse = Slice { values: &f, nx, ny, extent: [-60e-6, 60e-6, -60e-6, 60e-6], axis_labels: ["x", "y"] };
         let p3 = dir.path().join("heat_coarse.png");
         heat_map(&p3, "coarse", &coarse, "r [cells]", Some(&f), &[3.0]).unwrap();
         check_png_file(&p3);
@@ -1110,25 +1003,12 @@ mod tests {
     fn line_plot_writes_png() {
         let dir = tempfile::tempdir().unwrap();
         let t: Vec<f64> = (0..200).map(|k| k as f64 * 2e-6).collect();
-        let len: Vec<f64> = t
-            .iter()
-            .map(|t| 250e-6 * (1.0 - (-t / 80e-6).exp()))
-            .collect();
-        let mut depth: Vec<f64> = t
-            .iter()
-            .map(|t| 60e-6 * (1.0 - (-t / 50e-6).exp()))
-            .collect();
+        let len: Vec<f64> = t.iter().map(|t| 250e-6 * (1.0 - (-t / 80e-6).exp())).collect();
+        let mut depth: Vec<f64> = t.iter().map(|t| 60e-6 * (1.0 - (-t / 50e-6).exp())).collect();
         depth[100] = f64::NAN;
         let p = dir.path().join("lines.png");
-        let out = line_plot(
-            &p,
-            "Melt-pool size",
-            &t,
-            "t [s]",
-            &[("length", &len), ("depth", &depth)],
-            "size [m]",
-        )
-        .unwrap();
+        let out =
+            line_plot(&p, "Melt-pool size", &t, "t [s]", &[("length", &len), ("depth", &depth)], "size [m]").unwrap();
         assert_eq!(out.text_drawn, font_source().is_some());
         check_png_file(&p);
         keep(&p);
@@ -1145,56 +1025,24 @@ mod tests {
         let x = [0.0, 1.0, 2.0];
         let short = [1.0, 2.0];
         let e = line_plot(&p, "t", &x, "x", &[("a", &short)], "y").unwrap_err();
-        assert!(matches!(
-            e,
-            PlotError::LengthMismatch {
-                expected: 3,
-                found: 2,
-                ..
-            }
-        ));
+        assert!(matches!(e, PlotError::LengthMismatch { expected: 3, found: 2, .. }));
         assert!(e.to_string().contains("bad.png"), "{e}");
-        assert!(matches!(
-            line_plot(&p, "t", &[], "x", &[("a", &[])], "y"),
-            Err(PlotError::Empty { .. })
-        ));
-        assert!(matches!(
-            line_plot(&p, "t", &x, "x", &[], "y"),
-            Err(PlotError::Empty { .. })
-        ));
+        assert!(matches!(line_plot(&p, "t", &[], "x", &[("a", &[])], "y"), Err(PlotError::Empty { .. })));
+        assert!(matches!(line_plot(&p, "t", &x, "x", &[], "y"), Err(PlotError::Empty { .. })));
 
         let v = vec![1.0; 6];
-        let mut s = Slice {
-            values: &v,
-            nx: 4,
-            ny: 2,
-            extent: [0.0, 1e-4, 0.0, 1e-4],
-            axis_labels: ["x", "y"],
-        };
+        let mut s = Slice { values: &v, nx: 4, ny: 2, extent: [0.0, 1e-4, 0.0, 1e-4], axis_labels: ["x", "y"] };
         assert!(matches!(
             heat_map(&p, "t", &s, "T", None, &[]),
-            Err(PlotError::LengthMismatch {
-                expected: 8,
-                found: 6,
-                ..
-            })
+            Err(PlotError::LengthMismatch { expected: 8, found: 6, .. })
         ));
         s.nx = 3;
-        assert!(matches!(
-            heat_map(&p, "t", &s, "T", Some(&v[..5]), &[1.0]),
-            Err(PlotError::LengthMismatch { .. })
-        ));
+        assert!(matches!(heat_map(&p, "t", &s, "T", Some(&v[..5]), &[1.0]), Err(PlotError::LengthMismatch { .. })));
         s.extent = [0.0, 0.0, 0.0, 1e-4];
-        assert!(matches!(
-            heat_map(&p, "t", &s, "T", None, &[]),
-            Err(PlotError::InvalidExtent { .. })
-        ));
+        assert!(matches!(heat_map(&p, "t", &s, "T", None, &[]), Err(PlotError::InvalidExtent { .. })));
         s.extent = [0.0, 1e-4, 0.0, 1e-4];
         s.values = &[];
-        assert!(matches!(
-            heat_map(&p, "t", &s, "T", None, &[]),
-            Err(PlotError::Empty { .. })
-        ));
+        assert!(matches!(heat_map(&p, "t", &s, "T", None, &[]), Err(PlotError::Empty { .. })));
         s.values = &v;
         let e = heat_map(&dir.path().join("a.jpg"), "t", &s, "T", None, &[]).unwrap_err();
         assert!(matches!(e, PlotError::NotPng { .. }));

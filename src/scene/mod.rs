@@ -23,44 +23,59 @@ pub enum SceneError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{}:{line}:{column}: {field}: {message}", file.display())]
-    Parse {
-        file: PathBuf,
-        /// TOML path of the offending item (`laser.power`), or `(file)` for syntax errors.
-        field: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
-    #[error("{}:{line}:{column}: {field} = {value}: {message}; allowed: {allowed}", file.display())]
-    Invalid {
-        file: PathBuf,
-        field: String,
-        line: usize,
-        column: usize,
-        value: String,
-        allowed: String,
-        message: String,
-    },
-    #[error("{}:{line}:{column}: {field}: scan path file {}: {source}", file.display(), path.display())]
-    ScanFile {
-        file: PathBuf,
-        field: String,
-        line: usize,
-        column: usize,
-        path: PathBuf,
-        #[source]
-        source: Box<dyn std::error::Error + Send + Sync>,
-    },
+    #[error(transparent)]
+    Parse(Box<ParseError>),
+    #[error(transparent)]
+    Invalid(Box<InvalidValue>),
+    #[error(transparent)]
+    ScanFile(Box<ScanFileError>),
+}
+
+/// The TOML did not parse or did not fit the schema.
+#[derive(Debug, thiserror::Error)]
+#[error("{}:{line}:{column}: {field}: {message}", file.display())]
+pub struct ParseError {
+    pub file: PathBuf,
+    /// TOML path of the offending item (`laser.power`), or `(file)`.
+    pub field: String,
+    pub line: usize,
+    pub column: usize,
+    pub message: String,
+}
+
+/// A value outside its allowed range.
+#[derive(Debug, thiserror::Error)]
+#[error("{}:{line}:{column}: {field} = {value}: {message}; allowed: {allowed}", file.display())]
+pub struct InvalidValue {
+    pub file: PathBuf,
+    pub field: String,
+    pub line: usize,
+    pub column: usize,
+    pub value: String,
+    pub allowed: String,
+    pub message: String,
+}
+
+/// The scan-path file named by the scene could not be used.
+#[derive(Debug, thiserror::Error)]
+#[error("{}:{line}:{column}: {field}: scan path file {}: {source}", file.display(), path.display())]
+pub struct ScanFileError {
+    pub file: PathBuf,
+    pub field: String,
+    pub line: usize,
+    pub column: usize,
+    pub path: PathBuf,
+    #[source]
+    pub source: Box<dyn std::error::Error + Send + Sync>,
 }
 
 impl SceneError {
     /// The TOML path the error is about, where there is one.
     pub fn field(&self) -> Option<&str> {
         match self {
-            SceneError::Parse { field, .. } | SceneError::Invalid { field, .. } | SceneError::ScanFile { field, .. } => {
-                Some(field)
-            }
+            SceneError::Parse(e) => Some(&e.field),
+            SceneError::Invalid(e) => Some(&e.field),
+            SceneError::ScanFile(e) => Some(&e.field),
             SceneError::Io { .. } => None,
         }
     }
@@ -84,7 +99,8 @@ pub struct Scene {
 impl Scene {
     /// Read, parse and validate a scene file.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let source = std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.to_path_buf(), source })?;
+        let source =
+            std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.to_path_buf(), source })?;
         Scene::from_str_at(&source, path)
     }
 
@@ -96,9 +112,17 @@ impl Scene {
         let base = path.parent().unwrap_or(Path::new("."));
         let scan = validate::validate(&spec, &material, base).map_err(|v| {
             let (line, column) = locate::line_col_of(source, &v.field);
+            let v = *v;
             match v.scan_file_error {
-                Some((p, e)) => SceneError::ScanFile { file: path.to_path_buf(), field: v.field, line, column, path: p, source: e },
-                None => SceneError::Invalid {
+                Some((p, e)) => SceneError::ScanFile(Box::new(ScanFileError {
+                    file: path.to_path_buf(),
+                    field: v.field,
+                    line,
+                    column,
+                    path: p,
+                    source: e,
+                })),
+                None => SceneError::Invalid(Box::new(InvalidValue {
                     file: path.to_path_buf(),
                     field: v.field,
                     line,
@@ -106,7 +130,7 @@ impl Scene {
                     value: v.value,
                     allowed: v.allowed,
                     message: v.message,
-                },
+                })),
             }
         })?;
         Ok(Scene { path: path.to_path_buf(), source: source.to_string(), spec, material, scan })
@@ -142,15 +166,27 @@ fn toml_error(source: &str, path: &Path, field: String, e: &toml::de::Error) -> 
     } else {
         field
     };
-    SceneError::Parse { file: path.to_path_buf(), field, line, column, message: e.message().trim().to_string() }
+    SceneError::Parse(Box::new(ParseError {
+        file: path.to_path_buf(),
+        field,
+        line,
+        column,
+        message: e.message().trim().to_string(),
+    }))
 }
 
 impl Scene {
     /// A refusal of one of this scene's values found after loading (e.g. a
     /// fixed time step above a stability limit), located in the file.
-    pub fn invalid(&self, field: &str, value: impl std::fmt::Display, allowed: impl Into<String>, message: impl Into<String>) -> SceneError {
+    pub fn invalid(
+        &self,
+        field: &str,
+        value: impl std::fmt::Display,
+        allowed: impl Into<String>,
+        message: impl Into<String>,
+    ) -> SceneError {
         let (line, column) = locate::line_col_of(&self.source, field);
-        SceneError::Invalid {
+        SceneError::Invalid(Box::new(InvalidValue {
             file: self.path.clone(),
             field: field.to_string(),
             line,
@@ -158,6 +194,6 @@ impl Scene {
             value: value.to_string(),
             allowed: allowed.into(),
             message: message.into(),
-        }
+        }))
     }
 }

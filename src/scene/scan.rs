@@ -111,11 +111,7 @@ impl ScanPath {
             [centre[0] + c * x - s * y, centre[1] + s * x + c * y]
         };
         ScanPath {
-            segments: self
-                .segments
-                .iter()
-                .map(|g| Segment { from: rot(g.from), to: rot(g.to), ..*g })
-                .collect(),
+            segments: self.segments.iter().map(|g| Segment { from: rot(g.from), to: rot(g.to), ..*g }).collect(),
         }
     }
 
@@ -139,11 +135,7 @@ impl ScanPath {
         }
         let f = ((t - s.t_start) / s.duration).clamp(0.0, 1.0);
         let len = dist(s.from, s.to);
-        let direction = if len > 0.0 {
-            [(s.to[0] - s.from[0]) / len, (s.to[1] - s.from[1]) / len]
-        } else {
-            [1.0, 0.0]
-        };
+        let direction = if len > 0.0 { [(s.to[0] - s.from[0]) / len, (s.to[1] - s.from[1]) / len] } else { [1.0, 0.0] };
         BeamState {
             position: [s.from[0] + f * (s.to[0] - s.from[0]), s.from[1] + f * (s.to[1] - s.from[1])],
             power: s.power,

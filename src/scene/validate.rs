@@ -21,16 +21,16 @@ pub struct Violation {
     pub scan_file_error: Option<(PathBuf, Box<dyn std::error::Error + Send + Sync>)>,
 }
 
-type Check = Result<(), Violation>;
+type Check = Result<(), Box<Violation>>;
 
-fn bad(field: &str, value: impl std::fmt::Display, allowed: &str, message: &str) -> Violation {
-    Violation {
+fn bad(field: &str, value: impl std::fmt::Display, allowed: &str, message: &str) -> Box<Violation> {
+    Box::new(Violation {
         field: field.to_string(),
         value: value.to_string(),
         allowed: allowed.to_string(),
         message: message.to_string(),
         scan_file_error: None,
-    }
+    })
 }
 
 /// `lo < v <= hi`, finite.
@@ -57,7 +57,7 @@ const MAX_DOMAIN: f64 = 0.1;
 pub const MAX_CELLS: f64 = 2.0e9;
 
 /// Validate every section; returns the layer-1 scan path.
-pub fn validate(s: &SceneFile, m: &Material, base: &Path) -> Result<ScanPath, Violation> {
+pub fn validate(s: &SceneFile, m: &Material, base: &Path) -> Result<ScanPath, Box<Violation>> {
     domain(&s.domain)?;
     mesh(&s.mesh, &s.domain)?;
     time(&s.time)?;
@@ -231,12 +231,8 @@ fn physics(p: &Physics) -> Check {
             "thermal terms need the energy equation",
         ));
     }
-    let needs_flow = [
-        PhysicsModel::SurfaceTension,
-        PhysicsModel::Marangoni,
-        PhysicsModel::Darcy,
-        PhysicsModel::Buoyancy,
-    ];
+    let needs_flow =
+        [PhysicsModel::SurfaceTension, PhysicsModel::Marangoni, PhysicsModel::Darcy, PhysicsModel::Buoyancy];
     if !p.has(PhysicsModel::Flow) {
         if let Some((i, m)) = p.models.iter().enumerate().find(|(_, m)| needs_flow.contains(m)) {
             return Err(bad(
@@ -264,7 +260,7 @@ fn output(o: &Output) -> Check {
     open_closed("output.checkpoint_interval", o.checkpoint_interval, 0.0, 1.0e3, "s")
 }
 
-fn scan(s: &ScanSpec, l: &LaserSpec, d: &Domain, base: &Path) -> Result<ScanPath, Violation> {
+fn scan(s: &ScanSpec, l: &LaserSpec, d: &Domain, base: &Path) -> Result<ScanPath, Box<Violation>> {
     let path = if let Some(file) = &s.path_file {
         for (field, set) in [
             ("scan.start", s.start.is_some()),
@@ -272,24 +268,35 @@ fn scan(s: &ScanSpec, l: &LaserSpec, d: &Domain, base: &Path) -> Result<ScanPath
             ("scan.speed", s.speed.is_some()),
         ] {
             if set {
-                return Err(bad(field, "(set)", "left out when scan.path_file is given", "conflicts with scan.path_file"));
+                return Err(bad(
+                    field,
+                    "(set)",
+                    "left out when scan.path_file is given",
+                    "conflicts with scan.path_file",
+                ));
             }
         }
         let full = base.join(file);
-        let text = std::fs::read_to_string(&full).map_err(|e| Violation {
-            scan_file_error: Some((full.clone(), Box::new(e))),
-            ..bad("scan.path_file", file, "a readable file", "cannot read")
+        let text = std::fs::read_to_string(&full).map_err(|e| {
+            Box::new(Violation {
+                scan_file_error: Some((full.clone(), Box::new(e))),
+                ..*bad("scan.path_file", file, "a readable file", "cannot read")
+            })
         })?;
-        crate::formats::scanpath::parse_scan_path(&text).map_err(|e| Violation {
-            scan_file_error: Some((full.clone(), Box::new(e))),
-            ..bad("scan.path_file", file, "a valid scan path", "cannot parse")
+        crate::formats::scanpath::parse_scan_path(&text).map_err(|e| {
+            Box::new(Violation {
+                scan_file_error: Some((full.clone(), Box::new(e))),
+                ..*bad("scan.path_file", file, "a valid scan path", "cannot parse")
+            })
         })?
     } else {
-        let start = s.start.ok_or_else(|| bad("scan.start", "(missing)", "[x, y] in m", "required without scan.path_file"))?;
+        let start =
+            s.start.ok_or_else(|| bad("scan.start", "(missing)", "[x, y] in m", "required without scan.path_file"))?;
         let length = s
             .track_length
             .ok_or_else(|| bad("scan.track_length", "(missing)", "> 0 m", "required without scan.path_file"))?;
-        let speed = s.speed.ok_or_else(|| bad("scan.speed", "(missing)", "(0, 100] m/s", "required without scan.path_file"))?;
+        let speed =
+            s.speed.ok_or_else(|| bad("scan.speed", "(missing)", "(0, 100] m/s", "required without scan.path_file"))?;
         closed("scan.start[0]", start[0], 0.0, d.size[0], "m (inside the box)")?;
         closed("scan.start[1]", start[1], 0.0, d.size[1], "m (inside the box)")?;
         open_closed("scan.track_length", length, 0.0, MAX_DOMAIN, "m")?;

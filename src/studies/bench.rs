@@ -51,21 +51,44 @@ fn native_run(material: &Material, n: usize, steps: usize) -> (f64, f64) {
     let thickness = 0.7 * n as f64 * h;
     let alpha = substrate_alpha(&grid, thickness);
     let law = ThermalLaw::new(material, true);
-    let dt = 0.9 * thermal_limit(&Grid { nx: 3, ny: 3, nz: n, cell_size: h }, &substrate_alpha(&Grid { nx: 3, ny: 3, nz: n, cell_size: h }, thickness), &law, 300.0, law.property_cap, [false; 6]);
+    let dt = 0.9
+        * thermal_limit(
+            &Grid { nx: 3, ny: 3, nz: n, cell_size: h },
+            &substrate_alpha(&Grid { nx: 3, ny: 3, nz: n, cell_size: h }, thickness),
+            &law,
+            300.0,
+            law.property_cap,
+            [false; 6],
+        );
     let setup = ThermalSetup {
         grid,
         temperature: vec![393.15; grid.cells()],
         alpha,
         law,
-        beam: Beam { radius: 42e-6, absorptivity: 0.5, wavelength: 1.07e-6, focus_height: thickness, deposition: Deposition::FirstHit },
-        losses: SurfaceLosses { emissivity: material.emissivity, convection_coefficient: material.convection_coefficient, ambient_temperature: 393.15 },
+        beam: Beam {
+            radius: 42e-6,
+            absorptivity: 0.5,
+            wavelength: 1.07e-6,
+            focus_height: thickness,
+            deposition: Deposition::FirstHit,
+        },
+        losses: SurfaceLosses {
+            emissivity: material.emissivity,
+            convection_coefficient: material.convection_coefficient,
+            ambient_temperature: 393.15,
+        },
         boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
     };
     let mut solver = match ThermalSolver::new(setup) {
         Ok(s) => s,
         Err(_) => return (f64::NAN, dt),
     };
-    let beam = |t: f64| BeamState { position: [0.3 * n as f64 * h + 1.25 * t, 0.5 * n as f64 * h], power: 300.0, direction: [1.0, 0.0], speed: 1.25 };
+    let beam = |t: f64| BeamState {
+        position: [0.3 * n as f64 * h + 1.25 * t, 0.5 * n as f64 * h],
+        power: 300.0,
+        direction: [1.0, 0.0],
+        speed: 1.25,
+    };
     // Warm-up (page faults, thread pool).
     for _ in 0..3 {
         let _ = solver.step(dt, &beam(solver.time));
@@ -91,7 +114,11 @@ pub fn conduction(n: usize, steps: usize, work_dir: &Path, skip_openfoam: bool) 
             dt_s = dt;
         }
         tracing::info!(material = m.preset, wall_time_s = wall, "native conduction bench");
-        native_cases.push(NativeCase { material: m.preset.to_string(), wall_time_s: wall, cell_updates_per_s: cells as f64 * steps as f64 / wall });
+        native_cases.push(NativeCase {
+            material: m.preset.to_string(),
+            wall_time_s: wall,
+            cell_updates_per_s: cells as f64 * steps as f64 / wall,
+        });
     }
     let (wall_time_s, cell_updates_per_s) = (native_cases[0].wall_time_s, native_cases[0].cell_updates_per_s);
     let mut out = ConductionBench {

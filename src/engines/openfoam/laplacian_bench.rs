@@ -43,14 +43,7 @@ const MAX_LABEL: u128 = i32::MAX as u128;
 
 macro_rules! template {
     ($rel:literal) => {
-        (
-            $rel,
-            include_str!(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/case-templates/laplacian-bench/",
-                $rel
-            )),
-        )
+        ($rel, include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/case-templates/laplacian-bench/", $rel)))
     };
 }
 
@@ -174,12 +167,9 @@ pub fn run_laplacian_foam_bench(
 ) -> Result<LaplacianBench, LaplacianBenchError> {
     let cells = validate(nx, ny, nz, cell_size, steps, dt, diffusivity)?;
 
-    let block_mesh = find_on_path(BLOCK_MESH).ok_or(LaplacianBenchError::NotInstalled {
-        utility: BLOCK_MESH,
-    })?;
-    let laplacian_foam = find_on_path(LAPLACIAN_FOAM).ok_or(LaplacianBenchError::NotInstalled {
-        utility: LAPLACIAN_FOAM,
-    })?;
+    let block_mesh = find_on_path(BLOCK_MESH).ok_or(LaplacianBenchError::NotInstalled { utility: BLOCK_MESH })?;
+    let laplacian_foam =
+        find_on_path(LAPLACIAN_FOAM).ok_or(LaplacianBenchError::NotInstalled { utility: LAPLACIAN_FOAM })?;
 
     let case_dir = work_dir.join(CASE_DIR_NAME);
     // Start from an empty case so that a time directory left by an earlier
@@ -193,16 +183,7 @@ pub fn run_laplacian_foam_bench(
     let case_dir = fs::canonicalize(&case_dir).map_err(|source| io_err(&case_dir, source))?;
 
     let end_time = steps as f64 * dt;
-    let params = CaseParams {
-        nx,
-        ny,
-        nz,
-        cell_size,
-        steps,
-        dt,
-        end_time,
-        diffusivity,
-    };
+    let params = CaseParams { nx, ny, nz, cell_size, steps, dt, end_time, diffusivity };
     write_case(&case_dir, &params)?;
 
     let mesh_time_s = run_utility(BLOCK_MESH, &block_mesh, &case_dir)?;
@@ -270,18 +251,12 @@ fn validate(
 ) -> Result<usize, LaplacianBenchError> {
     let invalid = |msg: String| Err(LaplacianBenchError::InvalidInput(msg));
     if nx == 0 || ny == 0 || nz == 0 {
-        return invalid(format!(
-            "mesh must have at least one cell per direction, got {nx}x{ny}x{nz}"
-        ));
+        return invalid(format!("mesh must have at least one cell per direction, got {nx}x{ny}x{nz}"));
     }
     if steps == 0 {
         return invalid("steps must be at least 1".into());
     }
-    for (name, value) in [
-        ("cell_size", cell_size),
-        ("dt", dt),
-        ("diffusivity", diffusivity),
-    ] {
+    for (name, value) in [("cell_size", cell_size), ("dt", dt), ("diffusivity", diffusivity)] {
         if !(value.is_finite() && value > 0.0) {
             return invalid(format!("{name} must be positive and finite, got {value}"));
         }
@@ -306,19 +281,13 @@ fn foam_real(value: f64) -> String {
 }
 
 /// Replaces all placeholders in `template`; errors if one is left over.
-fn render(
-    rel: &str,
-    template: &str,
-    subs: &[(&'static str, String)],
-) -> Result<String, LaplacianBenchError> {
+fn render(rel: &str, template: &str, subs: &[(&'static str, String)]) -> Result<String, LaplacianBenchError> {
     let mut text = template.to_owned();
     for (key, value) in subs {
         text = text.replace(key, value);
     }
     if let Some(left) = leftover_placeholder(&text) {
-        return Err(LaplacianBenchError::InvalidInput(format!(
-            "case template {rel} has unknown placeholder {left}"
-        )));
+        return Err(LaplacianBenchError::InvalidInput(format!("case template {rel} has unknown placeholder {left}")));
     }
     Ok(text)
 }
@@ -363,11 +332,7 @@ fn log_path(case_dir: &Path, utility: &str) -> PathBuf {
 
 /// Runs `utility -case <case_dir>` with stdout and stderr to
 /// `log.<utility>`; returns its wall time in seconds (spawn to exit).
-fn run_utility(
-    utility: &'static str,
-    exe: &Path,
-    case_dir: &Path,
-) -> Result<f64, LaplacianBenchError> {
+fn run_utility(utility: &'static str, exe: &Path, case_dir: &Path) -> Result<f64, LaplacianBenchError> {
     let log = log_path(case_dir, utility);
     let stdout = File::create(&log).map_err(|source| io_err(&log, source))?;
     let stderr = stdout.try_clone().map_err(|source| io_err(&log, source))?;
@@ -385,19 +350,12 @@ fn run_utility(
         .stderr(stderr);
 
     let start = Instant::now();
-    let status = cmd.status().map_err(|source| LaplacianBenchError::Spawn {
-        utility,
-        log_path: log.clone(),
-        source,
-    })?;
+    let status =
+        cmd.status().map_err(|source| LaplacianBenchError::Spawn { utility, log_path: log.clone(), source })?;
     let elapsed = start.elapsed().as_secs_f64();
 
     if !status.success() {
-        return Err(LaplacianBenchError::Failed {
-            utility,
-            status,
-            log_path: log,
-        });
+        return Err(LaplacianBenchError::Failed { utility, status, log_path: log });
     }
     Ok(elapsed)
 }
@@ -416,11 +374,7 @@ fn wm_project_dir() -> OsString {
 ///
 /// Directory names are matched numerically rather than predicted, because
 /// OpenFOAM names them with its own precision and format (`1e-06`).
-fn find_time_dir(
-    case_dir: &Path,
-    time: f64,
-    dt: f64,
-) -> Result<Option<PathBuf>, LaplacianBenchError> {
+fn find_time_dir(case_dir: &Path, time: f64, dt: f64) -> Result<Option<PathBuf>, LaplacianBenchError> {
     let entries = fs::read_dir(case_dir).map_err(|source| io_err(case_dir, source))?;
     for entry in entries {
         let entry = entry.map_err(|source| io_err(case_dir, source))?;
@@ -441,9 +395,7 @@ fn find_time_dir(
 /// First executable file called `name` in the directories of `PATH`.
 fn find_on_path(name: &str) -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path)
-        .map(|dir| dir.join(name))
-        .find(|candidate| is_executable(candidate))
+    std::env::split_paths(&path).map(|dir| dir.join(name)).find(|candidate| is_executable(candidate))
 }
 
 #[cfg(unix)]
@@ -458,10 +410,7 @@ fn is_executable(path: &Path) -> bool {
 }
 
 fn io_err(path: &Path, source: std::io::Error) -> LaplacianBenchError {
-    LaplacianBenchError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
+    LaplacianBenchError::Io { path: path.to_path_buf(), source }
 }
 
 #[cfg(test)]
@@ -487,20 +436,13 @@ mod tests {
         assert_eq!(bench.steps, steps);
         assert!(bench.wall_time_s > 0.0 && bench.mesh_time_s > 0.0);
         assert!(bench.cell_updates_per_s.is_finite() && bench.cell_updates_per_s > 0.0);
-        assert!(bench
-            .case_dir
-            .starts_with(fs::canonicalize(work.path()).unwrap()));
+        assert!(bench.case_dir.starts_with(fs::canonicalize(work.path()).unwrap()));
 
-        let final_dir = find_time_dir(&bench.case_dir, steps as f64 * DT, DT)
-            .unwrap()
-            .expect("final time directory");
+        let final_dir = find_time_dir(&bench.case_dir, steps as f64 * DT, DT).unwrap().expect("final time directory");
         assert!(final_dir.join("T").is_file());
         // Only the final time is written: no intermediate time directories.
         let intermediate = find_time_dir(&bench.case_dir, (steps - 1) as f64 * DT, DT).unwrap();
-        assert!(
-            intermediate.is_none(),
-            "unexpected time dir {intermediate:?}"
-        );
+        assert!(intermediate.is_none(), "unexpected time dir {intermediate:?}");
         assert!(log_path(&bench.case_dir, BLOCK_MESH).is_file());
         assert!(log_path(&bench.case_dir, LAPLACIAN_FOAM).is_file());
     }
@@ -534,23 +476,15 @@ mod tests {
         let err = run_utility(BLOCK_MESH, &exe, work.path()).unwrap_err();
         let log = log_path(work.path(), BLOCK_MESH);
         match &err {
-            LaplacianBenchError::Failed {
-                utility, log_path, ..
-            } => {
+            LaplacianBenchError::Failed { utility, log_path, .. } => {
                 assert_eq!(*utility, BLOCK_MESH);
                 assert_eq!(log_path, &log);
             }
             other => panic!("expected Failed, got {other:?}"),
         }
         let msg = err.to_string();
-        assert!(
-            msg.contains("blockMesh") && msg.contains(&log.display().to_string()),
-            "{msg}"
-        );
-        assert!(
-            fs::metadata(&log).unwrap().len() > 0,
-            "log should hold blockMesh's output"
-        );
+        assert!(msg.contains("blockMesh") && msg.contains(&log.display().to_string()), "{msg}");
+        assert!(fs::metadata(&log).unwrap().len() > 0, "log should hold blockMesh's output");
     }
 
     #[test]
