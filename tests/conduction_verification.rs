@@ -348,3 +348,103 @@ fn stefan_front_matches_neumann() {
     assert!(s.temperature()[grid.nz - 1] - t_i < 1.0);
     println!("Stefan worst error {:.3} %", worst * 100.0);
 }
+
+/// The backward-Euler option: the same energy invariant at 20 times the
+/// explicit limit, and Neumann's front within 2 % at 10 times it.
+#[test]
+fn implicit_step_conserves_energy_and_matches_neumann() {
+    use slmsim::native::thermal::ImplicitSettings;
+    let settings = ImplicitSettings::default();
+    // Energy balance, every term on.
+    let material = TI64_LITERATURE;
+    let h = 4e-6;
+    let grid = Grid { nx: 30, ny: 16, nz: 20, cell_size: h };
+    let alpha = slmsim::geometry::substrate_alpha(&grid, 13.3 * h);
+    let law = ThermalLaw::new(&material, true);
+    let mut boundaries = adiabatic();
+    boundaries[Face::ZMin as usize] = Boundary::Fixed(393.15);
+    let setup = ThermalSetup {
+        grid,
+        temperature: vec![393.15; grid.cells()],
+        alpha: alpha.clone(),
+        law,
+        beam: Beam {
+            radius: 20e-6,
+            absorptivity: 0.5,
+            wavelength: 1.07e-6,
+            focus_height: 13.3 * h,
+            deposition: Deposition::FirstHit,
+        },
+        losses: SurfaceLosses { emissivity: 0.8, convection_coefficient: 1.0e4, ambient_temperature: 300.0 },
+        boundaries,
+    };
+    let dt = 20.0
+        * thermal_limit(&grid, &alpha, &law, 300.0, 2.0 * material.liquidus, [false, false, false, false, true, false]);
+    let path = ScanPath::from_tracks(&Tracks {
+        start: [30e-6, 32e-6],
+        direction: 0.0,
+        length: 60e-6,
+        hatch: 0.0,
+        count: 1,
+        serpentine: true,
+        speed: 1.0,
+        power: 150.0,
+    });
+    let mut s = ThermalSolver::new(setup).expect("setup");
+    let steps = (path.end_time() / dt).ceil() as usize + 5;
+    let (mut newton, mut cg) = (0, 0);
+    for _ in 0..steps {
+        let beam = path.beam_at(s.time + 0.5 * dt);
+        let (_, st) = s.step_implicit(dt, &beam, &settings).expect("converges");
+        newton += st.newton_iterations;
+        cg += st.cg_iterations;
+    }
+    let err = s.balance_error();
+    println!("implicit energy: {steps} steps at dt {dt:.3e} s, {newton} Newton / {cg} CG iterations, relative balance error {err:.2e}");
+    assert!(s.peak_temperature().iter().cloned().fold(0.0, f64::max) > material.liquidus);
+    assert!(err < 1e-8, "implicit energy balance error {err:e}");
+
+    // Stefan problem at 10 x the explicit limit.
+    let mut m: Material = TI64_PAPER;
+    m.solidus = 1895.0;
+    m.liquidus = 1905.0;
+    let law = ThermalLaw::new(&m, true);
+    let (t_i, t_m, t_w) = (1000.0, 1900.0, 2900.0);
+    let a = m.conductivity[0] / (m.density * m.specific_heat[0]);
+    let lambda = neumann_lambda(m.specific_heat[0] * (t_w - t_m) / m.latent_heat, (t_m - t_i) / (t_w - t_m));
+    let h = 1.0e-6;
+    let grid = Grid { nx: 1, ny: 1, nz: 400, cell_size: h };
+    let alpha = vec![1.0; grid.cells()];
+    let mut boundaries = adiabatic();
+    boundaries[Face::ZMin as usize] = Boundary::Fixed(t_w);
+    let dt = 10.0 * thermal_limit(&grid, &alpha, &law, t_i, t_w, [false, false, false, false, true, false]);
+    let mut s = ThermalSolver::new(ThermalSetup {
+        grid,
+        temperature: vec![t_i; grid.cells()],
+        alpha,
+        law,
+        beam: Beam {
+            radius: 1e-5,
+            absorptivity: 0.0,
+            wavelength: 1.07e-6,
+            focus_height: 0.0,
+            deposition: Deposition::FirstHit,
+        },
+        losses: no_losses(),
+        boundaries,
+    })
+    .expect("setup");
+    let off = BeamState { position: [0.0, 0.0], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
+    while s.time + 0.5 * dt < 6.0e-4 {
+        s.step_implicit(dt, &off, &settings).expect("converges");
+    }
+    let melted: f64 = s.temperature().iter().map(|&t| law.liquid_fraction(t)).sum::<f64>() * h;
+    let exact = 2.0 * lambda * (a * s.time).sqrt();
+    let err = (melted - exact) / exact;
+    println!(
+        "implicit Stefan at dt {dt:.3e} s: melted {melted:.4e} m, Neumann {exact:.4e} m, error {:.3} %",
+        err * 100.0
+    );
+    assert!(err.abs() < 0.02);
+    assert!(s.balance_error() < 1e-8, "Stefan energy error {:e}", s.balance_error());
+}

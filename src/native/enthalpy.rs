@@ -205,12 +205,14 @@ impl ThermalLaw {
             let t = if self.constant_capacity() {
                 // H is linear on this side: closed form.
                 let a = alpha * self.metal_density * self.specific_heat[0] + (1.0 - alpha) * self.gas_capacity;
-                t_old + delta / (a + beta)
+                Some(t_old + delta / (a + beta))
             } else {
-                self.newton_polynomial(alpha, t_old, delta, beta)?
+                self.newton_polynomial(alpha, t_old, delta, beta)
             };
-            if self.latent_heat == 0.0 || self.phase_side(t) == side {
-                return (t.is_finite() && t > 0.0).then_some(t);
+            if let Some(t) = t {
+                if (self.latent_heat == 0.0 || self.phase_side(t) == side) && t.is_finite() && t > 0.0 {
+                    return Some(t);
+                }
             }
         }
         self.newton_bracketed(alpha, t_old, delta, beta)
@@ -246,7 +248,8 @@ impl ThermalLaw {
         let inv = 1.0 / (rm * self.metal_specific_heat(t_old) + g0);
         let x = delta * inv;
         let slope = if t_old <= cap { rm * (c[1] + 2.0 * c[2] * t_old) } else { 0.0 };
-        let t1 = t_old + x - 0.5 * slope * inv * x * x;
+        let correction = 0.5 * slope * inv * x * x;
+        let t1 = if correction.abs() < 0.5 * x.abs() { t_old + x - correction } else { t_old + x };
         let step = (rm * dh(t1) + g0 * (t1 - t_old) - delta) * inv;
         let mut t = t1 - step;
         if step.abs() <= 1e-9 * t.abs() {
@@ -256,7 +259,7 @@ impl ThermalLaw {
             let g = rm * dh(t) + g0 * (t - t_old) - delta;
             let step = g / (rm * self.metal_specific_heat(t) + g0);
             t -= step;
-            if !t.is_finite() {
+            if !(t.is_finite() && t > 0.0) {
                 return None;
             }
             // Newton converges quadratically: after a correction of

@@ -60,6 +60,15 @@ pub struct MeltSummary {
     pub ledger: Ledger,
     pub stored_enthalpy_change_j: f64,
     pub energy_balance_error: f64,
+    /// `explicit` or `implicit`.
+    #[serde(default)]
+    pub time_scheme: String,
+    /// Newton iterations of the implicit steps since this stage (re)started (0 when explicit).
+    #[serde(default)]
+    pub newton_iterations: u64,
+    /// Conjugate-gradient iterations of the implicit steps since this stage (re)started.
+    #[serde(default)]
+    pub cg_iterations: u64,
 }
 
 /// A triangulated surface (the solidified top), SI.

@@ -8,7 +8,7 @@ use crate::native::laser::Beam;
 use crate::native::pool::{isotherm_extents, pool_size, PoolSize};
 use crate::native::thermal::{Boundary, Ledger, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
 use crate::scene::scan::ScanPath;
-use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec};
+use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec, TimeScheme};
 use crate::scene::Scene;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -270,9 +270,21 @@ pub fn run_melt(
         max_melt = bigger(max_melt, PoolSize { length_m: row[5], width_m: row[6], depth_m: row[7] });
         max_mushy = bigger(max_mushy, PoolSize { length_m: row[8], width_m: row[9], depth_m: row[10] });
     }
+    let scheme = scene.spec.time.scheme;
+    let implicit = crate::native::thermal::ImplicitSettings::default();
+    let (mut newton_iterations, mut cg_iterations) = (0u64, 0u64);
     while solver.steps < plan.steps {
         let beam = path.beam_at(solver.time + 0.5 * dt);
-        solver.step(dt, &beam)?;
+        match scheme {
+            TimeScheme::Explicit => {
+                solver.step(dt, &beam)?;
+            }
+            TimeScheme::Implicit => {
+                let (_, st) = solver.step_implicit(dt, &beam, &implicit)?;
+                newton_iterations += st.newton_iterations as u64;
+                cg_iterations += st.cg_iterations as u64;
+            }
+        }
         let t = solver.time;
         if scan_end.is_none() && t + eps_t >= plan.scan_end_s.min(plan.end_time_s) {
             scan_end = Some(Snapshot { time_s: t, temperature: solver.temperature().to_vec(), laser: beam.position });
@@ -318,6 +330,12 @@ pub fn run_melt(
         ledger: solver.ledger,
         stored_enthalpy_change_j: solver.stored_enthalpy_j() - solver.initial_enthalpy_j(),
         energy_balance_error: solver.balance_error(),
+        time_scheme: match scheme {
+            TimeScheme::Explicit => "explicit".into(),
+            TimeScheme::Implicit => "implicit".into(),
+        },
+        newton_iterations,
+        cg_iterations,
     };
     let scan_end = scan_end.unwrap_or_else(|| Snapshot {
         time_s: solver.time,

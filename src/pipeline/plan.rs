@@ -4,7 +4,7 @@
 use crate::native::enthalpy::ThermalLaw;
 use crate::native::stability::{capillary_limit, thermal_limit, viscous_limit, Limit};
 use crate::native::Grid;
-use crate::scene::schema::{EndTime, PhysicsModel, ThermalBoundarySpec, TimeStep};
+use crate::scene::schema::{EndTime, PhysicsModel, ThermalBoundarySpec, TimeScheme, TimeStep};
 use crate::scene::{Scene, SceneError};
 use serde::Serialize;
 
@@ -72,8 +72,12 @@ impl Plan {
         limits.push(Limit {
             name: "thermal",
             dt_s: dt_thermal,
-            applies: physics.has(PhysicsModel::Conduction),
-            formula: "min over cells of H'(T) h^2 / sum_faces k_f (explicit conduction)".into(),
+            applies: physics.has(PhysicsModel::Conduction) && s.time.scheme == TimeScheme::Explicit,
+            formula: if s.time.scheme == TimeScheme::Explicit {
+                "min over cells of H'(T) h^2 / sum_faces k_f (explicit conduction)".into()
+            } else {
+                "none: time.scheme = \"implicit\" is unconditionally stable".into()
+            },
         });
         let speed = scene.scan.max_speed();
         let travel = s.time.laser_travel_fraction * s.laser.radius / speed.max(1e-300);

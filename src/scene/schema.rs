@@ -94,10 +94,26 @@ pub enum EndKeyword {
     ScanEnd,
 }
 
+/// Time integration of the conduction step.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeScheme {
+    /// Forward Euler, conservative enthalpy update; dt below the diffusion
+    /// limit (the default: see README, "why explicit").
+    #[default]
+    Explicit,
+    /// Backward Euler with Newton and conjugate gradients; dt set by the
+    /// laser travel per step only.
+    Implicit,
+}
+
 /// `[time]`
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Time {
+    /// `scheme = "explicit"` (default) or `"implicit"`.
+    #[serde(default)]
+    pub scheme: TimeScheme,
     /// `dt = "auto"` or `dt = 1.0e-8` (s).
     #[serde(default = "default_dt")]
     pub dt: TimeStep,
@@ -134,6 +150,7 @@ fn default_travel_fraction() -> f64 {
 impl Default for Time {
     fn default() -> Self {
         Time {
+            scheme: TimeScheme::Explicit,
             dt: default_dt(),
             safety: default_safety(),
             end: default_end(),

@@ -14,6 +14,10 @@
 //! The explicit step is stable for `dt < min(H'(T) h^2 / (6 k))`; see
 //! [`super::stability`]. No I/O happens here.
 
+mod implicit;
+
+pub use implicit::{ImplicitSettings, ImplicitStats};
+
 use super::enthalpy::ThermalLaw;
 use super::grid::Grid;
 use super::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
@@ -123,6 +127,11 @@ pub enum ThermalError {
          the time step exceeds the stability limit; lower time.dt or use dt = \"auto\""
     )]
     Unstable { step: u64, time_s: f64, i: usize, j: usize, k: usize, temperature_k: f64 },
+    #[error(
+        "implicit thermal step {step} at t = {time_s:e} s did not converge in {iterations} Newton iterations; \
+         lower time.dt"
+    )]
+    NotConverged { step: u64, time_s: f64, iterations: usize },
     #[error("setup: {0}")]
     Setup(String),
 }

@@ -1,0 +1,288 @@
+//! Backward-Euler option of the conduction step: the same conservative
+//! enthalpy equation as the explicit step, with the fluxes, the boundary
+//! fluxes and the linearised surface losses taken at T^{n+1}:
+//!
+//! `R(T) = H(T) - H(T^n) - dt [ div(k^n grad T) + S + q_bc(T) - loss(T) ] = 0`,
+//!
+//! solved by Newton's method (the Jacobian is symmetric positive definite:
+//! H' + dt (sum_f k_f / h^2 + ...) on the diagonal, -dt k_f / h^2 off it)
+//! with Jacobi-preconditioned conjugate gradients inside. Face
+//! conductivities are frozen at T^n; fluxes stay antisymmetric, so the
+//! energy error of a step is the sum of the residuals, driven below the
+//! Newton tolerance. Unconditionally stable: dt is set by accuracy (the
+//! laser travel per step), not by the diffusion limit.
+
+use super::{Face, Ledger, ThermalError, ThermalSolver, STEFAN_BOLTZMANN};
+use crate::scene::scan::BeamState;
+use rayon::prelude::*;
+
+/// Tolerances of the implicit step, with their defaults.
+#[derive(Debug, Clone, Copy)]
+pub struct ImplicitSettings {
+    /// Newton stops when every cell's residual over its diagonal is below
+    /// this temperature (plus 1e-12 T for round-off), K (default 1e-9).
+    pub newton_tolerance_k: f64,
+    /// Newton iterations before giving up (default 30).
+    pub max_newton: usize,
+    /// Relative residual at which CG stops in each Newton iteration (default 1e-8).
+    pub cg_tolerance: f64,
+    /// CG iterations per Newton iteration before giving up (default 5000).
+    pub max_cg: usize,
+}
+
+impl Default for ImplicitSettings {
+    fn default() -> Self {
+        ImplicitSettings { newton_tolerance_k: 1e-9, max_newton: 30, cg_tolerance: 1e-8, max_cg: 5000 }
+    }
+}
+
+/// Work done by one implicit step.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ImplicitStats {
+    pub newton_iterations: usize,
+    pub cg_iterations: usize,
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.par_chunks(4096).zip(b.par_chunks(4096)).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>()).sum()
+}
+
+impl ThermalSolver {
+    /// `out_c = sum_f k_f (x_nb - x_c)` over interior faces, W/m.
+    fn face_sum_into(&self, x: &[f64], out: &mut [f64]) {
+        let g = self.grid;
+        let (nx, ny, nz, plane) = (g.nx, g.ny, g.nz, g.plane());
+        let [fx, fy, fz] = &self.face_k;
+        out.par_chunks_mut(plane).enumerate().for_each(|(k, o)| {
+            for j in 0..ny {
+                let base = k * plane + j * nx;
+                let xc = &x[base..base + nx];
+                let row = &mut o[j * nx..(j + 1) * nx];
+                let fxr = &fx[base..base + nx];
+                row[0] = 0.0;
+                for i in 0..nx - 1 {
+                    row[i + 1] = fxr[i] * (xc[i] - xc[i + 1]);
+                }
+                for i in 0..nx - 1 {
+                    row[i] += fxr[i] * (xc[i + 1] - xc[i]);
+                }
+                let mut add = |faces: &[f64], nb: usize| {
+                    let xn = &x[nb..nb + nx];
+                    for i in 0..nx {
+                        row[i] += faces[i] * (xn[i] - xc[i]);
+                    }
+                };
+                if j > 0 {
+                    add(&fy[base - nx..base], base - nx);
+                }
+                if j + 1 < ny {
+                    add(&fy[base..base + nx], base + nx);
+                }
+                if k > 0 {
+                    add(&fz[base - plane..base - plane + nx], base - plane);
+                }
+                if k + 1 < nz {
+                    add(&fz[base..base + nx], base + plane);
+                }
+            }
+        });
+    }
+
+    /// Fixed-temperature faces as (cell, sum of 2 k_c, sum of 2 k_c T_b): the
+    /// inflow is `(b - a T_c) / h^2` per volume.
+    fn boundary_terms(&self) -> Vec<(usize, f64, f64)> {
+        let g = self.grid;
+        let (nx, ny, nz) = (g.nx, g.ny, g.nz);
+        let mut terms: Vec<(usize, f64, f64)> = Vec::new();
+        let mut add = |c: usize, f: Face, n: usize| {
+            if let Some(tb) = self.boundaries[f as usize].value(n) {
+                let kc = self.conductivity[c];
+                terms.push((c, 2.0 * kc, 2.0 * kc * tb));
+            }
+        };
+        for k in 0..nz {
+            for j in 0..ny {
+                add(g.index(0, j, k), Face::XMin, j + ny * k);
+                add(g.index(nx - 1, j, k), Face::XMax, j + ny * k);
+            }
+            for i in 0..nx {
+                add(g.index(i, 0, k), Face::YMin, i + nx * k);
+                add(g.index(i, ny - 1, k), Face::YMax, i + nx * k);
+            }
+        }
+        for j in 0..ny {
+            for i in 0..nx {
+                add(g.index(i, j, 0), Face::ZMin, i + nx * j);
+                add(g.index(i, j, nz - 1), Face::ZMax, i + nx * j);
+            }
+        }
+        terms
+    }
+
+    /// Advance by `dt` s with the backward-Euler step.
+    pub fn step_implicit(
+        &mut self,
+        dt: f64,
+        beam: &BeamState,
+        settings: &ImplicitSettings,
+    ) -> Result<(Ledger, ImplicitStats), ThermalError> {
+        let absorbed_w = self.deposit(beam);
+        if !self.constant_k {
+            self.update_conductivity();
+        }
+        let g = self.grid;
+        let n = g.cells();
+        let inv_h2 = 1.0 / (g.cell_size * g.cell_size);
+        let v = g.cell_volume();
+        let law = self.law;
+        let eps_sigma = self.losses.emissivity * STEFAN_BOLTZMANN;
+        let hc = self.losses.convection_coefficient;
+        let t_ref = self.losses.ambient_temperature;
+        let t_ref4 = t_ref.powi(4);
+        let t_old = self.temperature.clone();
+        let h_old: Vec<f64> = self.alpha.par_iter().zip(&t_old).map(|(&a, &t)| law.enthalpy(a, t)).collect();
+        // loss(T) = beta T + loss0 per volume, linearised about T^n.
+        let beta: Vec<f64> =
+            self.surface.par_iter().zip(&t_old).map(|(&a, &to)| a * (4.0 * eps_sigma * to.powi(3) + hc)).collect();
+        let loss0: Vec<f64> = self
+            .surface
+            .par_iter()
+            .zip(&t_old)
+            .map(|(&a, &to)| a * (eps_sigma * (-3.0 * to.powi(4) - t_ref4) - hc * t_ref))
+            .collect();
+        let bnd = self.boundary_terms();
+        let mut face_total = vec![0.0; n];
+        {
+            let [fx, fy, fz] = &self.face_k;
+            let (nx, plane) = (g.nx, g.plane());
+            face_total.par_iter_mut().enumerate().for_each(|(c, s)| {
+                let mut sum = fx[c] + fy[c] + fz[c];
+                if c % nx > 0 {
+                    sum += fx[c - 1];
+                }
+                if (c / nx) % g.ny > 0 {
+                    sum += fy[c - nx];
+                }
+                if c >= plane {
+                    sum += fz[c - plane];
+                }
+                *s = sum;
+            });
+        }
+        let mut t = t_old.clone();
+        let mut r = vec![0.0; n];
+        let mut d0 = vec![0.0; n];
+        let mut lap = vec![0.0; n];
+        let (mut dx, mut z, mut p, mut q) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut stats = ImplicitStats::default();
+        let mut converged = false;
+        for _ in 0..settings.max_newton {
+            self.face_sum_into(&t, &mut lap);
+            let source = &self.source;
+            r.par_iter_mut().zip(d0.par_iter_mut()).enumerate().for_each(|(c, (rc, dc))| {
+                let (a, tc) = (self.alpha[c], t[c]);
+                *rc = law.enthalpy(a, tc) - h_old[c] - dt * (lap[c] * inv_h2 + source[c] - (beta[c] * tc + loss0[c]));
+                *dc = law.capacity(a, tc) + dt * beta[c];
+            });
+            for &(c, a, b) in &bnd {
+                r[c] -= dt * (b - a * t[c]) * inv_h2;
+                d0[c] += dt * a * inv_h2;
+            }
+            // Residual as a temperature error, over the tolerance plus a
+            // round-off floor of 1e-12 T (H ~ 1e10 J/m3 carries ~1e-6 of noise).
+            let worst = r
+                .par_iter()
+                .zip(d0.par_iter().zip(face_total.par_iter()))
+                .zip(t.par_iter())
+                .map(|((rc, (dc, fc)), tc)| {
+                    rc.abs() / (dc + dt * fc * inv_h2) / (settings.newton_tolerance_k + 1e-12 * tc)
+                })
+                .reduce(|| 0.0, f64::max);
+            if !worst.is_finite() {
+                break;
+            }
+            if worst < 1.0 {
+                converged = true;
+                break;
+            }
+            stats.newton_iterations += 1;
+            // PCG on J dx = -r, J x = d0 x - dt / h^2 face_sum(x), Jacobi preconditioner.
+            dx.par_iter_mut().for_each(|x| *x = 0.0);
+            let jdiag = |c: usize| d0[c] + dt * face_total[c] * inv_h2;
+            // residual of the linear system starts at -r.
+            let mut res: Vec<f64> = r.par_iter().map(|x| -x).collect();
+            z.par_iter_mut().enumerate().for_each(|(c, zc)| *zc = res[c] / jdiag(c));
+            p.copy_from_slice(&z);
+            let mut rz = dot(&res, &z);
+            let norm0 = dot(&res, &res).sqrt();
+            for _ in 0..settings.max_cg {
+                self.face_sum_into(&p, &mut q);
+                q.par_iter_mut().enumerate().for_each(|(c, qc)| *qc = d0[c] * p[c] - dt * inv_h2 * *qc);
+                let pq = dot(&p, &q);
+                if pq <= 0.0 {
+                    break;
+                }
+                let step = rz / pq;
+                dx.par_iter_mut().zip(&p).for_each(|(x, pc)| *x += step * pc);
+                res.par_iter_mut().zip(&q).for_each(|(x, qc)| *x -= step * qc);
+                stats.cg_iterations += 1;
+                if dot(&res, &res).sqrt() <= settings.cg_tolerance * norm0 {
+                    break;
+                }
+                z.par_iter_mut().enumerate().for_each(|(c, zc)| *zc = res[c] / jdiag(c));
+                let rz_new = dot(&res, &z);
+                let ratio = rz_new / rz;
+                rz = rz_new;
+                p.par_iter_mut().zip(&z).for_each(|(pc, zc)| *pc = zc + ratio * *pc);
+            }
+            // Update in enthalpy, not temperature (Nedjar 2002, Comput.
+            // Struct. 80:9-21): H_c += H'(T_c) dx_c, then T_c = H^-1. Plain
+            // T += dx cycles across a narrow freezing range, where H' jumps.
+            let failed = t
+                .par_iter_mut()
+                .zip(dx.par_iter())
+                .enumerate()
+                .map(|(c, (tc, d))| {
+                    let a = self.alpha[c];
+                    match law.solve(a, *tc, law.capacity(a, *tc) * d, 0.0) {
+                        Some(x) => {
+                            *tc = x;
+                            false
+                        }
+                        None => true,
+                    }
+                })
+                .reduce(|| false, |x, y| x || y);
+            if failed {
+                break;
+            }
+        }
+        if !converged {
+            return Err(ThermalError::NotConverged {
+                step: self.steps + 1,
+                time_s: self.time + dt,
+                iterations: stats.newton_iterations,
+            });
+        }
+        // Book the energy at T^{n+1}, exactly as the equations used it.
+        let mut ledger = Ledger { absorbed_j: absorbed_w * dt, ..Ledger::default() };
+        let (rad, conv) = self
+            .surface
+            .par_iter()
+            .zip(t_old.par_iter().zip(t.par_iter()))
+            .map(|(&a, (&to, &tn))| {
+                let to3 = to * to * to;
+                (dt * v * a * eps_sigma * (4.0 * to3 * tn - 3.0 * to3 * to - t_ref4), dt * v * a * hc * (tn - t_ref))
+            })
+            .reduce(|| (0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1));
+        ledger.radiated_j = rad;
+        ledger.convected_j = conv;
+        ledger.boundary_in_j = bnd.iter().map(|&(c, a, b)| dt * v * (b - a * t[c]) * inv_h2).sum();
+        self.peak.par_iter_mut().zip(&t).for_each(|(pk, tc)| *pk = pk.max(*tc));
+        self.temperature = t;
+        self.ledger = self.ledger.add(ledger);
+        self.time += dt;
+        self.steps += 1;
+        Ok((ledger, stats))
+    }
+}
