@@ -63,3 +63,22 @@ fn cli_check_exits_2_without_panicking() {
         assert!(stderr.contains(&field), "{}: stderr does not name `{field}`: {stderr}", path.display());
     }
 }
+
+/// Every scene shipped in scenes/ is valid (the paper's scenes too).
+#[test]
+fn every_shipped_scene_checks() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).expect("scenes/") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|x| x == "toml") {
+            let out =
+                Command::new(env!("CARGO_BIN_EXE_slmsim")).args(["check", "--json"]).arg(&path).output().expect("runs");
+            assert!(out.status.success(), "{}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+            let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+            assert!(v["plan"]["steps"].as_u64().is_some_and(|s| s > 0), "{}", path.display());
+            n += 1;
+        }
+    }
+    assert!(n >= 10, "only {n} scenes shipped");
+}

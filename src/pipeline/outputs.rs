@@ -133,7 +133,14 @@ fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) ->
     let i = ((xm / h).floor().max(0.0) as usize).min(g.nx - 1);
     let cross: Vec<f64> = (0..g.nz)
         .flat_map(|k| (0..g.ny).map(move |j| (j, k)))
-        .map(|(j, k)| r.peak_temperature[g.index(i, j, k)])
+        .map(|(j, k)| {
+            let c = g.index(i, j, k);
+            if r.alpha[c] >= 0.5 {
+                r.peak_temperature[c]
+            } else {
+                f64::NAN
+            }
+        })
         .collect();
     let p = dir.join("track_section.png");
     heat_map(
