@@ -55,6 +55,27 @@ enum Command {
 
 #[derive(Subcommand)]
 enum Bench {
+    /// Appendix B interface advection (Zalesak, shear) on OpenFOAM's schemes.
+    Advect {
+        #[arg(long, value_enum)]
+        case: slmsim::studies::advect::AdvectCase,
+        /// Cells per edge of the unit square.
+        #[arg(long, default_value_t = 200)]
+        grid: usize,
+        #[arg(long, value_enum, default_value = "isoadvector")]
+        scheme: slmsim::studies::advect::AdvectScheme,
+        /// MPI ranks (decomposePar, mpirun, reconstructPar).
+        #[arg(long, default_value_t = 1)]
+        np: usize,
+        /// Courant number at the largest speed of the flow.
+        #[arg(long, default_value_t = 0.5)]
+        courant: f64,
+        /// Where the cases, the CSV and the PNGs go.
+        #[arg(long, default_value = "runs/bench-advect")]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
     /// Native conduction cell-updates per second against laplacianFoam.
     Conduction {
         /// Cells per edge of the cube grid.
@@ -79,6 +100,10 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Check { scene, json } => check(&scene, json),
         Command::Run { scene, out, resume, json } => run(&scene, out, resume, json),
+        Command::Bench { which: Bench::Advect { case, grid, scheme, np, courant, out, json } } => {
+            init_stderr_logging();
+            bench_advect(case, grid, scheme, np, courant, &out, json)
+        }
         Command::Bench { which: Bench::Conduction { n, steps, no_openfoam, work_dir, json } } => {
             init_stderr_logging();
             match bench_conduction(n, steps, no_openfoam, work_dir, json) {
@@ -308,4 +333,66 @@ fn bench_conduction(
         }
     }
     Ok(())
+}
+
+fn bench_advect(
+    case: slmsim::studies::advect::AdvectCase,
+    grid: usize,
+    scheme: slmsim::studies::advect::AdvectScheme,
+    np: usize,
+    courant: f64,
+    out: &Path,
+    json: bool,
+) -> ExitCode {
+    use slmsim::studies::advect::{append_csv, run_openfoam, AdvectError, AdvectSetup};
+    if !(courant > 0.0 && courant <= 1.0) {
+        eprintln!("error: --courant {courant} must be in (0, 1]");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    if let Err(e) = std::fs::create_dir_all(out) {
+        eprintln!("error: {}: {e}", out.display());
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        let _ = ctrlc::set_handler(move || c.store(true, Ordering::SeqCst));
+    }
+    let setup = AdvectSetup { case, scheme, grid, np, courant };
+    let bar = indicatif::ProgressBar::new(slmsim::engines::runner::PROGRESS_UNITS);
+    let control = slmsim::engines::runner::RunControl::new()
+        .cancel_flag(&cancel)
+        .on_line(slmsim::engines::runner::openfoam_time_progress(bar.clone(), 0.0, case.end_time()));
+    let result = run_openfoam(&setup, out, &control);
+    bar.finish_and_clear();
+    match result {
+        Ok(r) => {
+            if let Err(e) = append_csv(&out.join("advect.csv"), &r) {
+                eprintln!("warning: {e}");
+            }
+            if json {
+                println!("{}", serde_json::to_string(&r).unwrap_or_default());
+            } else {
+                println!(
+                    "{} {} {}x{} np {}: E = {:.5}, mass change {:.3e}, alpha in [{:.3e}, {:.9}], {} steps, {:.2} s, {:.3e} cell-steps/s",
+                    r.case, r.scheme, r.grid, r.grid, r.np, r.shape_error, r.mass_change_rel, r.alpha_min, r.alpha_max,
+                    r.steps, r.wall_time_s, r.cell_steps_per_s
+                );
+                if let Some(p) = &r.png {
+                    println!("contours: {}", p.display());
+                }
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            match e {
+                AdvectError::NativeNotYet(_)
+                | AdvectError::Grid(_)
+                | AdvectError::Ranks(_)
+                | AdvectError::NotInstalled => ExitCode::from(EXIT_BAD_INPUT),
+                _ => ExitCode::from(EXIT_FAILURE),
+            }
+        }
+    }
 }

@@ -1,1 +1,2 @@
 pub mod openfoam;
+pub mod runner;

@@ -8,5 +8,6 @@ pub mod laser;
 pub mod pool;
 pub mod stability;
 pub mod thermal;
+pub mod vof;
 
 pub use grid::Grid;

@@ -69,7 +69,8 @@ pub struct Slice<'a> {
     pub ny: usize,
     /// physical extent (x0, x1, y0, y1) in m of the first and second axes
     pub extent: [f64; 4],
-    /// Axis names without unit, e.g. `["x", "z"]`; `" [µm]"` is appended.
+    /// Axis names without unit, e.g. `["x", "z"]`; `" [µm]"` is appended
+    /// (`" [m]"` when the extent exceeds 5 cm).
     pub axis_labels: [&'a str; 2],
 }
 
@@ -614,8 +615,10 @@ fn heat_map_with(
     };
     let same_field = contour_field.is_some_and(|cf| std::ptr::eq(cf.as_ptr(), slice.values.as_ptr()));
 
-    // Axes in µm.
-    let um = 1e6;
+    // Axes in µm for melt-pool scales; boxes larger than 5 cm (e.g. the unit
+    // square of the advection benchmarks) stay in m.
+    let big = [x0, x1, y0, y1].iter().fold(0.0_f64, |m, v| m.max(v.abs())) > 0.05;
+    let (um, unit) = if big { (1.0, "m") } else { (1e6, "µm") };
     let (ux0, ux1, uy0, uy1) = (x0 * um, x1 * um, y0 * um, y1 * um);
     let (dx, dy) = ((ux1 - ux0) / nx as f64, (uy1 - uy0) / ny as f64);
 
@@ -655,8 +658,8 @@ fn heat_map_with(
         }
 
         if text {
-            let xl = format!("{} [µm]", slice.axis_labels[0]);
-            let yl = format!("{} [µm]", slice.axis_labels[1]);
+            let xl = format!("{} [{unit}]", slice.axis_labels[0]);
+            let yl = format!("{} [{unit}]", slice.axis_labels[1]);
             let xfmt = |v: &f64| tick_label(*v, ux0, ux1);
             let yfmt = |v: &f64| tick_label(*v, uy0, uy1);
             chart

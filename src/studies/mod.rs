@@ -1,3 +1,4 @@
 //! Studies: benchmarks, convergence, comparisons.
 
+pub mod advect;
 pub mod bench;

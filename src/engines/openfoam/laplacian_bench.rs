@@ -15,21 +15,21 @@
 //! 4. checks that the final time directory exists, which proves all steps
 //!    ran.
 //!
-//! Each utility's stdout and stderr go to `log.<utility>` in the case
-//! directory; the log is kept when the utility fails and the error names it.
+//! Each utility runs through [`crate::engines::runner`] with the OpenFOAM
+//! environment of [`super::env`]: its stdout and stderr go to
+//! `log.<utility>` in the case directory; the log is kept when the utility
+//! fails and the error names it.
 
-use std::ffi::OsString;
-use std::fs::{self, File};
+use std::ffi::OsStr;
+use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitStatus, Stdio};
-use std::time::Instant;
+use std::process::ExitStatus;
+
+use super::env::foam_command;
+use crate::engines::runner::{self, EngineError, RunControl};
 
 /// Name of the case directory created inside `work_dir`.
 const CASE_DIR_NAME: &str = "laplacian-bench";
-
-/// Installation root of the Debian `openfoam` package; every OpenFOAM
-/// utility needs `WM_PROJECT_DIR` to find its `etc/` files.
-const DEFAULT_WM_PROJECT_DIR: &str = "/usr/share/openfoam";
 
 /// Utility that generates the box mesh.
 const BLOCK_MESH: &str = "blockMesh";
@@ -330,42 +330,35 @@ fn log_path(case_dir: &Path, utility: &str) -> PathBuf {
     case_dir.join(format!("log.{utility}"))
 }
 
-/// Runs `utility -case <case_dir>` with stdout and stderr to
-/// `log.<utility>`; returns its wall time in seconds (spawn to exit).
+/// Runs `utility -case <case_dir>` through the engine runner, stdout and
+/// stderr to `log.<utility>`; returns its wall time in seconds (spawn to
+/// exit).
 fn run_utility(utility: &'static str, exe: &Path, case_dir: &Path) -> Result<f64, LaplacianBenchError> {
-    let log = log_path(case_dir, utility);
-    let stdout = File::create(&log).map_err(|source| io_err(&log, source))?;
-    let stderr = stdout.try_clone().map_err(|source| io_err(&log, source))?;
-
-    let mut cmd = Command::new(exe);
-    cmd.arg("-case")
-        .arg(case_dir)
-        .current_dir(case_dir)
-        // OpenFOAM compares $PWD with the real cwd and warns when they
-        // differ, so keep them consistent.
-        .env("PWD", case_dir)
-        .env("WM_PROJECT_DIR", wm_project_dir())
-        .stdin(Stdio::null())
-        .stdout(stdout)
-        .stderr(stderr);
-
-    let start = Instant::now();
-    let status =
-        cmd.status().map_err(|source| LaplacianBenchError::Spawn { utility, log_path: log.clone(), source })?;
-    let elapsed = start.elapsed().as_secs_f64();
-
-    if !status.success() {
-        return Err(LaplacianBenchError::Failed { utility, status, log_path: log });
+    let mut cmd = foam_command(utility, case_dir).stage(format!("laplacianFoam benchmark, {utility}"));
+    cmd.program = exe.as_os_str().to_owned();
+    match runner::run_blocking(&cmd, &RunControl::new()) {
+        Ok(outcome) => Ok(outcome.wall_time.as_secs_f64()),
+        Err(e) => Err(bench_error(utility, &cmd.log_path(), e)),
     }
-    Ok(elapsed)
 }
 
-/// `WM_PROJECT_DIR` for the utilities: the caller's own setting when it has
-/// one (another OpenFOAM installation), else the Debian package's root.
-fn wm_project_dir() -> OsString {
-    match std::env::var_os("WM_PROJECT_DIR") {
-        Some(dir) if !dir.is_empty() => dir,
-        _ => OsString::from(DEFAULT_WM_PROJECT_DIR),
+/// The benchmark's error for an engine error of `utility`.
+fn bench_error(utility: &'static str, log: &Path, e: EngineError) -> LaplacianBenchError {
+    match e {
+        EngineError::NotInstalled { .. } => LaplacianBenchError::NotInstalled { utility },
+        EngineError::Failed { status, report } => {
+            // The tail of the log goes to the tracing output; the error
+            // keeps its fields and names the log.
+            tracing::warn!("{}", EngineError::Failed { status, report: report.clone() });
+            LaplacianBenchError::Failed { utility, status, log_path: report.log_path }
+        }
+        EngineError::Spawn { report, source } => {
+            LaplacianBenchError::Spawn { utility, log_path: report.log_path, source }
+        }
+        EngineError::Io { path, source, .. } => LaplacianBenchError::Io { path, source },
+        // No time limit and no cancellation are set, so only a runtime that
+        // cannot start is left; keep its whole message.
+        other => LaplacianBenchError::Io { path: log.to_path_buf(), source: std::io::Error::other(other.to_string()) },
     }
 }
 
@@ -394,19 +387,7 @@ fn find_time_dir(case_dir: &Path, time: f64, dt: f64) -> Result<Option<PathBuf>,
 
 /// First executable file called `name` in the directories of `PATH`.
 fn find_on_path(name: &str) -> Option<PathBuf> {
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path).map(|dir| dir.join(name)).find(|candidate| is_executable(candidate))
-}
-
-#[cfg(unix)]
-fn is_executable(path: &Path) -> bool {
-    use std::os::unix::fs::PermissionsExt;
-    fs::metadata(path).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
-}
-
-#[cfg(not(unix))]
-fn is_executable(path: &Path) -> bool {
-    path.is_file()
+    runner::find_program(OsStr::new(name), None)
 }
 
 fn io_err(path: &Path, source: std::io::Error) -> LaplacianBenchError {

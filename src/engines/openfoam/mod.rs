@@ -1,1 +1,3 @@
+pub mod env;
 pub mod laplacian_bench;
+pub mod parallel;

@@ -1,0 +1,220 @@
+//! Sharp, bounded, mass-conserving VOF advection on uniform Cartesian grids
+//! (issue 10): isoAdvector (Roenby, Bredmose & Jasak 2016, R. Soc. Open Sci.
+//! 3:160405) and split geometric PLIC (Weymouth & Yue 2010, J. Comput. Phys.
+//! 229:2853), behind one interface, with the prescribed benchmark flows, exact
+//! initial fractions and the error metrics of VERIFICATION.md.
+//!
+//! Both schemes are 2-D (`nz = 1`) in this version; the 3-D LeVeque
+//! deformation field is provided for the 3-D schemes to come.
+
+pub mod bench;
+pub mod isoadvector;
+pub mod metrics;
+pub mod normals;
+pub mod plic;
+pub mod shapes;
+pub mod velocity;
+
+pub use bench::{run_benchmark, BenchResult, Benchmark};
+pub use normals::{interface_normal, NormalMethod};
+pub use plic::{cut_geometry, CutGeometry};
+pub use velocity::{Boundary, FaceVelocity, Flow};
+
+use crate::native::Grid;
+use std::fmt;
+use std::str::FromStr;
+
+/// Errors of the VOF advection.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum VofError {
+    /// The scheme name is not one of `"isoadvector"`, `"plic"`.
+    #[error("unknown VOF scheme `{0}` (expected \"isoadvector\" or \"plic\")")]
+    UnknownScheme(String),
+    /// The schemes of this version need a 2-D grid.
+    #[error("VOF advection needs a 2-D grid (nz = 1) with nx, ny >= 3, got {nx} x {ny} x {nz}")]
+    NotTwoD {
+        /// Cells in x.
+        nx: usize,
+        /// Cells in y.
+        ny: usize,
+        /// Cells in z.
+        nz: usize,
+    },
+    /// An array does not match the grid.
+    #[error("{what}: expected length {expected}, got {got}")]
+    SizeMismatch {
+        /// Which array.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// The step is too long for the scheme's bounds guarantee.
+    #[error("face Courant number {courant} exceeds the limit {limit}")]
+    Courant {
+        /// Largest face Courant number of the step.
+        courant: f64,
+        /// The allowed maximum ([`Settings::max_courant`]).
+        limit: f64,
+    },
+    /// Invalid benchmark parameters.
+    #[error("invalid benchmark set-up: {0}")]
+    BadSetup(String),
+}
+
+/// The advection scheme, selected by name from a scene
+/// (`vof.scheme = "isoadvector" | "plic"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Scheme {
+    /// Roenby, Bredmose & Jasak (2016): isosurface reconstruction from
+    /// vertex-interpolated alpha, time-integrated face fluxes, unsplit.
+    IsoAdvector,
+    /// Split geometric PLIC with Youngs normals in the conservative form of
+    /// Weymouth & Yue (2010).
+    Plic,
+}
+
+impl Scheme {
+    /// The scene name of the scheme.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Scheme::IsoAdvector => "isoadvector",
+            Scheme::Plic => "plic",
+        }
+    }
+
+    /// Both schemes.
+    pub const ALL: [Scheme; 2] = [Scheme::IsoAdvector, Scheme::Plic];
+}
+
+impl fmt::Display for Scheme {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Scheme {
+    type Err = VofError;
+    fn from_str(s: &str) -> Result<Scheme, VofError> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "isoadvector" | "native-isoadvector" => Ok(Scheme::IsoAdvector),
+            "plic" | "native-plic" => Ok(Scheme::Plic),
+            _ => Err(VofError::UnknownScheme(s.to_string())),
+        }
+    }
+}
+
+/// Named tolerances of the schemes, with documented defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    /// A cell is an interface ("surface") cell when
+    /// `surface_tol < alpha < 1 - surface_tol`; others are fluxed as uniform.
+    /// Default 1e-8 (isoAdvector's `surfCellTol` in Roenby et al. 2016).
+    pub surface_tol: f64,
+    /// Largest face Courant number accepted; default 0.5 (the bound of
+    /// Weymouth & Yue 2010 for the split scheme; isoAdvector's recommended
+    /// maximum in Roenby et al. 2016, section 4).
+    pub max_courant: f64,
+    /// Sweeps of the conservative bounding redistribution of isoAdvector
+    /// (see [`isoadvector`]); default 20.
+    pub bound_sweeps: usize,
+    /// Values within `bound_tol` outside [0, 1] are left to round-off and not
+    /// redistributed; default 1e-14.
+    pub bound_tol: f64,
+    /// PLIC normals; default ELVIRA (Pilliod & Puckett 2004).
+    pub normals: normals::NormalMethod,
+}
+
+impl Default for Settings {
+    fn default() -> Settings {
+        Settings { surface_tol: 1e-8, max_courant: 0.5 + 1e-9, bound_sweeps: 20, bound_tol: 1e-14, normals: normals::NormalMethod::Elvira }
+    }
+}
+
+/// What one step did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepStats {
+    /// Largest face Courant number.
+    pub courant: f64,
+    /// Interface cells at the start of the step.
+    pub surface_cells: usize,
+    /// Volume fraction moved by the bounding redistribution (sum over cells
+    /// of |transfer|, in cell volumes; isoAdvector only).
+    pub redistributed: f64,
+    /// Smallest alpha after the step.
+    pub alpha_min: f64,
+    /// Largest alpha after the step.
+    pub alpha_max: f64,
+}
+
+/// Reusable state of the schemes (buffers); one per field.
+#[derive(Debug, Clone, Default)]
+pub struct Advector {
+    plic: plic::PlicWork,
+    iso: isoadvector::IsoWork,
+}
+
+impl Advector {
+    /// A fresh advector.
+    pub fn new() -> Advector {
+        Advector::default()
+    }
+
+    /// Advance `alpha` (2-D, `nz = 1`) by `dt` in the face velocity `vel`
+    /// (held constant over the step; pass the mid-step field for unsteady
+    /// flows). `step` is the step index: the split scheme alternates its
+    /// sweep order with its parity.
+    #[allow(clippy::too_many_arguments)]
+    pub fn advect(
+        &mut self,
+        scheme: Scheme,
+        grid: &Grid,
+        alpha: &mut [f64],
+        vel: &FaceVelocity,
+        dt: f64,
+        settings: &Settings,
+        step: u64,
+    ) -> Result<StepStats, VofError> {
+        check(grid, alpha, vel)?;
+        let courant = vel.max_courant(grid, dt);
+        if !(courant <= settings.max_courant) {
+            return Err(VofError::Courant { courant, limit: settings.max_courant });
+        }
+        let tol = settings.surface_tol;
+        let surface_cells = alpha.iter().filter(|&&a| a > tol && a < 1.0 - tol).count();
+        let mut redistributed = 0.0;
+        match scheme {
+            Scheme::Plic => plic::plic_step(grid, alpha, vel, dt, step, tol, settings.normals, &mut self.plic),
+            Scheme::IsoAdvector => {
+                redistributed = isoadvector::iso_step(grid, alpha, vel, dt, settings, &mut self.iso);
+            }
+        }
+        let (alpha_min, alpha_max) = metrics::bounds(alpha);
+        Ok(StepStats { courant, surface_cells, redistributed, alpha_min, alpha_max })
+    }
+}
+
+fn check(grid: &Grid, alpha: &[f64], vel: &FaceVelocity) -> Result<(), VofError> {
+    if grid.nz != 1 || grid.nx < 3 || grid.ny < 3 {
+        return Err(VofError::NotTwoD { nx: grid.nx, ny: grid.ny, nz: grid.nz });
+    }
+    if alpha.len() != grid.cells() {
+        return Err(VofError::SizeMismatch { what: "alpha", expected: grid.cells(), got: alpha.len() });
+    }
+    vel.check(grid)
+}
+
+/// One step of `scheme` with fresh buffers (see [`Advector::advect`], which
+/// reuses them and is the one to call in a loop).
+pub fn advect(
+    scheme: Scheme,
+    grid: &Grid,
+    alpha: &mut [f64],
+    vel: &FaceVelocity,
+    dt: f64,
+    settings: &Settings,
+    step: u64,
+) -> Result<StepStats, VofError> {
+    Advector::new().advect(scheme, grid, alpha, vel, dt, settings, step)
+}

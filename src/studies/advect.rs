@@ -1,0 +1,415 @@
+//! `slmsim bench advect`: the paper's Appendix B interface-advection
+//! benchmarks on the reference engine. Zalesak's slotted disc in one full
+//! solid-body rotation, and Rudman's shearing flow (the reversed vortex
+//! `psi = sin^2(pi x) sin^2(pi z) cos(pi t / 8) / pi` over one period T = 8),
+//! on an N x N grid of the unit square, with interIsoFoam (isoAdvector) or
+//! interFoam (MULES) under the same frozen, prescribed velocity
+//! (`frozenFlow yes` and a `setFlow` function object).
+//!
+//! Metrics, the same for every scheme: shape error
+//! `E = sum |alpha_end - alpha_0| V / sum alpha_0 V`, relative mass change,
+//! alpha bounds, solver wall time, cell-steps per second.
+
+use crate::engines::openfoam::env::{foam_command, openfoam_installed};
+use crate::engines::openfoam::parallel::{run_solver, Reconstruct, SolverRun};
+use crate::engines::runner::{EngineError, RunControl};
+use crate::formats::foam::{read_vol_field, FieldData};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// The two benchmarks of Appendix B.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum AdvectCase {
+    /// Slotted disc (r 0.15 at (0.5, 0.75), slot 0.06 wide to z = 0.85), one rotation about (0.5, 0.5).
+    Zalesak,
+    /// Disc (r 0.15 at (0.5, 0.75)) in the reversed single vortex, T = 8.
+    Shear,
+}
+
+/// Interface schemes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum AdvectScheme {
+    /// interIsoFoam.
+    Isoadvector,
+    /// interFoam (MULES, semi-implicit with MULESCorr).
+    Mules,
+    /// The native VOF schemes (issue 10).
+    NativeIsoadvector,
+    NativePlic,
+}
+
+impl AdvectScheme {
+    /// The OpenFOAM solver, for the reference schemes.
+    pub fn solver(self) -> Option<&'static str> {
+        match self {
+            AdvectScheme::Isoadvector => Some("interIsoFoam"),
+            AdvectScheme::Mules => Some("interFoam"),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            AdvectScheme::Isoadvector => "isoadvector",
+            AdvectScheme::Mules => "mules",
+            AdvectScheme::NativeIsoadvector => "native-isoadvector",
+            AdvectScheme::NativePlic => "native-plic",
+        }
+    }
+}
+
+impl AdvectCase {
+    pub fn name(self) -> &'static str {
+        match self {
+            AdvectCase::Zalesak => "zalesak",
+            AdvectCase::Shear => "shear",
+        }
+    }
+
+    /// Duration of the benchmark, s.
+    pub fn end_time(self) -> f64 {
+        match self {
+            AdvectCase::Zalesak => 1.0,
+            AdvectCase::Shear => 8.0,
+        }
+    }
+
+    /// Largest speed anywhere in the unit square, m/s (sets dt at a Courant number).
+    pub fn max_speed(self) -> f64 {
+        match self {
+            // omega = 2 pi about the centre: the corners move at 2 pi sqrt(0.5).
+            AdvectCase::Zalesak => 2.0 * std::f64::consts::PI * 0.5f64.sqrt(),
+            AdvectCase::Shear => 1.0,
+        }
+    }
+}
+
+/// One benchmark run.
+#[derive(Debug, Clone, Copy)]
+pub struct AdvectSetup {
+    pub case: AdvectCase,
+    pub scheme: AdvectScheme,
+    /// Cells per edge.
+    pub grid: usize,
+    /// MPI ranks (1 = serial).
+    pub np: usize,
+    /// Courant number at the largest speed.
+    pub courant: f64,
+}
+
+/// What `slmsim bench advect --json` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct AdvectResult {
+    pub case: String,
+    pub scheme: String,
+    pub grid: usize,
+    pub np: usize,
+    pub steps: usize,
+    pub dt_s: f64,
+    pub shape_error: f64,
+    pub mass_change_rel: f64,
+    pub alpha_min: f64,
+    pub alpha_max: f64,
+    /// Solver wall time (setup excluded), s.
+    pub wall_time_s: f64,
+    pub cell_steps_per_s: f64,
+    pub case_dir: PathBuf,
+    pub png: Option<PathBuf>,
+}
+
+/// Why a benchmark did not produce numbers.
+#[derive(Debug, thiserror::Error)]
+pub enum AdvectError {
+    #[error("bench advect: --scheme {0} is the native VOF scheme, which lands with issue 10")]
+    NativeNotYet(&'static str),
+    #[error("bench advect: OpenFOAM is not installed; install it with `apt-get install openfoam`")]
+    NotInstalled,
+    #[error("bench advect: --grid {0} must be between 8 and 4096")]
+    Grid(usize),
+    #[error("bench advect: --np {0} must be between 1 and 64")]
+    Ranks(usize),
+    #[error("bench advect, {case} with {scheme}: {source}")]
+    Engine {
+        case: &'static str,
+        scheme: &'static str,
+        #[source]
+        source: EngineError,
+    },
+    #[error("bench advect: {}: {reason}", path.display())]
+    Io { path: PathBuf, reason: String },
+}
+
+const TEMPLATES: [(&str, &str); 12] = [
+    ("system/controlDict", include_str!("../../case-templates/advect/system/controlDict")),
+    ("system/fvSchemes", include_str!("../../case-templates/advect/system/fvSchemes")),
+    ("system/fvSolution", include_str!("../../case-templates/advect/system/fvSolution")),
+    ("system/blockMeshDict", include_str!("../../case-templates/advect/system/blockMeshDict")),
+    ("system/setAlphaFieldDict", include_str!("../../case-templates/advect/system/setAlphaFieldDict")),
+    ("system/setFieldsDict", include_str!("../../case-templates/advect/system/setFieldsDict")),
+    ("constant/transportProperties", include_str!("../../case-templates/advect/constant/transportProperties")),
+    ("constant/g", include_str!("../../case-templates/advect/constant/g")),
+    ("constant/turbulenceProperties", include_str!("../../case-templates/advect/constant/turbulenceProperties")),
+    ("0/U", include_str!("../../case-templates/advect/0/U")),
+    ("0/p_rgh", include_str!("../../case-templates/advect/0/p_rgh")),
+    ("0/alpha.water", include_str!("../../case-templates/advect/0/alpha.water")),
+];
+
+/// isoAdvector's settings (`alpha.water` solver dictionary): tolerances
+/// named as interIsoFoam reads them.
+const ISOADVECTOR_SETTINGS: &str = "        isoFaceTol      1e-8;
+        surfCellTol     1e-8;
+        snapTol         0;
+        nAlphaBounds    3;
+        clip            false;
+        nAlphaSubCycles 1;
+        cAlpha          1;";
+
+/// MULES settings that work here (REFERENCE-ENGINES.md), semi-implicit.
+const MULES_SETTINGS: &str = "        nAlphaCorr      2;
+        nAlphaSubCycles 1;
+        cAlpha          1;
+        MULESCorr       yes;
+        nLimiterIter    5;
+        solver          smoothSolver;
+        smoother        symGaussSeidel;
+        tolerance       1e-8;
+        relTol          0;";
+
+fn flow_block(case: AdvectCase) -> &'static str {
+    match case {
+        AdvectCase::Zalesak => {
+            "        mode            rotation;
+        scale           1;
+        omega           6.283185307179586;
+        origin          (0.5 0 0.5);
+        refDir          (1 0 0);
+        axis            (0 1 0);"
+        }
+        // sin(2 pi (t + 4) / 16) = cos(pi t / 8): the flow reverses at t = 4.
+        AdvectCase::Shear => {
+            "        mode            vortex2D;
+        scale           sine;
+        scaleCoeffs { amplitude 1; frequency 0.0625; t0 -4; scale 1; level 0; }
+        origin          (0 0 0);
+        refDir          (1 0 0);
+        axis            (0 1 0);"
+        }
+    }
+}
+
+/// Write the case for `setup` into `dir` (replaced if it exists).
+pub fn write_case(dir: &Path, setup: &AdvectSetup, steps: usize, dt: f64) -> Result<(), AdvectError> {
+    let io = |path: &Path, e: std::io::Error| AdvectError::Io { path: path.to_path_buf(), reason: e.to_string() };
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).map_err(|e| io(dir, e))?;
+    }
+    let solver = setup.scheme.solver().ok_or(AdvectError::NativeNotYet(setup.scheme.name()))?;
+    let slot = match setup.case {
+        AdvectCase::Zalesak => {
+            "    boxToCell { box (0.47 -1 0) (0.53 1 0.85); fieldValues ( volScalarFieldValue alpha.water 0 ); }"
+        }
+        AdvectCase::Shear => "",
+    };
+    let alpha = match setup.scheme {
+        AdvectScheme::Isoadvector => ISOADVECTOR_SETTINGS,
+        _ => MULES_SETTINGS,
+    };
+    let n = setup.grid.to_string();
+    let steps_s = steps.to_string();
+    let end = format!("{}", setup.case.end_time());
+    let dt_s = format!("{dt:.17e}");
+    let subs: [(&str, &str); 11] = [
+        ("@APPLICATION@", solver),
+        ("@END_TIME@", &end),
+        ("@DELTA_T@", &dt_s),
+        ("@WRITE_STEPS@", &steps_s),
+        ("@FLOW@", flow_block(setup.case)),
+        ("@ALPHA_SETTINGS@", alpha),
+        ("@SLOT@", slot),
+        ("@N@", &n),
+        ("@RADIUS@", "0.15"),
+        ("@CX@", "0.5"),
+        ("@CZ@", "0.75"),
+    ];
+    for (rel, text) in TEMPLATES {
+        let mut out = text.to_string();
+        for (k, v) in subs {
+            out = out.replace(k, v);
+        }
+        let path = dir.join(rel);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|e| io(parent, e))?;
+        }
+        std::fs::write(&path, out).map_err(|e| io(&path, e))?;
+    }
+    // ParaView opens the case through an empty <case>.foam file.
+    let foam = dir.join("case.foam");
+    std::fs::write(&foam, "").map_err(|e| io(&foam, e))?;
+    Ok(())
+}
+
+fn read_alpha(path: &Path) -> Result<Vec<f64>, AdvectError> {
+    let field =
+        read_vol_field(path).map_err(|e| AdvectError::Io { path: path.to_path_buf(), reason: e.to_string() })?;
+    match field.internal {
+        FieldData::Scalars(v) => Ok(v),
+        FieldData::UniformScalar(a) => Err(AdvectError::Io {
+            path: path.to_path_buf(),
+            reason: format!("alpha is uniform ({a}); expected the disc"),
+        }),
+        _ => Err(AdvectError::Io { path: path.to_path_buf(), reason: "alpha is not a scalar field".into() }),
+    }
+}
+
+/// The time directory OpenFOAM wrote for `t` (its name is OpenFOAM's own
+/// formatting of the number, so look it up by value).
+fn time_dir(case: &Path, t: f64) -> Option<PathBuf> {
+    std::fs::read_dir(case).ok()?.filter_map(|e| e.ok()).map(|e| e.path()).find(|p| {
+        p.file_name().and_then(|n| n.to_str()).and_then(|n| n.parse::<f64>().ok()).is_some_and(|v| (v - t).abs() < 1e-9)
+    })
+}
+
+/// Write, run and measure one OpenFOAM benchmark in `work_dir/<case>-<scheme>-<grid>`.
+pub fn run_openfoam(
+    setup: &AdvectSetup,
+    work_dir: &Path,
+    control: &RunControl<'_>,
+) -> Result<AdvectResult, AdvectError> {
+    if setup.scheme.solver().is_none() {
+        return Err(AdvectError::NativeNotYet(setup.scheme.name()));
+    }
+    if !(8..=4096).contains(&setup.grid) {
+        return Err(AdvectError::Grid(setup.grid));
+    }
+    if !(1..=64).contains(&setup.np) {
+        return Err(AdvectError::Ranks(setup.np));
+    }
+    if !openfoam_installed() {
+        return Err(AdvectError::NotInstalled);
+    }
+    let solver = setup.scheme.solver().unwrap_or("interIsoFoam");
+    let (case_name, scheme_name) = (setup.case.name(), setup.scheme.name());
+    let engine = |source| AdvectError::Engine { case: case_name, scheme: scheme_name, source };
+    let h = 1.0 / setup.grid as f64;
+    let end = setup.case.end_time();
+    let steps = (end * setup.case.max_speed() / (setup.courant * h)).ceil() as usize;
+    let dt = end / steps as f64;
+    let dir = work_dir.join(format!("{case_name}-{scheme_name}-{}-np{}", setup.grid, setup.np));
+    write_case(&dir, setup, steps, dt)?;
+    let stage = format!("bench advect {case_name} {scheme_name}");
+    let tool = |program: &str, args: &[&str], log: &str| {
+        foam_command(program, &dir).args(args.iter().map(|a| a.to_string())).log_name(log).stage(stage.clone())
+    };
+    // Mesh, prescribed flow at t = 0, the disc, the slot.
+    let quiet = control.without_hook();
+    for cmd in [
+        tool("blockMesh", &[], "log.blockMesh"),
+        tool(solver, &["-postProcess", "-time", "0"], "log.setFlow"),
+        tool("setAlphaField", &[], "log.setAlphaField"),
+        tool("setFields", &[], "log.setFields"),
+    ] {
+        crate::engines::runner::run_blocking(&cmd, &quiet).map_err(engine)?;
+    }
+    let run =
+        SolverRun::new(solver, &dir).np(setup.np).split([setup.np, 1, 1]).reconstruct(Reconstruct::All).stage(stage);
+    let outcome = run_solver(&run, control).map_err(engine)?;
+    let wall = outcome.solver.wall_time.as_secs_f64();
+    let a0 = read_alpha(&dir.join("0/alpha.water"))?;
+    let last = time_dir(&dir, end).ok_or_else(|| AdvectError::Io {
+        path: dir.clone(),
+        reason: format!("no time directory for t = {end} after the solver ran"),
+    })?;
+    let a1 = read_alpha(&last.join("alpha.water"))?;
+    if a0.len() != a1.len() || a0.len() != setup.grid * setup.grid {
+        return Err(AdvectError::Io {
+            path: last,
+            reason: format!("alpha has {} / {} values for {} cells", a0.len(), a1.len(), setup.grid * setup.grid),
+        });
+    }
+    let m0: f64 = a0.iter().sum();
+    let m1: f64 = a1.iter().sum();
+    let shape_error = a0.iter().zip(&a1).map(|(x, y)| (x - y).abs()).sum::<f64>() / m0;
+    let png = dir.join("contours.png");
+    let png = contour_png(&png, setup, &a0, &a1).ok().map(|_| png);
+    Ok(AdvectResult {
+        case: case_name.into(),
+        scheme: scheme_name.into(),
+        grid: setup.grid,
+        np: setup.np,
+        steps,
+        dt_s: dt,
+        shape_error,
+        mass_change_rel: (m1 - m0) / m0,
+        alpha_min: a1.iter().cloned().fold(f64::INFINITY, f64::min),
+        alpha_max: a1.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        wall_time_s: wall,
+        cell_steps_per_s: (setup.grid * setup.grid) as f64 * steps as f64 / wall.max(1e-12),
+        case_dir: dir,
+        png,
+    })
+}
+
+/// The initial and final alpha side by side with their 0.5 contours (the
+/// paper's Fig. 12-13), one PNG.
+pub fn contour_png(path: &Path, setup: &AdvectSetup, a0: &[f64], a1: &[f64]) -> Result<(), AdvectError> {
+    let n = setup.grid;
+    let gap = (n / 16).max(2);
+    let width = 2 * n + gap;
+    let mut both = vec![f64::NAN; width * n];
+    for k in 0..n {
+        for i in 0..n {
+            both[k * width + i] = a0[k * n + i];
+            both[k * width + n + gap + i] = a1[k * n + i];
+        }
+    }
+    let slice = crate::report::plots::Slice {
+        values: &both,
+        nx: width,
+        ny: n,
+        extent: [0.0, width as f64 / n as f64, 0.0, 1.0],
+        axis_labels: ["x (left: t = 0, right: end)", "z"],
+    };
+    let title = format!(
+        "{} with {} on {n} x {n}: alpha and its 0.5 contour, start and end",
+        setup.case.name(),
+        setup.scheme.name()
+    );
+    crate::report::plots::heat_map(path, &title, &slice, "alpha", Some(&both), &[0.5])
+        .map(|_| ())
+        .map_err(|e| AdvectError::Io { path: path.to_path_buf(), reason: e.to_string() })
+}
+
+/// Append a CSV row (header when new).
+pub fn append_csv(path: &Path, r: &AdvectResult) -> Result<(), AdvectError> {
+    use std::io::Write;
+    let new = !path.exists();
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| AdvectError::Io { path: path.to_path_buf(), reason: e.to_string() })?;
+    let mut text = String::new();
+    if new {
+        text.push_str(
+            "case,scheme,grid,np,steps,dt_s,shape_error,mass_change_rel,alpha_min,alpha_max,wall_time_s,cell_steps_per_s\n",
+        );
+    }
+    text.push_str(&format!(
+        "{},{},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n",
+        r.case,
+        r.scheme,
+        r.grid,
+        r.np,
+        r.steps,
+        r.dt_s,
+        r.shape_error,
+        r.mass_change_rel,
+        r.alpha_min,
+        r.alpha_max,
+        r.wall_time_s,
+        r.cell_steps_per_s
+    ));
+    f.write_all(text.as_bytes()).map_err(|e| AdvectError::Io { path: path.to_path_buf(), reason: e.to_string() })
+}
