@@ -21,6 +21,48 @@ fn adiabatic() -> [Boundary; 6] {
     std::array::from_fn(|_| Boundary::Adiabatic)
 }
 
+/// A melting test bed: a substrate 13.3 cells thick on an `nx x ny x 20`
+/// grid of 4 um cells, fixed-temperature bottom, radiation and convection
+/// on, one straight track of `length` m at 1 m/s along y = ny h / 2.
+/// Returns the solver, the track and the explicit thermal limit, s.
+fn melting_bed(
+    material: &Material,
+    deposition: Deposition,
+    nx: usize,
+    ny: usize,
+    length: f64,
+    power: f64,
+) -> (ThermalSolver, ScanPath, f64) {
+    let h = 4e-6;
+    let grid = Grid { nx, ny, nz: 20, cell_size: h };
+    let alpha = slmsim::geometry::substrate_alpha(&grid, 13.3 * h);
+    let law = ThermalLaw::new(material, true);
+    let mut boundaries = adiabatic();
+    boundaries[Face::ZMin as usize] = Boundary::Fixed(393.15);
+    let limit =
+        thermal_limit(&grid, &alpha, &law, 300.0, 2.0 * material.liquidus, [false, false, false, false, true, false]);
+    let setup = ThermalSetup {
+        grid,
+        temperature: vec![393.15; grid.cells()],
+        alpha,
+        law,
+        beam: Beam { radius: 20e-6, absorptivity: 0.5, wavelength: 1.07e-6, focus_height: 13.3 * h, deposition },
+        losses: SurfaceLosses { emissivity: 0.8, convection_coefficient: 1.0e4, ambient_temperature: 300.0 },
+        boundaries,
+    };
+    let path = ScanPath::from_tracks(&Tracks {
+        start: [(nx as f64 * h - length) / 2.0, ny as f64 * h / 2.0],
+        direction: 0.0,
+        length,
+        hatch: 0.0,
+        count: 1,
+        serpentine: true,
+        speed: 1.0,
+        power,
+    });
+    (ThermalSolver::new(setup).expect("setup"), path, limit)
+}
+
 /// Invariant: absorbed laser energy = change of stored enthalpy (sensible +
 /// latent) + radiated + convected - boundary inflow, to 1e-8 relative, with
 /// every term switched on: T-dependent C and k, latent heat, semi-implicit
@@ -36,41 +78,8 @@ fn energy_balance_closes_to_round_off() {
         (TI64_PAPER, Deposition::FirstHit, 150.0, true),
         (TI64_PAPER, Deposition::Interface, 2.0, false),
     ] {
-        let h = 4e-6;
-        let grid = Grid { nx: 50, ny: 24, nz: 20, cell_size: h };
-        let alpha = slmsim::geometry::substrate_alpha(&grid, 13.3 * h);
-        let law = ThermalLaw::new(&material, true);
-        let mut boundaries = adiabatic();
-        boundaries[Face::ZMin as usize] = Boundary::Fixed(393.15);
-        let setup = ThermalSetup {
-            grid,
-            temperature: vec![393.15; grid.cells()],
-            alpha: alpha.clone(),
-            law,
-            beam: Beam { radius: 20e-6, absorptivity: 0.5, wavelength: 1.07e-6, focus_height: 13.3 * h, deposition },
-            losses: SurfaceLosses { emissivity: 0.8, convection_coefficient: 1.0e4, ambient_temperature: 300.0 },
-            boundaries,
-        };
-        let dt = 0.9
-            * thermal_limit(
-                &grid,
-                &alpha,
-                &law,
-                300.0,
-                2.0 * material.liquidus,
-                [false, false, false, false, true, false],
-            );
-        let path = ScanPath::from_tracks(&Tracks {
-            start: [40e-6, 48e-6],
-            direction: 0.0,
-            length: 120e-6,
-            hatch: 0.0,
-            count: 1,
-            serpentine: true,
-            speed: 1.0,
-            power,
-        });
-        let mut s = ThermalSolver::new(setup).expect("setup");
+        let (mut s, path, limit) = melting_bed(&material, deposition, 50, 24, 120e-6, power);
+        let dt = 0.9 * limit;
         let steps = (path.end_time() / dt).ceil() as usize + 100;
         for _ in 0..steps {
             let beam = path.beam_at(s.time + 0.5 * dt);
@@ -357,40 +366,8 @@ fn implicit_step_conserves_energy_and_matches_neumann() {
     let settings = ImplicitSettings::default();
     // Energy balance, every term on.
     let material = TI64_LITERATURE;
-    let h = 4e-6;
-    let grid = Grid { nx: 30, ny: 16, nz: 20, cell_size: h };
-    let alpha = slmsim::geometry::substrate_alpha(&grid, 13.3 * h);
-    let law = ThermalLaw::new(&material, true);
-    let mut boundaries = adiabatic();
-    boundaries[Face::ZMin as usize] = Boundary::Fixed(393.15);
-    let setup = ThermalSetup {
-        grid,
-        temperature: vec![393.15; grid.cells()],
-        alpha: alpha.clone(),
-        law,
-        beam: Beam {
-            radius: 20e-6,
-            absorptivity: 0.5,
-            wavelength: 1.07e-6,
-            focus_height: 13.3 * h,
-            deposition: Deposition::FirstHit,
-        },
-        losses: SurfaceLosses { emissivity: 0.8, convection_coefficient: 1.0e4, ambient_temperature: 300.0 },
-        boundaries,
-    };
-    let dt = 20.0
-        * thermal_limit(&grid, &alpha, &law, 300.0, 2.0 * material.liquidus, [false, false, false, false, true, false]);
-    let path = ScanPath::from_tracks(&Tracks {
-        start: [30e-6, 32e-6],
-        direction: 0.0,
-        length: 60e-6,
-        hatch: 0.0,
-        count: 1,
-        serpentine: true,
-        speed: 1.0,
-        power: 150.0,
-    });
-    let mut s = ThermalSolver::new(setup).expect("setup");
+    let (mut s, path, limit) = melting_bed(&material, Deposition::FirstHit, 30, 16, 60e-6, 150.0);
+    let dt = 20.0 * limit;
     let steps = (path.end_time() / dt).ceil() as usize + 5;
     let (mut newton, mut cg) = (0, 0);
     for _ in 0..steps {
