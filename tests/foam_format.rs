@@ -17,8 +17,8 @@ use std::time::Instant;
 
 /// Whether OpenFOAM can be run; panics in CI when it cannot.
 fn openfoam(test: &str) -> bool {
-    let found = std::env::var_os("PATH")
-        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join("blockMesh").is_file()));
+    let found =
+        std::env::var_os("PATH").is_some_and(|p| std::env::split_paths(&p).any(|d| d.join("blockMesh").is_file()));
     if !found {
         if std::env::var("CI").is_ok_and(|v| v == "true") {
             panic!("{test}: blockMesh is not on PATH, and CI=true requires OpenFOAM (scripts/test.sh installs it)");
@@ -255,7 +255,7 @@ fn ascii_case_written_by_us_meshed_and_read_back() {
     write_vol_field(&case.join("0/p"), &p, true).expect("p");
     run(&case, &["icoFoam"]);
     let u1 = read_vol_field(&case.join("0.001/U")).expect("U after a step");
-    assert_eq!(u1.internal.len(), Some(24));
+    assert_eq!(u1.internal.count(), Some(24));
     assert_eq!(u1.boundary.word("walls/type"), Some("fixedValue"));
 }
 
@@ -371,24 +371,51 @@ fn seeds() -> Vec<Vec<u8>> {
     ]
 }
 
-/// Everything a caller may do with a parse result, none of which may panic.
+/// What the fuzz target checks: no panic, and whatever parses is written as
+/// text that parses again and writes the same text again; its binary
+/// writing parses too.
+fn check_written(f: &mut FoamFile) {
+    let path = Path::new("fuzz");
+    let text = write_file(f);
+    let again = parse_str(&text, path).unwrap_or_else(|e| panic!("own output does not parse: {e}\n---\n{text}"));
+    assert_eq!(write_file(&again), text, "writing is not stable");
+    if let Err(e) = parse_bytes(&foam::write_bytes(f), path) {
+        panic!("own binary output does not parse: {e}");
+    }
+    f.expand();
+    let _ = write_file(f);
+    let _ = f.body.lookup("a/b");
+}
+
+/// The body of fuzz/fuzz_targets/parse_foam.rs, on stable.
 fn exercise(bytes: &[u8]) {
     let path = Path::new("fuzz");
+    if let Ok(text) = std::str::from_utf8(bytes) {
+        if let Ok(mut f) = parse_str(text, path) {
+            check_written(&mut f);
+        }
+    }
     if let Ok(mut f) = parse_bytes(bytes, path) {
-        let text = write_file(&f);
-        let _ = parse_str(&text, path);
-        let _ = parse_bytes(&foam::write_bytes(&f), path);
-        f.expand();
-        let _ = f.body.lookup("a/b");
+        check_written(&mut f);
     }
     let _ = parse_vol_field(bytes, path);
-    if let Ok(s) = std::str::from_utf8(bytes) {
-        let _ = parse_str(s, path);
+    let mut bin = b"FoamFile { format binary; class volScalarField; }\ndimensions [0 0 0 0 0 0 0];\n\
+                    internalField nonuniform List<scalar> "
+        .to_vec();
+    bin.extend_from_slice(bytes);
+    if let Ok(mut f) = parse_bytes(&bin, path) {
+        check_written(&mut f);
     }
+    let _ = parse_vol_field(&bin, path);
+}
+
+/// Cases per no-panic property: 3000, or `FOAM_FUZZ_CASES` for long runs.
+fn fuzz_cases() -> u32 {
+    std::env::var("FOAM_FUZZ_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(3000)
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 3000, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: fuzz_cases(), .. ProptestConfig::default() })]
 
     /// The stable stand-in for the cargo-fuzz target: random bytes never panic.
     #[test]
@@ -469,4 +496,58 @@ fn million_cell_fields_parse_fast() {
         vtext.len() as f64 / 1e6
     );
     assert!(ascii_s < 1.0, "1M ascii scalars took {ascii_s} s");
+}
+
+/// Every file with a `FoamFile` header among OpenFOAM's own tutorials
+/// (package openfoam-examples) parses, and writing it gives a file that
+/// parses back equal. Known exceptions: m4 templates (not OpenFOAM syntax),
+/// the dictionary-syntax tutorial's deliberately broken files, and one
+/// file whose closing comment lost its first `/`. Skips when the tutorials
+/// are not installed.
+#[test]
+fn openfoam_tutorial_files_parse_and_round_trip() {
+    let root = Path::new("/usr/share/doc/openfoam-examples/examples");
+    if !root.is_dir() {
+        println!(
+            "skipping openfoam_tutorial_files_parse_and_round_trip: no {} (apt-get install openfoam-examples)",
+            root.display()
+        );
+        return;
+    }
+    let known_bad = |p: &Path| {
+        let s = p.to_string_lossy();
+        s.contains(".m4")
+            || s.contains("/IO/dictionary/fatal-")
+            || s.contains("/IO/dictionary/missed-")
+            || s.ends_with("MPPICFoam/column/constant/kinematicCloudPositions.gz")
+    };
+    let (mut parsed, mut refused) = (0, 0);
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).expect("readable") {
+            let path = entry.expect("entry").path();
+            if path.is_dir() {
+                stack.push(path);
+                continue;
+            }
+            let Ok(bytes) = foam::read_bytes(&path) else { continue };
+            if !bytes.windows(8).any(|w| w == b"FoamFile") {
+                continue;
+            }
+            match parse_bytes(&bytes, &path) {
+                Ok(f) => {
+                    assert!(!known_bad(&path), "{} parsed but is listed as known bad", path.display());
+                    let again = parse_bytes(&foam::write_bytes(&f), &path).unwrap_or_else(|e| panic!("rewritten: {e}"));
+                    assert!(again == f, "{}: differs after writing and reading", path.display());
+                    parsed += 1;
+                }
+                Err(e) => {
+                    assert!(known_bad(&path), "{e}");
+                    refused += 1;
+                }
+            }
+        }
+    }
+    println!("openfoam tutorials: {parsed} files parsed and round-tripped, {refused} known-bad refused");
+    assert!(parsed > 1000, "only {parsed} tutorial files found");
 }

@@ -21,7 +21,7 @@ pub enum FieldData {
 
 impl FieldData {
     /// The number of values; `None` for a uniform field.
-    pub fn len(&self) -> Option<usize> {
+    pub fn count(&self) -> Option<usize> {
         match self {
             FieldData::Scalars(v) => Some(v.len()),
             FieldData::Vectors(v) => Some(v.len()),
@@ -134,7 +134,12 @@ impl VolField {
     /// names it in errors, `eof` is where a missing entry is reported.
     pub fn from_file(mut f: FoamFile, file: &Path, eof: Loc) -> Result<VolField, FoamError> {
         let Some(class) = f.class().map(str::to_string) else {
-            return Err(err(file, Loc { line: 1, col: 1 }, "a `FoamFile` header with the field's class".into(), "none".into()));
+            return Err(err(
+                file,
+                Loc { line: 1, col: 1 },
+                "a `FoamFile` header with the field's class".into(),
+                "none".into(),
+            ));
         };
         let vector = class.contains("Vector");
         if !vector && !class.contains("Scalar") {
@@ -145,7 +150,8 @@ impl VolField {
         f.expand();
         let body = &mut f.body;
         let missing = |key: &str, what: &str| err(file, eof, format!("`{key}` {what}"), "end of file".into());
-        let expected = |key: &str| format!("`uniform <{kind}>` or `nonuniform List<{kind}> N(...)` in `{key}` of a {class}");
+        let expected =
+            |key: &str| format!("`uniform <{kind}>` or `nonuniform List<{kind}> N(...)` in `{key}` of a {class}");
         let dimensions = match body.get("dimensions") {
             Some(EntryValue::Tokens(t)) => match t.as_slice() {
                 [Value::Dims(d)] => *d,
@@ -211,8 +217,8 @@ impl VolField {
     }
 
     /// The number of values of the internal field (`None` when uniform).
-    pub fn len(&self) -> Option<usize> {
-        self.internal.len()
+    pub fn count(&self) -> Option<usize> {
+        self.internal.count()
     }
 }
 

@@ -220,11 +220,17 @@ impl<'a> Cursor<'a> {
         for (k, &c) in body.iter().enumerate() {
             match c {
                 b'"' if !escaped => {
+                    if let Err(e) = std::str::from_utf8(&body[..k]) {
+                        let at = open + 1 + e.valid_up_to();
+                        return Err(self.err_at(
+                            at,
+                            "UTF-8 text in the string",
+                            format!("byte 0x{:02x}", self.src[at]),
+                        ));
+                    }
                     self.pos = open + 1 + k + 1;
-                    return String::from_utf8(out).map_err(|e| {
-                        let at = open + 1 + e.utf8_error().valid_up_to();
-                        self.err_at(at, "UTF-8 text in the string", format!("byte 0x{:02x}", self.src[at]))
-                    });
+                    // Only ASCII backslashes were dropped: still UTF-8.
+                    return Ok(String::from_utf8_lossy(&out).into_owned());
                 }
                 b'"' | b'\n' if escaped => {
                     out.pop();

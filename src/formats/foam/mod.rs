@@ -29,6 +29,7 @@
 
 mod expand;
 mod field;
+mod items;
 mod lex;
 mod parse;
 mod regex;

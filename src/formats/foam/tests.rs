@@ -358,7 +358,39 @@ fn big_lists_are_written_one_item_per_line_with_their_count() {
 fn number_formatting_reads_back() {
     for x in [0.0, -0.0, 1.0, -7.0, 0.1, 1e-6, 1e15, 1.5e300, 5e-324, 123456.789, 9.999999999999999e14] {
         let s = write::fmt_num(x);
-        assert_eq!(parse::number(&s), Some(x), "{s}");
+        assert_eq!(items::number(&s), Some(x), "{s}");
     }
     assert_eq!(write::fmt_num(2.0), "2");
+}
+
+/// Found by cargo-fuzz: a value before `FoamFile { }` makes it a plain
+/// entry, and it must stay one when written and read again.
+#[test]
+fn foamfile_entry_after_a_bare_value_is_not_a_header() {
+    let f = p("16 FoamFile { format binary; class vectorField; }\n");
+    assert!(f.header.is_none());
+    assert_eq!(f.body.word("FoamFile/format"), Some("binary"));
+    round_trip(&f);
+    let text = write_file(&f);
+    assert_eq!(write_file(&p(&text)), text);
+}
+
+#[test]
+fn non_finite_numbers_read_back_as_numbers() {
+    let f = p("a (nan inf -inf 1);\nmaxCo Infinity;\n");
+    let Some(Value::Scalars(v)) = f.body.value("a") else { panic!("{f:?}") };
+    assert!(v[0].is_nan() && v[1] == f64::INFINITY && v[2] == f64::NEG_INFINITY);
+    assert_eq!(f.body.f64("maxCo"), Some(f64::INFINITY));
+    let text = write_file(&f);
+    assert_eq!(write_file(&p(&text)), text);
+}
+
+/// Directive values holding dictionaries are written on one line and read
+/// back the same (counts and directives inside included).
+#[test]
+fn inline_dictionaries_in_directive_values() {
+    let long: Vec<String> = (0..15).map(|i| i.to_string()).collect();
+    let f = p(&format!("#if {{ a ({}); #include \"x\" b 1; s {{ c 2; }} $m; }}\nk 1;\n", long.join(" ")));
+    assert!(matches!(&f.body.entries()[0], Entry::Directive(n, a) if n == "if" && a.len() == 1));
+    round_trip(&f);
 }

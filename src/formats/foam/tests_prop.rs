@@ -15,6 +15,7 @@ fn num() -> impl Strategy<Value = f64> {
 
 fn word() -> impl Strategy<Value = String> {
     "[A-Za-z_][A-Za-z0-9_.:,|]{0,8}"
+        .prop_filter("not a number word", |w| !matches!(w.to_ascii_lowercase().as_str(), "nan" | "inf" | "infinity"))
 }
 
 fn key() -> impl Strategy<Value = Key> {
@@ -52,14 +53,16 @@ fn leaf() -> impl Strategy<Value = Value> {
 }
 
 fn value() -> BoxedStrategy<Value> {
-    leaf().boxed().prop_recursive(3, 40, 6, |inner| {
-        prop_oneof![
-            3 => proptest::collection::vec(inner.clone(), 0..6).prop_map(Value::list),
-            1 => proptest::collection::vec(
-                prop_oneof![inner.clone(), dict_of(inner).prop_map(Value::Dict)], 0..5).prop_map(Value::list),
-        ]
-    })
-    .boxed()
+    leaf()
+        .boxed()
+        .prop_recursive(3, 40, 6, |inner| {
+            prop_oneof![
+                3 => proptest::collection::vec(inner.clone(), 0..6).prop_map(Value::list),
+                1 => proptest::collection::vec(
+                    prop_oneof![inner.clone(), dict_of(inner).prop_map(Value::Dict)], 0..5).prop_map(Value::list),
+            ]
+        })
+        .boxed()
 }
 
 /// Tokens of a keyed entry: a dictionary cannot come first (that would be
@@ -77,14 +80,15 @@ fn dict_of(v: BoxedStrategy<Value>) -> BoxedStrategy<Dict> {
             .prop_map(|(n, a)| Entry::Directive(n, a)),
         1 => var().prop_map(Entry::Macro),
     ];
-    proptest::collection::vec(entry, 0..5).prop_map(|es| {
-        let mut d = Dict::new();
-        for e in es {
-            d.push(e);
-        }
-        d
-    })
-    .boxed()
+    proptest::collection::vec(entry, 0..5)
+        .prop_map(|es| {
+            let mut d = Dict::new();
+            for e in es {
+                d.push(e);
+            }
+            d
+        })
+        .boxed()
 }
 
 fn tree() -> impl Strategy<Value = Dict> {

@@ -15,7 +15,7 @@
 //! before a quote cannot be written so that it reads back the same
 //! (OpenFOAM has no escape for it).
 
-use super::parse::{list_type, Elem};
+use super::items::{list_len, list_type, Elem};
 use super::value::{Dict, Entry, EntryValue, Key, Value};
 use super::{Arch, FoamFile, Format};
 use std::io::Write;
@@ -133,6 +133,13 @@ impl W {
             self.entries(h, 4, false);
             self.s("}\n\n");
         }
+        let first_is_foamfile = matches!(f.body.entries().first(),
+            Some(Entry::Keyed(Key::Word(k), EntryValue::Dict(_))) if k == "FoamFile");
+        if f.header.is_none() && first_is_foamfile {
+            // An entry named FoamFile that is not the header (something stood
+            // before it): a `;` first keeps it from being read as the header.
+            self.s(";\n");
+        }
         self.entries(&f.body, 0, true);
         let mut prev: Option<&Value> = None;
         for v in &f.data {
@@ -207,6 +214,40 @@ impl W {
         }
     }
 
+    /// An entry on one line (inside a dictionary written on one line); a
+    /// directive ends with `;` since no newline ends its values.
+    fn entry_inline(&mut self, e: &Entry) {
+        match e {
+            Entry::Keyed(k, EntryValue::Tokens(t)) => {
+                self.key(k);
+                if !t.is_empty() {
+                    self.s(" ");
+                    self.tokens(t, 0, true);
+                }
+                self.s(";");
+            }
+            Entry::Keyed(k, EntryValue::Dict(d)) => {
+                self.key(k);
+                self.s(" ");
+                self.value(&Value::Dict(d.clone()), 0, true);
+            }
+            Entry::Directive(name, args) => {
+                self.s("#");
+                self.s(name);
+                if !args.is_empty() {
+                    self.s(" ");
+                    self.tokens(args, 0, true);
+                }
+                self.s(";");
+            }
+            Entry::Macro(name) => {
+                self.s("$");
+                self.s(name);
+                self.s(";");
+            }
+        }
+    }
+
     /// `{ entries }` on its own lines at `ind` (no newline after `}`).
     fn block(&mut self, d: &Dict, ind: usize) {
         self.indent(ind);
@@ -234,7 +275,7 @@ impl W {
                 _ => {
                     let counted_inline = matches!(v, Value::List(_)) || inline || small(v);
                     if prefixed.is_some() && is_list(v) && counted_inline {
-                        self.s(&super::parse::list_len(v).to_string());
+                        self.s(&list_len(v).to_string());
                     }
                     self.value(v, ind, inline)
                 }
@@ -244,7 +285,7 @@ impl W {
     }
 
     fn binary(&mut self, v: &Value, e: Elem, arch: Arch) {
-        let n = super::parse::list_len(v);
+        let n = list_len(v);
         if n == 0 {
             self.s("0()");
             return;
@@ -309,14 +350,12 @@ impl W {
             Value::Units(u) => self.s(&format!("[{u}]")),
             Value::Punct(c) => self.s(&c.to_string()),
             Value::Dict(d) if inline => {
-                self.s("{ ");
+                self.s("{");
                 for e in d.entries() {
-                    let mut sub = W { out: Vec::new(), bin: None, hint: None };
-                    sub.entry(e, 0);
-                    let text = String::from_utf8_lossy(&sub.out).replace('\n', " ");
-                    self.s(&text);
+                    self.s(" ");
+                    self.entry_inline(e);
                 }
-                self.s("}");
+                self.s(" }");
             }
             Value::Dict(d) => {
                 self.s("\n");

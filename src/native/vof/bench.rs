@@ -14,7 +14,7 @@
 //! the final time. Unsteady fields are evaluated at mid-step.
 
 use super::metrics::{bounds, l1_error, mass_change_rel, shape_error};
-use super::shapes::{Shape, TRANSLATION_DISC, VORTEX_DISC, ZALESAK_DISC};
+use super::shapes::{Shape, LEVEQUE_SPHERE, TRANSLATION_DISC, VORTEX_DISC, ZALESAK_DISC};
 use super::velocity::{Boundary, Flow};
 use super::{Advector, Scheme, Settings, VofError};
 use crate::native::Grid;
@@ -32,6 +32,13 @@ pub enum Benchmark {
     },
     /// A disc in constant diagonal translation through a periodic box.
     Translation,
+    /// LeVeque's (1996) 3-D deformation of a sphere (r 0.15 at
+    /// (0.35, 0.35, 0.35)) on the unit cube, reversed at `period / 2` (3
+    /// standard), run to t = period; PLIC only.
+    Deformation3d {
+        /// T, s.
+        period: f64,
+    },
 }
 
 impl Benchmark {
@@ -41,6 +48,7 @@ impl Benchmark {
             Benchmark::Zalesak => "zalesak",
             Benchmark::ReversedVortex { .. } => "shear",
             Benchmark::Translation => "translation",
+            Benchmark::Deformation3d { .. } => "deformation3d",
         }
     }
 
@@ -59,6 +67,9 @@ impl Benchmark {
             Benchmark::Translation => {
                 (Flow::Translation { velocity: [1.0, 1.0] }, Boundary::Periodic, TRANSLATION_DISC, 1.0)
             }
+            Benchmark::Deformation3d { period } => {
+                (Flow::Deformation3d { period }, Boundary::Closed, LEVEQUE_SPHERE, period)
+            }
         }
     }
 }
@@ -74,7 +85,7 @@ pub struct BenchResult {
     pub n: usize,
     /// `E = sum |a_end - a_0| / sum a_0`.
     pub shape_error: f64,
-    /// Unnormalised `L1 = sum |a_end - a_0| dx dy`.
+    /// Unnormalised `L1 = sum |a_end - a_0| dx dy` (3-D: `dx dy dz`).
     pub l1: f64,
     /// `(sum a_end - sum a_0) / sum a_0`.
     pub mass_change_rel: f64,
@@ -90,13 +101,15 @@ pub struct BenchResult {
     pub steps: u64,
     /// Total bounding redistribution over the run (cell volumes).
     pub redistributed: f64,
+    /// Total cell limitings of isoAdvector's flux-form bounding.
+    pub limited_cells: usize,
     /// The final field.
     pub alpha_end: Vec<f64>,
     /// The exact initial field.
     pub alpha_0: Vec<f64>,
 }
 
-/// Run `bench` with `scheme` on an `n x n` grid of the unit box at Courant
+/// Run `bench` with `scheme` on an `n x n` (3-D: `n^3`) grid of the unit box at Courant
 /// number `courant` at the maximum speed (0.5 in the standard set-up).
 pub fn run_benchmark(
     scheme: Scheme,
@@ -108,7 +121,8 @@ pub fn run_benchmark(
     if n < 3 || !(courant > 0.0 && courant <= settings.max_courant) {
         return Err(VofError::BadSetup(format!("n = {n}, courant = {courant}")));
     }
-    let grid = Grid { nx: n, ny: n, nz: 1, cell_size: 1.0 / n as f64 };
+    let nz = if matches!(bench, Benchmark::Deformation3d { .. }) { n } else { 1 };
+    let grid = Grid { nx: n, ny: n, nz, cell_size: 1.0 / n as f64 };
     let (flow, boundary, shape, t_end) = bench.setup();
     let base = flow.face_velocity(&grid, boundary);
     let mut vel = base.clone();
@@ -120,6 +134,7 @@ pub fn run_benchmark(
     let mut adv = Advector::new();
     let (mut lo, mut hi) = bounds(&alpha);
     let mut redistributed = 0.0;
+    let mut limited_cells = 0;
     let start = Instant::now();
     for s in 0..steps {
         if flow.is_unsteady() {
@@ -129,6 +144,7 @@ pub fn run_benchmark(
         lo = lo.min(st.alpha_min);
         hi = hi.max(st.alpha_max);
         redistributed += st.redistributed;
+        limited_cells += st.limited_cells;
     }
     let wall = start.elapsed().as_secs_f64();
     Ok(BenchResult {
@@ -136,7 +152,7 @@ pub fn run_benchmark(
         case: bench.name(),
         n,
         shape_error: shape_error(&alpha, &alpha_0),
-        l1: l1_error(&alpha, &alpha_0, grid.cell_size * grid.cell_size),
+        l1: l1_error(&alpha, &alpha_0, if nz > 1 { grid.cell_volume() } else { grid.cell_size * grid.cell_size }),
         mass_change_rel: mass_change_rel(&alpha, &alpha_0),
         alpha_min: lo,
         alpha_max: hi,
@@ -144,6 +160,7 @@ pub fn run_benchmark(
         cell_steps_per_s: (grid.cells() as f64 * steps as f64) / wall.max(1e-12),
         steps,
         redistributed,
+        limited_cells,
         alpha_end: alpha,
         alpha_0,
     })

@@ -24,7 +24,7 @@
 //!    `dV_f = phi_f int_0^dt L(t)/|S_f| dt`. Outflow faces of bulk cells carry
 //!    `alpha_donor phi_f dt`.
 //! 5. Update `alpha -= sum_f dV_f / V` (unsplit; the field is divergence-free).
-//! 6a. Bounding, conservative by construction (flux form, written for this
+//! 6. Bounding, conservative by construction (flux form, written for this
 //!    code; it replaces the paper's redistribution + clipping, section 3.5).
 //!    Only cells that would leave [0, 1] are touched: such a cell scales its
 //!    outflow fluxes so that the metal leaving equals its content plus its
@@ -37,7 +37,7 @@
 //!    divergence-free field at face Courant <= 1/2 has total outflow Courant
 //!    <= 1 per 2-D cell. Every face flux stays one number shared by its two
 //!    cells and in [0, |C_f|], so mass is conserved to round-off.
-//! 6b. Round-off clean-up, also conservative: a cell above 1 (below 0) by
+//! 7. Round-off clean-up, also conservative: a cell above 1 (below 0) by
 //!    more than `bound_tol` passes its excess to (takes its deficit from) its
 //!    neighbours, first the downwind ones in proportion to their outflow
 //!    Courant numbers (which is equivalent to raising/lowering its outflow
@@ -46,6 +46,8 @@
 //!    between two cells, i.e. a change of one face flux, so the total is
 //!    unchanged to round-off; this replaces the paper's final clipping,
 //!    which loses mass. Repeated up to `bound_sweeps` times.
+
+#![allow(clippy::needless_range_loop)] // index arithmetic mirrors the grid layout
 
 use super::normals::Padded;
 use super::velocity::{Boundary, FaceVelocity};
@@ -114,7 +116,7 @@ pub fn submerged_area(v: &[f64; 4], f: f64) -> f64 {
 pub fn iso_face(v: &[f64; 4], alpha: f64) -> Option<IsoFace> {
     let mut w = *v;
     w.sort_by(f64::total_cmp);
-    if !(w[3] > w[0]) {
+    if w[3] <= w[0] || w[3].is_nan() {
         return None;
     }
     let s = [1.0, submerged_area(v, w[1]), submerged_area(v, w[2]), 0.0];
@@ -191,7 +193,7 @@ pub fn iso_face(v: &[f64; 4], alpha: f64) -> Option<IsoFace> {
         len += l;
     }
     let nn = nx.hypot(ny);
-    if !(nn > 0.0) || !(len > 0.0) {
+    if nn.is_nan() || len.is_nan() || nn <= 0.0 || len <= 0.0 {
         return None;
     }
     Some(IsoFace { value: f, centre: [cx / len, cy / len], normal: [nx / nn, ny / nn], length: len })
@@ -243,9 +245,17 @@ fn face_fraction(iso: &[f64; 5], p0: [f64; 2], e: [f64; 2]) -> f64 {
     }
 }
 
-/// One isoAdvector step of a 2-D field; returns the volume moved by the
-/// bounding redistribution (cell volumes).
-pub fn iso_step(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, dt: f64, st: &Settings, w: &mut IsoWork) -> f64 {
+/// One isoAdvector step of a 2-D field; returns (cell limitings of the
+/// flux-form bounding, volume moved by the round-off clean-up in cell
+/// volumes).
+pub fn iso_step(
+    grid: &Grid,
+    alpha: &mut [f64],
+    vel: &FaceVelocity,
+    dt: f64,
+    st: &Settings,
+    w: &mut IsoWork,
+) -> (usize, f64) {
     let (nx, ny) = (grid.nx, grid.ny);
     let k = dt / grid.cell_size;
     let periodic = vel.boundary == Boundary::Periodic;
@@ -389,10 +399,10 @@ pub fn iso_step(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, dt: f64, st:
         }
     }
     // 5-6a. Update with flux-form bounding.
-    limit_fluxes(grid, alpha, vel, k, periodic, st, w);
+    let limited = limit_fluxes(grid, alpha, vel, k, periodic, st, w);
     alpha.copy_from_slice(&w.anew);
     // 6. Bounding.
-    bound(grid, alpha, vel, periodic, st)
+    (limited, bound(grid, alpha, vel, periodic, st))
 }
 
 /// The four faces of cell (i, j): (array 0 = x / 1 = y, face index, sign
@@ -432,7 +442,7 @@ fn set_flux(w: &mut IsoWork, grid: &Grid, periodic: bool, arr: usize, f: usize, 
 }
 
 /// Limit the outflow fluxes of cell `c` = (i, j) so that it ends the step in
-/// [0, 1] (module docs, step 6a). `strict`: ignore the inflow (a guarantee
+/// [0, 1] (module docs, step 6). `strict`: ignore the inflow (a guarantee
 /// whatever the neighbours do); otherwise count the current inflow.
 #[allow(clippy::too_many_arguments)]
 fn limit_cell(
@@ -482,11 +492,20 @@ fn limit_cell(
     }
 }
 
-/// Flux-form bounding (module docs, step 6a): returns the number of limited
-/// cells; leaves the updated field in `w.anew`.
-fn limit_fluxes(grid: &Grid, alpha: &[f64], vel: &FaceVelocity, k: f64, periodic: bool, st: &Settings, w: &mut IsoWork) {
+/// Flux-form bounding (module docs, step 6): returns the number of cell
+/// limitings done; leaves the updated field in `w.anew`.
+fn limit_fluxes(
+    grid: &Grid,
+    alpha: &[f64],
+    vel: &FaceVelocity,
+    k: f64,
+    periodic: bool,
+    st: &Settings,
+    w: &mut IsoWork,
+) -> usize {
     let (nx, ny) = (grid.nx, grid.ny);
     let passes = st.bound_sweeps.max(2);
+    let mut limited = 0;
     let tol = st.bound_tol;
     w.anew.resize(nx * ny, 0.0);
     for pass in 0..=passes {
@@ -505,6 +524,7 @@ fn limit_fluxes(grid: &Grid, alpha: &[f64], vel: &FaceVelocity, k: f64, periodic
             let an = w.anew[c];
             if an < -tol || an > 1.0 + tol {
                 any = true;
+                limited += 1;
                 limit_cell(grid, alpha[c], an, vel, k, periodic, c % nx, c / nx, pass >= passes / 2, w);
             }
         }
@@ -512,9 +532,10 @@ fn limit_fluxes(grid: &Grid, alpha: &[f64], vel: &FaceVelocity, k: f64, periodic
             break;
         }
     }
+    limited
 }
 
-/// The conservative bounding redistribution (module docs, step 6b).
+/// The conservative bounding redistribution (module docs, step 7).
 fn bound(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, periodic: bool, st: &Settings) -> f64 {
     let (nx, ny) = (grid.nx, grid.ny);
     let tol = st.bound_tol;
@@ -530,10 +551,34 @@ fn bound(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, periodic: bool, st:
             let (i, j) = (c % nx, c / nx);
             // Neighbours with their outflow velocity from c (> 0: downwind).
             let mut nb = [(usize::MAX, 0.0f64); 4];
-            let right = if i + 1 < nx { Some(c + 1) } else if periodic { Some(c + 1 - nx) } else { None };
-            let left = if i > 0 { Some(c - 1) } else if periodic { Some(c + nx - 1) } else { None };
-            let up = if j + 1 < ny { Some(c + nx) } else if periodic { Some(i) } else { None };
-            let down = if j > 0 { Some(c - nx) } else if periodic { Some(i + nx * (ny - 1)) } else { None };
+            let right = if i + 1 < nx {
+                Some(c + 1)
+            } else if periodic {
+                Some(c + 1 - nx)
+            } else {
+                None
+            };
+            let left = if i > 0 {
+                Some(c - 1)
+            } else if periodic {
+                Some(c + nx - 1)
+            } else {
+                None
+            };
+            let up = if j + 1 < ny {
+                Some(c + nx)
+            } else if periodic {
+                Some(i)
+            } else {
+                None
+            };
+            let down = if j > 0 {
+                Some(c - nx)
+            } else if periodic {
+                Some(i + nx * (ny - 1))
+            } else {
+                None
+            };
             let ur = vel.u[i + 1 + (nx + 1) * j];
             let ul = vel.u[i + (nx + 1) * j];
             let vt = vel.v[c + nx];

@@ -4,20 +4,23 @@
 //! 229:2853), behind one interface, with the prescribed benchmark flows, exact
 //! initial fractions and the error metrics of VERIFICATION.md.
 //!
-//! Both schemes are 2-D (`nz = 1`) in this version; the 3-D LeVeque
-//! deformation field is provided for the 3-D schemes to come.
+//! isoAdvector is 2-D (`nz = 1`) in this version; PLIC runs in 2-D
+//! ([`plic`], ELVIRA or Youngs normals) and in 3-D ([`plic3d`], Youngs
+//! normals, `nz > 1`).
 
 pub mod bench;
 pub mod isoadvector;
 pub mod metrics;
 pub mod normals;
 pub mod plic;
+pub mod plic3d;
 pub mod shapes;
 pub mod velocity;
 
 pub use bench::{run_benchmark, BenchResult, Benchmark};
 pub use normals::{interface_normal, NormalMethod};
 pub use plic::{cut_geometry, CutGeometry};
+pub use plic3d::{cut_geometry3, CutGeometry3};
 pub use velocity::{Boundary, FaceVelocity, Flow};
 
 use crate::native::Grid;
@@ -30,8 +33,11 @@ pub enum VofError {
     /// The scheme name is not one of `"isoadvector"`, `"plic"`.
     #[error("unknown VOF scheme `{0}` (expected \"isoadvector\" or \"plic\")")]
     UnknownScheme(String),
-    /// The schemes of this version need a 2-D grid.
-    #[error("VOF advection needs a 2-D grid (nz = 1) with nx, ny >= 3, got {nx} x {ny} x {nz}")]
+    /// The grid does not suit the scheme (isoAdvector: 2-D only, `nz = 1`;
+    /// PLIC: `nz = 1` or `nz >= 3`; always `nx, ny >= 3`).
+    #[error(
+        "grid {nx} x {ny} x {nz} does not suit the scheme (isoadvector: nz = 1; plic: nz = 1 or >= 3; nx, ny >= 3)"
+    )]
     NotTwoD {
         /// Cells in x.
         nx: usize,
@@ -112,9 +118,11 @@ pub struct Settings {
     /// `surface_tol < alpha < 1 - surface_tol`; others are fluxed as uniform.
     /// Default 1e-8 (isoAdvector's `surfCellTol` in Roenby et al. 2016).
     pub surface_tol: f64,
-    /// Largest face Courant number accepted; default 0.5 (the bound of
-    /// Weymouth & Yue 2010 for the split scheme; isoAdvector's recommended
-    /// maximum in Roenby et al. 2016, section 4).
+    /// Largest face Courant number accepted; default 0.5 (+1e-9 for
+    /// round-off in dt): the bound of Weymouth & Yue (2010) for the split
+    /// scheme, and the value at which isoAdvector's flux-form bounding is
+    /// guaranteed feasible (total outflow Courant <= 1 per cell; see
+    /// [`isoadvector`]). Larger values void the [0, 1] guarantee.
     pub max_courant: f64,
     /// Sweeps of the conservative bounding redistribution of isoAdvector
     /// (see [`isoadvector`]); default 20.
@@ -128,7 +136,13 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Settings {
-        Settings { surface_tol: 1e-8, max_courant: 0.5 + 1e-9, bound_sweeps: 20, bound_tol: 1e-14, normals: normals::NormalMethod::Elvira }
+        Settings {
+            surface_tol: 1e-8,
+            max_courant: 0.5 + 1e-9,
+            bound_sweeps: 20,
+            bound_tol: 1e-14,
+            normals: normals::NormalMethod::Elvira,
+        }
     }
 }
 
@@ -139,8 +153,10 @@ pub struct StepStats {
     pub courant: f64,
     /// Interface cells at the start of the step.
     pub surface_cells: usize,
-    /// Volume fraction moved by the bounding redistribution (sum over cells
-    /// of |transfer|, in cell volumes; isoAdvector only).
+    /// Cell limitings done by isoAdvector's flux-form bounding (0 for PLIC).
+    pub limited_cells: usize,
+    /// Volume moved by isoAdvector's round-off clean-up (sum of |transfer|,
+    /// cell volumes; 0 for PLIC).
     pub redistributed: f64,
     /// Smallest alpha after the step.
     pub alpha_min: f64,
@@ -152,6 +168,7 @@ pub struct StepStats {
 #[derive(Debug, Clone, Default)]
 pub struct Advector {
     plic: plic::PlicWork,
+    plic3: plic3d::Plic3Work,
     iso: isoadvector::IsoWork,
 }
 
@@ -176,27 +193,29 @@ impl Advector {
         settings: &Settings,
         step: u64,
     ) -> Result<StepStats, VofError> {
-        check(grid, alpha, vel)?;
+        check(scheme, grid, alpha, vel)?;
         let courant = vel.max_courant(grid, dt);
-        if !(courant <= settings.max_courant) {
+        if courant.is_nan() || courant > settings.max_courant {
             return Err(VofError::Courant { courant, limit: settings.max_courant });
         }
         let tol = settings.surface_tol;
         let surface_cells = alpha.iter().filter(|&&a| a > tol && a < 1.0 - tol).count();
-        let mut redistributed = 0.0;
+        let (mut limited_cells, mut redistributed) = (0, 0.0);
         match scheme {
+            Scheme::Plic if grid.nz > 1 => plic3d::plic3_step(grid, alpha, vel, dt, step, tol, &mut self.plic3),
             Scheme::Plic => plic::plic_step(grid, alpha, vel, dt, step, tol, settings.normals, &mut self.plic),
             Scheme::IsoAdvector => {
-                redistributed = isoadvector::iso_step(grid, alpha, vel, dt, settings, &mut self.iso);
+                (limited_cells, redistributed) = isoadvector::iso_step(grid, alpha, vel, dt, settings, &mut self.iso);
             }
         }
         let (alpha_min, alpha_max) = metrics::bounds(alpha);
-        Ok(StepStats { courant, surface_cells, redistributed, alpha_min, alpha_max })
+        Ok(StepStats { courant, surface_cells, limited_cells, redistributed, alpha_min, alpha_max })
     }
 }
 
-fn check(grid: &Grid, alpha: &[f64], vel: &FaceVelocity) -> Result<(), VofError> {
-    if grid.nz != 1 || grid.nx < 3 || grid.ny < 3 {
+fn check(scheme: Scheme, grid: &Grid, alpha: &[f64], vel: &FaceVelocity) -> Result<(), VofError> {
+    let three_d_ok = scheme == Scheme::Plic && grid.nz >= 3;
+    if (grid.nz != 1 && !three_d_ok) || grid.nx < 3 || grid.ny < 3 {
         return Err(VofError::NotTwoD { nx: grid.nx, ny: grid.ny, nz: grid.nz });
     }
     if alpha.len() != grid.cells() {

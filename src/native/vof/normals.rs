@@ -149,15 +149,14 @@ pub fn elvira(pad: &Padded, p: usize, f: f64) -> [f64; 2] {
         }
         let al = super::plic::cell_alpha(n, f);
         let mut err = 0.0;
-        for dj in -1..=1isize {
-            for di in -1..=1isize {
-                if di == 0 && dj == 0 {
-                    continue;
-                }
-                let (x0, y0) = (di as f64, dj as f64);
-                let pred = super::plic::rect_area(n, al, x0, x0 + 1.0, y0, y0 + 1.0);
-                let d = pred - v(di, dj);
-                err += d * d;
+        // The eight neighbours; stop as soon as this candidate is worse.
+        for (di, dj) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)] {
+            let (x0, y0) = (di as f64, dj as f64);
+            let pred = super::plic::rect_area(n, al, x0, x0 + 1.0, y0, y0 + 1.0);
+            let d = pred - v(di, dj);
+            err += d * d;
+            if err >= best_err {
+                break;
             }
         }
         if err < best_err {

@@ -17,6 +17,8 @@
 //! in [0, 1] (their section 3). The sweep order alternates every step
 //! (Strang-like).
 
+#![allow(clippy::needless_range_loop)] // index arithmetic mirrors the grid layout
+
 use super::normals::{elvira, youngs, NormalMethod, Padded};
 use super::velocity::{Boundary, FaceVelocity};
 use crate::native::Grid;
@@ -146,7 +148,8 @@ pub fn cut_geometry(f: f64, normal: [f64; 2]) -> Option<CutGeometry> {
     area *= 0.5;
     let centroid = if area > 0.0 { [cx / (6.0 * area), cy / (6.0 * area)] } else { [0.5, 0.5] };
     // The interface: the points of the polygon on the line.
-    let on: Vec<[f64; 2]> = poly[..k].iter().copied().filter(|p| (n[0] * p[0] + n[1] * p[1] - al).abs() < 1e-12).collect();
+    let on: Vec<[f64; 2]> =
+        poly[..k].iter().copied().filter(|p| (n[0] * p[0] + n[1] * p[1] - al).abs() < 1e-12).collect();
     let (len, mid) = match on.as_slice() {
         [a, .., b] => ((b[0] - a[0]).hypot(b[1] - a[1]), [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]),
         _ => (0.0, centroid),
@@ -317,7 +320,7 @@ pub fn plic_step(
 ) {
     w.cc.clear();
     w.cc.extend(alpha.iter().map(|&a| if a > 0.5 { 1.0 } else { 0.0 }));
-    let order = if step % 2 == 0 { [0, 1] } else { [1, 0] };
+    let order = if step.is_multiple_of(2) { [0, 1] } else { [1, 0] };
     for axis in order {
         sweep(grid, alpha, vel, dt, axis, tol, method, w);
     }

@@ -31,6 +31,37 @@ pub enum Shape {
         /// Height of the slot's closed end, m.
         slot_top: f64,
     },
+    /// Sphere (3-D) of `radius` about `centre`, m; its cell fractions are the
+    /// exact disc/rectangle sections integrated over z by adaptive Simpson
+    /// quadrature to 1e-13 of the cell volume.
+    Sphere {
+        /// Centre, m.
+        centre: [f64; 3],
+        /// Radius, m.
+        radius: f64,
+    },
+}
+
+/// Adaptive Simpson quadrature of `f` on [a, b] to absolute `tol`
+/// (Lyness 1969, J. ACM 16:483).
+fn adaptive_simpson(f: &dyn Fn(f64) -> f64, a: f64, b: f64, tol: f64) -> f64 {
+    #[allow(clippy::too_many_arguments)]
+    fn rec(f: &dyn Fn(f64) -> f64, a: f64, b: f64, fa: f64, fm: f64, fb: f64, whole: f64, tol: f64, depth: u32) -> f64 {
+        let m = 0.5 * (a + b);
+        let (lm, rm) = (0.5 * (a + m), 0.5 * (m + b));
+        let (flm, frm) = (f(lm), f(rm));
+        let left = (m - a) / 6.0 * (fa + 4.0 * flm + fm);
+        let right = (b - m) / 6.0 * (fm + 4.0 * frm + fb);
+        let delta = left + right - whole;
+        if depth == 0 || delta.abs() <= 15.0 * tol {
+            left + right + delta / 15.0
+        } else {
+            rec(f, a, m, fa, flm, fm, left, 0.5 * tol, depth - 1)
+                + rec(f, m, b, fm, frm, fb, right, 0.5 * tol, depth - 1)
+        }
+    }
+    let (fa, fm, fb) = (f(a), f(0.5 * (a + b)), f(b));
+    rec(f, a, b, fa, fm, fb, (b - a) / 6.0 * (fa + 4.0 * fm + fb), tol, 40)
 }
 
 /// `int_0^x sqrt(r^2 - s^2) ds` for `|x| <= r`.
@@ -87,10 +118,12 @@ pub fn disc_rect_area(c: [f64; 2], r: f64, x0: f64, x1: f64, y0: f64, y1: f64) -
 }
 
 impl Shape {
-    /// Exact area of the shape inside `[x0, x1] x [y0, y1]`, m2.
+    /// Exact area of the shape inside `[x0, x1] x [y0, y1]`, m2 (a sphere:
+    /// of its section through the centre).
     pub fn rect_area(&self, x0: f64, x1: f64, y0: f64, y1: f64) -> f64 {
         match *self {
             Shape::Disc { centre, radius } => disc_rect_area(centre, radius, x0, x1, y0, y1),
+            Shape::Sphere { centre, radius } => disc_rect_area([centre[0], centre[1]], radius, x0, x1, y0, y1),
             Shape::SlottedDisc { centre, radius, slot_width, slot_top } => {
                 let full = disc_rect_area(centre, radius, x0, x1, y0, y1);
                 let (sx0, sx1) = ((centre[0] - 0.5 * slot_width).max(x0), (centre[0] + 0.5 * slot_width).min(x1));
@@ -101,18 +134,22 @@ impl Shape {
         }
     }
 
-    /// Exact area of the whole shape, m2.
+    /// Exact area of the whole shape, m2 (for a sphere: its volume, m3).
     pub fn area(&self) -> f64 {
         let (c, r) = match *self {
             Shape::Disc { centre, radius } | Shape::SlottedDisc { centre, radius, .. } => (centre, radius),
+            Shape::Sphere { radius, .. } => return 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3),
         };
         self.rect_area(c[0] - r, c[0] + r, c[1] - r, c[1] + r)
     }
 
-    /// Cell fractions on the (2-D, `nz = 1`) grid: area inside each cell over
-    /// the cell's area.
+    /// Cell fractions: for 2-D shapes the area inside each cell over the
+    /// cell's area (every z-layer the same); for a sphere the volume fraction.
     pub fn fractions(&self, grid: &Grid) -> Vec<f64> {
         let h = grid.cell_size;
+        if let Shape::Sphere { centre, radius } = *self {
+            return sphere_fractions(grid, centre, radius);
+        }
         let mut a = vec![0.0; grid.cells()];
         for j in 0..grid.ny {
             for i in 0..grid.nx {
@@ -128,9 +165,81 @@ impl Shape {
     }
 }
 
+fn sphere_fractions(grid: &Grid, c: [f64; 3], r: f64) -> Vec<f64> {
+    let h = grid.cell_size;
+    let mut a = vec![0.0; grid.cells()];
+    for k in 0..grid.nz {
+        for j in 0..grid.ny {
+            for i in 0..grid.nx {
+                let lo = [i as f64 * h, j as f64 * h, k as f64 * h];
+                let hi = [lo[0] + h, lo[1] + h, lo[2] + h];
+                let (mut near, mut far) = (0.0, 0.0);
+                for d in 0..3 {
+                    let q = c[d].clamp(lo[d], hi[d]) - c[d];
+                    near += q * q;
+                    let f = (lo[d] - c[d]).abs().max((hi[d] - c[d]).abs());
+                    far += f * f;
+                }
+                let v = if near >= r * r {
+                    0.0
+                } else if far <= r * r {
+                    1.0
+                } else {
+                    let sec = |z: f64| {
+                        let rz2 = r * r - (z - c[2]).powi(2);
+                        if rz2 <= 0.0 {
+                            0.0
+                        } else {
+                            disc_rect_area([c[0], c[1]], rz2.sqrt(), lo[0], hi[0], lo[1], hi[1])
+                        }
+                    };
+                    let (za, zb) = (lo[2].max(c[2] - r), hi[2].min(c[2] + r));
+                    let mut vol = 0.0;
+                    if zb > za {
+                        // Split at the section's kinks: where the section
+                        // circle passes the cell's edges and corners.
+                        let mut cuts = vec![za, zb];
+                        let dxs = [lo[0] - c[0], hi[0] - c[0]];
+                        let dys = [lo[1] - c[1], hi[1] - c[1]];
+                        let mut ds: Vec<f64> = dxs.iter().chain(&dys).map(|d| d * d).collect();
+                        for dx in dxs {
+                            for dy in dys {
+                                ds.push(dx * dx + dy * dy);
+                            }
+                        }
+                        for d2 in ds {
+                            if d2 < r * r {
+                                let t = (r * r - d2).sqrt();
+                                for z in [c[2] - t, c[2] + t] {
+                                    if z > za && z < zb {
+                                        cuts.push(z);
+                                    }
+                                }
+                            }
+                        }
+                        cuts.sort_by(f64::total_cmp);
+                        for w in cuts.windows(2) {
+                            if w[1] > w[0] {
+                                vol += adaptive_simpson(&sec, w[0], w[1], 1e-14 * h * h * h);
+                            }
+                        }
+                    }
+                    (vol / (h * h * h)).clamp(0.0, 1.0)
+                };
+                a[grid.index(i, j, k)] = v;
+            }
+        }
+    }
+    a
+}
+
+/// LeVeque's (1996) 3-D deformation sphere: radius 0.15 at (0.35, 0.35, 0.35).
+pub const LEVEQUE_SPHERE: Shape = Shape::Sphere { centre: [0.35, 0.35, 0.35], radius: 0.15 };
+
 /// Zalesak's slotted disc as used here: radius 0.15 at (0.5, 0.75), slot 0.06
 /// wide up to y = 0.85 (unit box).
-pub const ZALESAK_DISC: Shape = Shape::SlottedDisc { centre: [0.5, 0.75], radius: 0.15, slot_width: 0.06, slot_top: 0.85 };
+pub const ZALESAK_DISC: Shape =
+    Shape::SlottedDisc { centre: [0.5, 0.75], radius: 0.15, slot_width: 0.06, slot_top: 0.85 };
 
 /// The reversed-vortex disc: radius 0.15 at (0.5, 0.75) (Rider & Kothe 1998).
 pub const VORTEX_DISC: Shape = Shape::Disc { centre: [0.5, 0.75], radius: 0.15 };

@@ -29,14 +29,16 @@ pub enum Boundary {
 ///
 /// Layouts: `u` on x-faces, index `i + (nx + 1) * (j + ny * k)` for
 /// `i in 0..=nx`; `v` on y-faces, `i + nx * (j + (ny + 1) * k)`; `w` on
-/// z-faces, `i + nx * (j + ny * k)` for `k in 0..=nz`.
+/// z-faces, `i + nx * (j + ny * k)` for `k in 0..=nz`; for 2-D grids
+/// (`nz = 1`) `w` may be empty (no z motion), which is what
+/// [`FaceVelocity::zeros`] and the stream-function fields give.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FaceVelocity {
     /// x-face velocity, m/s.
     pub u: Vec<f64>,
     /// y-face velocity, m/s.
     pub v: Vec<f64>,
-    /// z-face velocity, m/s (all zero for 2-D fields).
+    /// z-face velocity, m/s (empty or all zero for 2-D fields).
     pub w: Vec<f64>,
     /// Boundary treatment the field was built for.
     pub boundary: Boundary,
@@ -49,7 +51,7 @@ impl FaceVelocity {
         FaceVelocity {
             u: vec![0.0; (nx + 1) * ny * nz],
             v: vec![0.0; nx * (ny + 1) * nz],
-            w: vec![0.0; nx * ny * (nz + 1)],
+            w: if nz == 1 { Vec::new() } else { vec![0.0; nx * ny * (nz + 1)] },
             boundary,
         }
     }
@@ -81,8 +83,10 @@ impl FaceVelocity {
     pub fn from_stream_function(grid: &Grid, boundary: Boundary, psi: impl Fn(f64, f64) -> f64) -> FaceVelocity {
         let (nx, ny, nz) = (grid.nx, grid.ny, grid.nz);
         let h = grid.cell_size;
-        let corner: Vec<f64> =
-            (0..=ny).flat_map(|j| (0..=nx).map(move |i| (i, j))).map(|(i, j)| psi(i as f64 * h, j as f64 * h)).collect();
+        let corner: Vec<f64> = (0..=ny)
+            .flat_map(|j| (0..=nx).map(move |i| (i, j)))
+            .map(|(i, j)| psi(i as f64 * h, j as f64 * h))
+            .collect();
         let c = |i: usize, j: usize| corner[i + (nx + 1) * j];
         let mut f = FaceVelocity::zeros(grid, boundary);
         for k in 0..nz {
@@ -127,7 +131,8 @@ impl FaceVelocity {
                 }
             }
         }
-        for j in 0..ny {
+        let wrows = if self.w.is_empty() { 0 } else { ny };
+        for j in 0..wrows {
             for i in 0..nx {
                 let (a, b) = (Self::iw(grid, i, j, 0), Self::iw(grid, i, j, nz));
                 match self.boundary {
@@ -144,9 +149,13 @@ impl FaceVelocity {
     /// Check the array lengths against `grid`.
     pub fn check(&self, grid: &Grid) -> Result<(), VofError> {
         let (nx, ny, nz) = (grid.nx, grid.ny, grid.nz);
-        if self.u.len() != (nx + 1) * ny * nz || self.v.len() != nx * (ny + 1) * nz || self.w.len() != nx * ny * (nz + 1)
-        {
-            return Err(VofError::SizeMismatch { what: "face velocity", expected: (nx + 1) * ny * nz, got: self.u.len() });
+        let w_ok = self.w.len() == nx * ny * (nz + 1) || (nz == 1 && self.w.is_empty());
+        if self.u.len() != (nx + 1) * ny * nz || self.v.len() != nx * (ny + 1) * nz || !w_ok {
+            return Err(VofError::SizeMismatch {
+                what: "face velocity",
+                expected: (nx + 1) * ny * nz,
+                got: self.u.len(),
+            });
         }
         Ok(())
     }
@@ -161,8 +170,11 @@ impl FaceVelocity {
                     let d = self.u[Self::iu(grid, i + 1, j, k)] - self.u[Self::iu(grid, i, j, k)]
                         + self.v[Self::iv(grid, i, j + 1, k)]
                         - self.v[Self::iv(grid, i, j, k)]
-                        + self.w[Self::iw(grid, i, j, k + 1)]
-                        - self.w[Self::iw(grid, i, j, k)];
+                        + if self.w.is_empty() {
+                            0.0
+                        } else {
+                            self.w[Self::iw(grid, i, j, k + 1)] - self.w[Self::iw(grid, i, j, k)]
+                        };
                     worst = worst.max((d / h).abs());
                 }
             }
@@ -288,6 +300,7 @@ fn deformation3d(grid: &Grid, boundary: Boundary) -> FaceVelocity {
     let msin = |a: usize| ((2.0 * PI * a as f64 * h).cos() - (2.0 * PI * (a + 1) as f64 * h).cos()) / (2.0 * PI * h);
     let sin2 = |a: usize| (PI * a as f64 * h).sin().powi(2);
     let mut f = FaceVelocity::zeros(grid, boundary);
+    f.w.resize(grid.nx * grid.ny * (grid.nz + 1), 0.0);
     for k in 0..grid.nz {
         for j in 0..grid.ny {
             for i in 0..=grid.nx {
