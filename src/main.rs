@@ -344,7 +344,7 @@ fn bench_advect(
     out: &Path,
     json: bool,
 ) -> ExitCode {
-    use slmsim::studies::advect::{append_csv, run_openfoam, AdvectError, AdvectSetup};
+    use slmsim::studies::advect::{append_csv, run, AdvectError, AdvectSetup};
     if !(courant > 0.0 && courant <= 1.0) {
         eprintln!("error: --courant {courant} must be in (0, 1]");
         return ExitCode::from(EXIT_BAD_INPUT);
@@ -363,7 +363,7 @@ fn bench_advect(
     let control = slmsim::engines::runner::RunControl::new()
         .cancel_flag(&cancel)
         .on_line(slmsim::engines::runner::openfoam_time_progress(bar.clone(), 0.0, case.end_time()));
-    let result = run_openfoam(&setup, out, &control);
+    let result = run(&setup, out, &control);
     bar.finish_and_clear();
     match result {
         Ok(r) => {

@@ -5,7 +5,7 @@
 
 use slmsim::engines::openfoam::env::openfoam_installed;
 use slmsim::engines::runner::RunControl;
-use slmsim::studies::advect::{run_openfoam, AdvectCase, AdvectScheme, AdvectSetup};
+use slmsim::studies::advect::{run, AdvectCase, AdvectScheme, AdvectSetup};
 
 #[test]
 fn isoadvector_beats_mules_on_both_cases() {
@@ -21,7 +21,7 @@ fn isoadvector_beats_mules_on_both_cases() {
     for case in [AdvectCase::Zalesak, AdvectCase::Shear] {
         let run = |scheme| {
             let setup = AdvectSetup { case, scheme, grid: 64, np: 1, courant: 0.5 };
-            run_openfoam(&setup, tmp.path(), &control).unwrap_or_else(|e| panic!("{e}"))
+            run(&setup, tmp.path(), &control).unwrap_or_else(|e| panic!("{e}"))
         };
         let iso = run(AdvectScheme::Isoadvector);
         let mules = run(AdvectScheme::Mules);
@@ -39,5 +39,23 @@ fn isoadvector_beats_mules_on_both_cases() {
         assert!(iso.mass_change_rel.abs() < 1e-10, "{case:?}: isoAdvector mass change {:e}", iso.mass_change_rel);
         assert!(iso.alpha_min >= -1e-6 && iso.alpha_max <= 1.0 + 1e-6, "{case:?}: alpha out of bounds");
         assert!(iso.png.as_ref().is_some_and(|p| p.is_file()), "contour PNG missing");
+        // The native isoAdvector, same case, grid and Courant number, in the
+        // same run: within 1.1 x interIsoFoam's shape error (issue 10).
+        let native = run(AdvectScheme::NativeIsoadvector);
+        println!(
+            "{:?} 64x64: native isoAdvector E {:.4} ({:.3} s, {:.2e} cell-steps/s), ratio to interIsoFoam {:.3}",
+            case,
+            native.shape_error,
+            native.wall_time_s,
+            native.cell_steps_per_s,
+            native.shape_error / iso.shape_error
+        );
+        assert!(
+            native.shape_error <= 1.1 * iso.shape_error,
+            "{case:?}: native E {} > 1.1 x interIsoFoam E {}",
+            native.shape_error,
+            iso.shape_error
+        );
+        assert!(native.mass_change_rel.abs() < 1e-12);
     }
 }

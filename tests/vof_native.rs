@@ -386,13 +386,3 @@ fn cut_geometry_3d_matches_simple_shapes() {
     assert!((g2.metal_centroid[0] - g3.metal_centroid[0]).abs() < 1e-12);
     assert!((g2.metal_centroid[1] - g3.metal_centroid[1]).abs() < 1e-12);
 }
-
-#[test]
-#[ignore]
-fn scratch_plic() {
-    let st = Settings::default();
-    for (bench, n) in [(Benchmark::ReversedVortex { period: 8.0 }, 128), (Benchmark::Translation, 128), (Benchmark::Zalesak, 128), (Benchmark::ReversedVortex { period: 8.0 }, 64)] {
-        let r = run_benchmark(Scheme::Plic, bench, n, 0.5, &st).unwrap();
-        println!("{:12} {n} E {:.5e} {:.3e} c/s", r.case, r.shape_error, r.cell_steps_per_s);
-    }
-}

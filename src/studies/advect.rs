@@ -122,7 +122,7 @@ pub struct AdvectResult {
 /// Why a benchmark did not produce numbers.
 #[derive(Debug, thiserror::Error)]
 pub enum AdvectError {
-    #[error("bench advect: --scheme {0} is the native VOF scheme, which lands with issue 10")]
+    #[error("bench advect: --scheme {0} is a native scheme; it has no OpenFOAM case")]
     NativeNotYet(&'static str),
     #[error("bench advect: OpenFOAM is not installed; install it with `apt-get install openfoam`")]
     NotInstalled,
@@ -268,6 +268,53 @@ fn read_alpha(path: &Path) -> Result<Vec<f64>, AdvectError> {
 fn time_dir(case: &Path, t: f64) -> Option<PathBuf> {
     std::fs::read_dir(case).ok()?.filter_map(|e| e.ok()).map(|e| e.path()).find(|p| {
         p.file_name().and_then(|n| n.to_str()).and_then(|n| n.parse::<f64>().ok()).is_some_and(|v| (v - t).abs() < 1e-9)
+    })
+}
+
+/// Run one benchmark: the native schemes in process, the OpenFOAM ones as
+/// cases in `work_dir`.
+pub fn run(setup: &AdvectSetup, work_dir: &Path, control: &RunControl<'_>) -> Result<AdvectResult, AdvectError> {
+    match setup.scheme {
+        AdvectScheme::NativeIsoadvector | AdvectScheme::NativePlic => run_native(setup, work_dir),
+        _ => run_openfoam(setup, work_dir, control),
+    }
+}
+
+/// The native schemes on the same case, grid and Courant number.
+pub fn run_native(setup: &AdvectSetup, work_dir: &Path) -> Result<AdvectResult, AdvectError> {
+    use crate::native::vof::{run_benchmark, Benchmark, Scheme, Settings};
+    if !(8..=4096).contains(&setup.grid) {
+        return Err(AdvectError::Grid(setup.grid));
+    }
+    let scheme = match setup.scheme {
+        AdvectScheme::NativePlic => Scheme::Plic,
+        _ => Scheme::IsoAdvector,
+    };
+    let bench = match setup.case {
+        AdvectCase::Zalesak => Benchmark::Zalesak,
+        AdvectCase::Shear => Benchmark::ReversedVortex { period: 8.0 },
+    };
+    let r = run_benchmark(scheme, bench, setup.grid, setup.courant, &Settings::default())
+        .map_err(|e| AdvectError::Io { path: work_dir.to_path_buf(), reason: e.to_string() })?;
+    let dir = work_dir.join(format!("{}-{}-{}", setup.case.name(), setup.scheme.name(), setup.grid));
+    std::fs::create_dir_all(&dir).map_err(|e| AdvectError::Io { path: dir.clone(), reason: e.to_string() })?;
+    let png = dir.join("contours.png");
+    let png = contour_png(&png, setup, &r.alpha_0, &r.alpha_end).ok().map(|_| png);
+    Ok(AdvectResult {
+        case: setup.case.name().into(),
+        scheme: setup.scheme.name().into(),
+        grid: setup.grid,
+        np: 1,
+        steps: r.steps as usize,
+        dt_s: setup.case.end_time() / r.steps as f64,
+        shape_error: r.shape_error,
+        mass_change_rel: r.mass_change_rel,
+        alpha_min: r.alpha_min,
+        alpha_max: r.alpha_max,
+        wall_time_s: r.wall_time_s,
+        cell_steps_per_s: r.cell_steps_per_s,
+        case_dir: dir,
+        png,
     })
 }
 

@@ -124,11 +124,12 @@ pub struct Settings {
     /// guaranteed feasible (total outflow Courant <= 1 per cell; see
     /// [`isoadvector`]). Larger values void the [0, 1] guarantee.
     pub max_courant: f64,
-    /// Sweeps of the conservative bounding redistribution of isoAdvector
-    /// (see [`isoadvector`]); default 20.
+    /// Passes of isoAdvector's flux-form bounding (the first half count the
+    /// inflow, the rest use the strict form) and of its round-off clean-up
+    /// (see [`isoadvector`], steps 6-7); default 20 (at least 2 are used).
     pub bound_sweeps: usize,
     /// Values within `bound_tol` outside [0, 1] are left to round-off and not
-    /// redistributed; default 1e-14.
+    /// limited or redistributed; default 1e-14.
     pub bound_tol: f64,
     /// PLIC normals; default ELVIRA (Pilliod & Puckett 2004).
     pub normals: normals::NormalMethod,

@@ -139,6 +139,13 @@ pub fn elvira(pad: &Padded, p: usize, f: f64) -> [f64; 2] {
     for (k, m) in slopes_x.iter().enumerate() {
         cands[4 + k] = [1.0, -m];
     }
+    // Try the likeliest winner first (central heights across the interface)
+    // so the early exit below prunes the others sooner.
+    if ny[1].abs() >= ny[0].abs() {
+        cands.swap(0, 1);
+    } else {
+        cands.swap(0, 4);
+    }
     let mut best = ny;
     let mut best_err = f64::INFINITY;
     for c in cands.iter_mut() {
