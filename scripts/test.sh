@@ -9,6 +9,8 @@ cd "$(dirname "$0")/.."
 need_apt=()
 command -v laplacianFoam >/dev/null 2>&1 || need_apt+=(openfoam)
 command -v liggghts >/dev/null 2>&1 || need_apt+=(liggghts)
+# OpenFOAM's own tutorials: the FoamFile parser is checked on all of them.
+[ -d /usr/share/doc/openfoam-examples/examples ] || need_apt+=(openfoam-examples)
 if [ ${#need_apt[@]} -gt 0 ] && [ "${SLMSIM_NO_INSTALL:-0}" != 1 ]; then
     echo "installing reference engines: ${need_apt[*]}"
     if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi

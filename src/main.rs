@@ -64,6 +64,10 @@ enum Bench {
         grid: usize,
         #[arg(long, value_enum, default_value = "isoadvector")]
         scheme: slmsim::studies::advect::AdvectScheme,
+        /// Run every scheme (OpenFOAM's and the native ones) on the case and
+        /// print one table (with --json: one array), with the speed ratio to interIsoFoam.
+        #[arg(long)]
+        compare: bool,
         /// MPI ranks (decomposePar, mpirun, reconstructPar).
         #[arg(long, default_value_t = 1)]
         np: usize,
@@ -100,9 +104,13 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Check { scene, json } => check(&scene, json),
         Command::Run { scene, out, resume, json } => run(&scene, out, resume, json),
-        Command::Bench { which: Bench::Advect { case, grid, scheme, np, courant, out, json } } => {
+        Command::Bench { which: Bench::Advect { case, grid, scheme, compare, np, courant, out, json } } => {
             init_stderr_logging();
-            bench_advect(case, grid, scheme, np, courant, &out, json)
+            if compare {
+                bench_advect_compare(case, grid, np, courant, &out, json)
+            } else {
+                bench_advect(case, grid, scheme, np, courant, &out, json)
+            }
         }
         Command::Bench { which: Bench::Conduction { n, steps, no_openfoam, work_dir, json } } => {
             init_stderr_logging();
@@ -394,5 +402,76 @@ fn bench_advect(
                 _ => ExitCode::from(EXIT_FAILURE),
             }
         }
+    }
+}
+
+fn bench_advect_compare(
+    case: slmsim::studies::advect::AdvectCase,
+    grid: usize,
+    np: usize,
+    courant: f64,
+    out: &Path,
+    json: bool,
+) -> ExitCode {
+    use slmsim::studies::advect::{append_csv, run, AdvectScheme, AdvectSetup};
+    if let Err(e) = std::fs::create_dir_all(out) {
+        eprintln!("error: {}: {e}", out.display());
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        let _ = ctrlc::set_handler(move || c.store(true, Ordering::SeqCst));
+    }
+    let control = slmsim::engines::runner::RunControl::new().cancel_flag(&cancel);
+    let schemes =
+        [AdvectScheme::Isoadvector, AdvectScheme::Mules, AdvectScheme::NativeIsoadvector, AdvectScheme::NativePlic];
+    let mut rows = Vec::new();
+    for scheme in schemes {
+        let setup = AdvectSetup { case, scheme, grid, np, courant };
+        match run(&setup, out, &control) {
+            Ok(r) => {
+                let _ = append_csv(&out.join("advect.csv"), &r);
+                rows.push(r);
+            }
+            Err(e) => eprintln!("warning: {} skipped: {e}", scheme.name()),
+        }
+    }
+    let reference = rows.iter().find(|r| r.scheme == "isoadvector").map(|r| r.cell_steps_per_s);
+    let table: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|r| {
+            let mut v = serde_json::to_value(r).unwrap_or_default();
+            v["speed_ratio_to_interisofoam"] =
+                reference.map_or(serde_json::Value::Null, |c| (r.cell_steps_per_s / c).into());
+            v
+        })
+        .collect();
+    if json {
+        println!("{}", serde_json::Value::Array(table));
+    } else {
+        println!("{} on {grid} x {grid}, Courant {courant}", case.name());
+        println!(
+            "{:<20} {:>9} {:>11} {:>12} {:>12} {:>9} {:>13} {:>9}",
+            "scheme", "E", "mass", "alpha_min", "alpha_max", "wall s", "cell-steps/s", "speed"
+        );
+        for (r, v) in rows.iter().zip(&table) {
+            println!(
+                "{:<20} {:>9.5} {:>11.2e} {:>12.3e} {:>12.9} {:>9.2} {:>13.3e} {:>9}",
+                r.scheme,
+                r.shape_error,
+                r.mass_change_rel,
+                r.alpha_min,
+                r.alpha_max,
+                r.wall_time_s,
+                r.cell_steps_per_s,
+                v["speed_ratio_to_interisofoam"].as_f64().map_or("-".to_string(), |x| format!("{x:.1}x"))
+            );
+        }
+    }
+    if rows.is_empty() {
+        ExitCode::from(EXIT_FAILURE)
+    } else {
+        ExitCode::SUCCESS
     }
 }
