@@ -353,19 +353,10 @@ fn bench_advect(
     json: bool,
 ) -> ExitCode {
     use slmsim::studies::advect::{append_csv, run, AdvectError, AdvectSetup};
-    if !(courant > 0.0 && courant <= 1.0) {
-        eprintln!("error: --courant {courant} must be in (0, 1]");
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    if let Err(e) = std::fs::create_dir_all(out) {
-        eprintln!("error: {}: {e}", out.display());
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let c = cancel.clone();
-        let _ = ctrlc::set_handler(move || c.store(true, Ordering::SeqCst));
-    }
+    let cancel = match bench_advect_prepare(courant, out) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
     let setup = AdvectSetup { case, scheme, grid, np, courant };
     let bar = indicatif::ProgressBar::new(slmsim::engines::runner::PROGRESS_UNITS);
     let control = slmsim::engines::runner::RunControl::new()
@@ -414,15 +405,10 @@ fn bench_advect_compare(
     json: bool,
 ) -> ExitCode {
     use slmsim::studies::advect::{append_csv, run, AdvectScheme, AdvectSetup};
-    if let Err(e) = std::fs::create_dir_all(out) {
-        eprintln!("error: {}: {e}", out.display());
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    let cancel = Arc::new(AtomicBool::new(false));
-    {
-        let c = cancel.clone();
-        let _ = ctrlc::set_handler(move || c.store(true, Ordering::SeqCst));
-    }
+    let cancel = match bench_advect_prepare(courant, out) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
     let control = slmsim::engines::runner::RunControl::new().cancel_flag(&cancel);
     let schemes =
         [AdvectScheme::Isoadvector, AdvectScheme::Mules, AdvectScheme::NativeIsoadvector, AdvectScheme::NativePlic];
@@ -474,4 +460,23 @@ fn bench_advect_compare(
     } else {
         ExitCode::SUCCESS
     }
+}
+
+/// Check the shared options of `bench advect`, create `out`, and install the
+/// Ctrl-C flag the engine runner polls.
+fn bench_advect_prepare(courant: f64, out: &Path) -> Result<Arc<AtomicBool>, ExitCode> {
+    if !(courant > 0.0 && courant <= 1.0) {
+        eprintln!("error: --courant {courant} must be in (0, 1]");
+        return Err(ExitCode::from(EXIT_BAD_INPUT));
+    }
+    if let Err(e) = std::fs::create_dir_all(out) {
+        eprintln!("error: {}: {e}", out.display());
+        return Err(ExitCode::from(EXIT_BAD_INPUT));
+    }
+    let cancel = Arc::new(AtomicBool::new(false));
+    let c = cancel.clone();
+    if let Err(e) = ctrlc::set_handler(move || c.store(true, Ordering::SeqCst)) {
+        tracing::warn!("no Ctrl-C handler: {e}");
+    }
+    Ok(cancel)
 }

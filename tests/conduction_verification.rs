@@ -301,26 +301,39 @@ fn neumann_lambda(stefan_l: f64, ratio_subcool: f64) -> f64 {
 /// thickness (integral of the liquid fraction) within 2 % of Neumann's
 /// front. The erf mushy range is T_l - T_s = 10 K around T_m = 1900 K (1 %
 /// of the 1000 K superheat); the sharp solution is the limit as it shrinks.
-#[test]
-fn stefan_front_matches_neumann() {
+/// Neumann's set-up: a 400 um column of 1 um cells of Ti-6Al-4V (paper
+/// values, freezing range narrowed to 1895-1905 K) at 1000 K, its bottom
+/// held at 2900 K. Returns the solver, the law, lambda, the diffusivity and
+/// the explicit thermal limit.
+struct Stefan {
+    solver: ThermalSolver,
+    law: ThermalLaw,
+    lambda: f64,
+    diffusivity: f64,
+    limit: f64,
+    h: f64,
+    t_i: f64,
+}
+
+fn stefan_column() -> Stefan {
     let mut m: Material = TI64_PAPER;
     m.solidus = 1895.0;
     m.liquidus = 1905.0;
     let law = ThermalLaw::new(&m, true);
     let (t_i, t_m, t_w) = (1000.0, 1900.0, 2900.0);
-    let k = m.conductivity[0];
     let c = m.specific_heat[0];
-    let a = k / (m.density * c);
+    let diffusivity = m.conductivity[0] / (m.density * c);
     let lambda = neumann_lambda(c * (t_w - t_m) / m.latent_heat, (t_m - t_i) / (t_w - t_m));
     let h = 1.0e-6;
     let grid = Grid { nx: 1, ny: 1, nz: 400, cell_size: h };
     let alpha = vec![1.0; grid.cells()];
     let mut boundaries = adiabatic();
     boundaries[Face::ZMin as usize] = Boundary::Fixed(t_w);
+    let limit = thermal_limit(&grid, &alpha, &law, t_i, t_w, [false, false, false, false, true, false]);
     let setup = ThermalSetup {
         grid,
         temperature: vec![t_i; grid.cells()],
-        alpha: alpha.clone(),
+        alpha,
         law,
         beam: Beam {
             radius: 1e-5,
@@ -332,8 +345,14 @@ fn stefan_front_matches_neumann() {
         losses: no_losses(),
         boundaries,
     };
-    let dt = 0.5 * thermal_limit(&grid, &alpha, &law, t_i, t_w, [false, false, false, false, true, false]);
-    let mut s = ThermalSolver::new(setup).expect("setup");
+    Stefan { solver: ThermalSolver::new(setup).expect("setup"), law, lambda, diffusivity, limit, h, t_i }
+}
+
+#[test]
+fn stefan_front_matches_neumann() {
+    let Stefan { solver: mut s, law, lambda, diffusivity: a, limit, h, t_i } = stefan_column();
+    let grid = *s.grid();
+    let dt = 0.5 * limit;
     let off = BeamState { position: [0.0, 0.0], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
     let t_end = 6.0e-4;
     let checks = [t_end / 4.0, t_end / 2.0, t_end];
@@ -382,35 +401,8 @@ fn implicit_step_conserves_energy_and_matches_neumann() {
     assert!(err < 1e-8, "implicit energy balance error {err:e}");
 
     // Stefan problem at 10 x the explicit limit.
-    let mut m: Material = TI64_PAPER;
-    m.solidus = 1895.0;
-    m.liquidus = 1905.0;
-    let law = ThermalLaw::new(&m, true);
-    let (t_i, t_m, t_w) = (1000.0, 1900.0, 2900.0);
-    let a = m.conductivity[0] / (m.density * m.specific_heat[0]);
-    let lambda = neumann_lambda(m.specific_heat[0] * (t_w - t_m) / m.latent_heat, (t_m - t_i) / (t_w - t_m));
-    let h = 1.0e-6;
-    let grid = Grid { nx: 1, ny: 1, nz: 400, cell_size: h };
-    let alpha = vec![1.0; grid.cells()];
-    let mut boundaries = adiabatic();
-    boundaries[Face::ZMin as usize] = Boundary::Fixed(t_w);
-    let dt = 10.0 * thermal_limit(&grid, &alpha, &law, t_i, t_w, [false, false, false, false, true, false]);
-    let mut s = ThermalSolver::new(ThermalSetup {
-        grid,
-        temperature: vec![t_i; grid.cells()],
-        alpha,
-        law,
-        beam: Beam {
-            radius: 1e-5,
-            absorptivity: 0.0,
-            wavelength: 1.07e-6,
-            focus_height: 0.0,
-            deposition: Deposition::FirstHit,
-        },
-        losses: no_losses(),
-        boundaries,
-    })
-    .expect("setup");
+    let Stefan { solver: mut s, law, lambda, diffusivity: a, limit, h, .. } = stefan_column();
+    let dt = 10.0 * limit;
     let off = BeamState { position: [0.0, 0.0], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
     while s.time + 0.5 * dt < 6.0e-4 {
         s.step_implicit(dt, &off, &settings).expect("converges");

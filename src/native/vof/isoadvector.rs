@@ -308,25 +308,7 @@ pub fn iso_step(
         for i in 0..=nx {
             let f = i + (nx + 1) * j;
             let c = vel.u[f] * k;
-            let donor = if c > 0.0 {
-                if i > 0 {
-                    Some(i - 1)
-                } else if periodic {
-                    Some(nx - 1)
-                } else {
-                    None
-                }
-            } else if c < 0.0 {
-                if i < nx {
-                    Some(i)
-                } else if periodic {
-                    Some(0)
-                } else {
-                    None
-                }
-            } else {
-                None
-            };
+            let donor = upwind_cell(c, i, nx, periodic);
             w.fx[f] = match donor {
                 None => 0.0,
                 Some(di) => {
@@ -345,25 +327,7 @@ pub fn iso_step(
         for i in 0..nx {
             let f = i + nx * j;
             let c = vel.v[f] * k;
-            let donor = if c > 0.0 {
-                if j > 0 {
-                    Some(j - 1)
-                } else if periodic {
-                    Some(ny - 1)
-                } else {
-                    None
-                }
-            } else if c < 0.0 {
-                if j < ny {
-                    Some(j)
-                } else if periodic {
-                    Some(0)
-                } else {
-                    None
-                }
-            } else {
-                None
-            };
+            let donor = upwind_cell(c, j, ny, periodic);
             w.fy[f] = match donor {
                 None => 0.0,
                 Some(dj) => {
@@ -627,4 +591,29 @@ fn bound(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, periodic: bool, st:
         }
     }
     moved
+}
+
+/// The upwind (donor) cell index along one axis of face `face` (0..=n) for
+/// a flux `c`: the cell below for c > 0, above for c < 0, wrapping when
+/// periodic; none for no flux or a closed box face.
+fn upwind_cell(c: f64, face: usize, n: usize, periodic: bool) -> Option<usize> {
+    if c > 0.0 {
+        if face > 0 {
+            Some(face - 1)
+        } else if periodic {
+            Some(n - 1)
+        } else {
+            None
+        }
+    } else if c < 0.0 {
+        if face < n {
+            Some(face)
+        } else if periodic {
+            Some(0)
+        } else {
+            None
+        }
+    } else {
+        None
+    }
 }
