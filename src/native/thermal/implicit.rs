@@ -51,39 +51,10 @@ impl ThermalSolver {
     /// `out_c = sum_f k_f (x_nb - x_c)` over interior faces, W/m.
     fn face_sum_into(&self, x: &[f64], out: &mut [f64]) {
         let g = self.grid;
-        let (nx, ny, nz, plane) = (g.nx, g.ny, g.nz, g.plane());
-        let [fx, fy, fz] = &self.face_k;
+        let (nx, ny, plane) = (g.nx, g.ny, g.plane());
         out.par_chunks_mut(plane).enumerate().for_each(|(k, o)| {
             for j in 0..ny {
-                let base = k * plane + j * nx;
-                let xc = &x[base..base + nx];
-                let row = &mut o[j * nx..(j + 1) * nx];
-                let fxr = &fx[base..base + nx];
-                row[0] = 0.0;
-                for i in 0..nx - 1 {
-                    row[i + 1] = fxr[i] * (xc[i] - xc[i + 1]);
-                }
-                for i in 0..nx - 1 {
-                    row[i] += fxr[i] * (xc[i + 1] - xc[i]);
-                }
-                let mut add = |faces: &[f64], nb: usize| {
-                    let xn = &x[nb..nb + nx];
-                    for i in 0..nx {
-                        row[i] += faces[i] * (xn[i] - xc[i]);
-                    }
-                };
-                if j > 0 {
-                    add(&fy[base - nx..base], base - nx);
-                }
-                if j + 1 < ny {
-                    add(&fy[base..base + nx], base + nx);
-                }
-                if k > 0 {
-                    add(&fz[base - plane..base - plane + nx], base - plane);
-                }
-                if k + 1 < nz {
-                    add(&fz[base..base + nx], base + plane);
-                }
+                self.face_sum_row(x, j, k, &mut o[j * nx..(j + 1) * nx]);
             }
         });
     }

@@ -459,6 +459,44 @@ impl ThermalSolver {
         }
     }
 
+    /// `row_i = sum_f k_f (x_nb - x_c)` over the interior faces of row `j` of
+    /// plane `k`, W/m: the conduction stencil both time schemes use. A face's
+    /// flux is the exact negative seen from the other side.
+    #[inline(always)]
+    fn face_sum_row(&self, x: &[f64], j: usize, k: usize, row: &mut [f64]) {
+        let g = &self.grid;
+        let (nx, ny, nz, plane) = (g.nx, g.ny, g.nz, g.plane());
+        let base = g.index(0, j, k);
+        let xc = &x[base..base + nx];
+        let [fx, fy, fz] = &self.face_k;
+        let fxr = &fx[base..base + nx];
+        row[0] = 0.0;
+        for i in 0..nx - 1 {
+            row[i + 1] = fxr[i] * (xc[i] - xc[i + 1]);
+        }
+        for i in 0..nx - 1 {
+            row[i] += fxr[i] * (xc[i + 1] - xc[i]);
+        }
+        let mut add = |faces: &[f64], nb: usize| {
+            let xn = &x[nb..nb + nx];
+            for i in 0..nx {
+                row[i] += faces[i] * (xn[i] - xc[i]);
+            }
+        };
+        if j > 0 {
+            add(&fy[base - nx..base], base - nx);
+        }
+        if j + 1 < ny {
+            add(&fy[base..base + nx], base + nx);
+        }
+        if k > 0 {
+            add(&fz[base - plane..base - plane + nx], base - plane);
+        }
+        if k + 1 < nz {
+            add(&fz[base..base + nx], base + plane);
+        }
+    }
+
     /// Runs [`Self::plane_update`] compiled for AVX2 + FMA where the CPU has
     /// them (detected at run time; the arithmetic is the same, Rust does not
     /// contract into FMA, so results are bit-identical either way).
@@ -502,7 +540,6 @@ impl ThermalSolver {
     ) -> Result<Ledger, (usize, usize, usize, f64)> {
         let g = &self.grid;
         let (nx, ny, nz) = (g.nx, g.ny, g.nz);
-        let plane = g.plane();
         let h = g.cell_size;
         let inv_h2 = 1.0 / (h * h);
         let v = g.cell_volume();
@@ -523,34 +560,7 @@ impl ThermalSolver {
             let base = g.index(0, j, k);
             let tc = &t[base..base + nx];
             let kc = &kk[base..base + nx];
-            // Face fluxes k_f (T_n - T_c); a face's flux is the exact
-            // negative seen from the other side.
-            let fxr = &self.face_k[0][base..base + nx];
-            div[0] = 0.0;
-            for i in 0..nx - 1 {
-                div[i + 1] = fxr[i] * (tc[i] - tc[i + 1]);
-            }
-            for i in 0..nx - 1 {
-                div[i] += fxr[i] * (tc[i + 1] - tc[i]);
-            }
-            let mut neighbour = |faces: &[f64], nb: usize| {
-                let tn = &t[nb..nb + nx];
-                for i in 0..nx {
-                    div[i] += faces[i] * (tn[i] - tc[i]);
-                }
-            };
-            if j > 0 {
-                neighbour(&self.face_k[1][base - nx..base], base - nx);
-            }
-            if j + 1 < ny {
-                neighbour(&self.face_k[1][base..base + nx], base + nx);
-            }
-            if k > 0 {
-                neighbour(&self.face_k[2][base - plane..base - plane + nx], base - plane);
-            }
-            if k + 1 < nz {
-                neighbour(&self.face_k[2][base..base + nx], base + plane);
-            }
+            self.face_sum_row(t, j, k, &mut div);
             // Fixed-temperature box faces: flux k_c (T_b - T_c) / (h / 2).
             let mut boundary_in = 0.0;
             let mut face = |d: &mut f64, f: Face, n: usize, kcell: f64, tcell: f64| {
