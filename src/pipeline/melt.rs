@@ -130,6 +130,7 @@ fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: 
     let (liq, mushy) = pool_now(solver, scene, beam.direction, surface);
     let peak = solver.temperature().iter().cloned().fold(0.0, f64::max);
     let l = solver.ledger;
+    let stored = solver.stored_enthalpy_j();
     vec![
         solver.time,
         beam.position[0],
@@ -143,12 +144,12 @@ fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: 
         mushy.width_m,
         mushy.depth_m,
         l.absorbed_j,
-        solver.stored_enthalpy_j() - solver.initial_enthalpy_j(),
+        stored - solver.initial_enthalpy_j(),
         solver.latent_enthalpy_j(),
         l.radiated_j,
         l.convected_j,
         l.boundary_in_j,
-        solver.balance_error(),
+        solver.balance_error_at(stored),
         solver.steps as f64,
         wall,
     ]
@@ -265,11 +266,6 @@ pub fn run_melt(
     let next_at = |t: f64, every: f64| ((t + eps_t) / every).floor() * every + every;
     let mut next_history = next_at(solver.time, out.history_interval);
     let mut next_checkpoint = next_at(solver.time, out.checkpoint_interval);
-    let (mut max_melt, mut max_mushy) = (PoolSize::default(), PoolSize::default());
-    for row in &history {
-        max_melt = bigger(max_melt, PoolSize { length_m: row[5], width_m: row[6], depth_m: row[7] });
-        max_mushy = bigger(max_mushy, PoolSize { length_m: row[8], width_m: row[9], depth_m: row[10] });
-    }
     let scheme = scene.spec.time.scheme;
     let implicit = crate::native::thermal::ImplicitSettings::default();
     let (mut newton_iterations, mut cg_iterations) = (0u64, 0u64);
@@ -291,10 +287,7 @@ pub fn run_melt(
         }
         let last = solver.steps == plan.steps;
         if t + eps_t >= next_history || last {
-            let row = history_row(&solver, scene, path, surface, wall(&start));
-            max_melt = bigger(max_melt, PoolSize { length_m: row[5], width_m: row[6], depth_m: row[7] });
-            max_mushy = bigger(max_mushy, PoolSize { length_m: row[8], width_m: row[9], depth_m: row[10] });
-            history.push(row);
+            history.push(history_row(&solver, scene, path, surface, wall(&start)));
             next_history = next_at(t, out.history_interval);
         }
         let cancelled = cancel.load(Ordering::Relaxed);
@@ -315,6 +308,7 @@ pub fn run_melt(
     let g = *solver.grid();
     let track = isotherm_extents(&g, solver.peak_temperature(), solver.alpha(), m.liquidus);
     let track_size = pool_size(track, path.beam_at(0.0).direction, surface);
+    let stored = solver.stored_enthalpy_j();
     let summary = MeltSummary {
         steps: solver.steps,
         dt_s: dt,
@@ -323,13 +317,13 @@ pub fn run_melt(
         wall_time_s,
         cell_updates_per_s: g.cells() as f64 * (solver.steps as f64) / wall_time_s.max(1e-12),
         peak_temperature_k: solver.peak_temperature().iter().cloned().fold(0.0, f64::max),
-        max_melt,
-        max_mushy,
+        max_melt: largest_pool(&history, 5),
+        max_mushy: largest_pool(&history, 8),
         melted_track_width_m: track_size.width_m,
         melted_track_depth_m: track_size.depth_m,
         ledger: solver.ledger,
-        stored_enthalpy_change_j: solver.stored_enthalpy_j() - solver.initial_enthalpy_j(),
-        energy_balance_error: solver.balance_error(),
+        stored_enthalpy_change_j: stored - solver.initial_enthalpy_j(),
+        energy_balance_error: solver.balance_error_at(stored),
         time_scheme: match scheme {
             TimeScheme::Explicit => "explicit".into(),
             TimeScheme::Implicit => "implicit".into(),
@@ -352,10 +346,12 @@ pub fn run_melt(
     Ok(MeltRun { result, history, scan_end })
 }
 
-fn bigger(a: PoolSize, b: PoolSize) -> PoolSize {
-    PoolSize {
-        length_m: a.length_m.max(b.length_m),
-        width_m: a.width_m.max(b.width_m),
-        depth_m: a.depth_m.max(b.depth_m),
-    }
+/// Largest length, width and depth over the history rows, from the three
+/// columns starting at `first` (5: melt pool, 8: mushy region).
+fn largest_pool(history: &[Vec<f64>], first: usize) -> PoolSize {
+    history.iter().fold(PoolSize::default(), |p, r| PoolSize {
+        length_m: p.length_m.max(r[first]),
+        width_m: p.width_m.max(r[first + 1]),
+        depth_m: p.depth_m.max(r[first + 2]),
+    })
 }

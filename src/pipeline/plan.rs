@@ -60,15 +60,10 @@ impl Plan {
         let b = &s.boundary;
         let faces = [fixed(b.sides), fixed(b.sides), fixed(b.sides), fixed(b.sides), fixed(b.bottom), fixed(b.top)];
         let t_lo = s.domain.initial_temperature.min(m.ambient_temperature);
-        let mut lateral = [false; 6];
-        lateral[4] = faces[4];
-        lateral[5] = faces[5];
-        // Interior columns see the same alpha on all four sides: add them as
-        // neighbours by evaluating the centre column of the 3 x 3 block.
-        let dt_thermal = thermal_limit(&column, &alpha, &law, t_lo, law.property_cap, lateral).min(
-            // Side faces held fixed add 2 k_c to the edge columns.
-            if faces[0] { thermal_limit(&column, &alpha, &law, t_lo, law.property_cap, faces) } else { f64::INFINITY },
-        );
+        // The centre column of the 3 x 3 block sees the same alpha on all four
+        // sides (an interior column); the edge columns carry the side faces,
+        // which add 2 k_c when held at a fixed temperature.
+        let dt_thermal = thermal_limit(&column, &alpha, &law, t_lo, law.property_cap, faces);
         limits.push(Limit {
             name: "thermal",
             dt_s: dt_thermal,

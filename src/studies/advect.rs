@@ -324,9 +324,9 @@ pub fn run_openfoam(
     work_dir: &Path,
     control: &RunControl<'_>,
 ) -> Result<AdvectResult, AdvectError> {
-    if setup.scheme.solver().is_none() {
+    let Some(solver) = setup.scheme.solver() else {
         return Err(AdvectError::NativeNotYet(setup.scheme.name()));
-    }
+    };
     if !(8..=4096).contains(&setup.grid) {
         return Err(AdvectError::Grid(setup.grid));
     }
@@ -336,7 +336,6 @@ pub fn run_openfoam(
     if !openfoam_installed() {
         return Err(AdvectError::NotInstalled);
     }
-    let solver = setup.scheme.solver().unwrap_or("interIsoFoam");
     let (case_name, scheme_name) = (setup.case.name(), setup.scheme.name());
     let engine = |source| AdvectError::Engine { case: case_name, scheme: scheme_name, source };
     let h = 1.0 / setup.grid as f64;

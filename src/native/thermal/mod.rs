@@ -322,7 +322,12 @@ impl ThermalSolver {
 
     /// Relative energy-balance error |E - E0 - net_in| / max(absorbed, |net_in|, tiny).
     pub fn balance_error(&self) -> f64 {
-        let stored = self.stored_enthalpy_j() - self.initial_enthalpy_j;
+        self.balance_error_at(self.stored_enthalpy_j())
+    }
+
+    /// [`Self::balance_error`] for an already computed [`Self::stored_enthalpy_j`].
+    pub fn balance_error_at(&self, stored_enthalpy_j: f64) -> f64 {
+        let stored = stored_enthalpy_j - self.initial_enthalpy_j;
         let net = self.ledger.net_in_j();
         let scale = self.ledger.absorbed_j.abs().max(net.abs()).max(self.ledger.boundary_in_j.abs()).max(1e-300);
         (stored - net).abs() / scale
