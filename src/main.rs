@@ -45,6 +45,10 @@ enum Command {
         /// Print the run report as one JSON object.
         #[arg(long)]
         json: bool,
+        /// Stop after this stage of the last layer (e.g. `deposit` to settle a
+        /// powder bed without melting it).
+        #[arg(long, value_enum)]
+        until: Option<pipeline::Stage>,
     },
     /// Throughput benchmarks.
     Bench {
@@ -80,6 +84,25 @@ enum Bench {
         #[arg(long)]
         json: bool,
     },
+    /// Exact particle-to-alpha construction: particles and (cell, particle) pairs per second.
+    Alpha {
+        /// Box edges in x and y, m.
+        #[arg(long, default_value_t = 2.1e-3)]
+        size_x: f64,
+        #[arg(long, default_value_t = 0.7e-3)]
+        size_y: f64,
+        /// Powder layer thickness, m.
+        #[arg(long, default_value_t = 60.0e-6)]
+        layer: f64,
+        /// Cell edge, m.
+        #[arg(long, default_value_t = 2.0e-6)]
+        cell_size: f64,
+        /// Repeats (the best wall time is reported).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Native conduction cell-updates per second against laplacianFoam.
     Conduction {
         /// Cells per edge of the cube grid.
@@ -103,7 +126,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Check { scene, json } => check(&scene, json),
-        Command::Run { scene, out, resume, json } => run(&scene, out, resume, json),
+        Command::Run { scene, out, resume, json, until } => run(&scene, out, resume, json, until),
+        Command::Bench { which: Bench::Alpha { size_x, size_y, layer, cell_size, repeats, json } } => {
+            init_stderr_logging();
+            bench_alpha(size_x, size_y, layer, cell_size, repeats, json)
+        }
         Command::Bench { which: Bench::Advect { case, grid, scheme, compare, np, courant, out, json } } => {
             init_stderr_logging();
             if compare {
@@ -150,6 +177,17 @@ fn check(path: &Path, json: bool) -> ExitCode {
         }
     };
     let supported = pipeline::check_supported(&scene).err().map(|e| e.to_string());
+    let deposit = if scene.spec.powder.is_some() {
+        match pipeline::deposit::plan_deposit(&scene, &plan.grid, 1) {
+            Ok(d) => Some(d.check()),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+        }
+    } else {
+        None
+    };
     if json {
         let v = serde_json::json!({
             "scene_file": path.display().to_string(),
@@ -157,6 +195,7 @@ fn check(path: &Path, json: bool) -> ExitCode {
             "material": scene.material,
             "scan_segments": scene.scan.segments.len(),
             "plan": plan,
+            "deposit": deposit,
             "runnable": supported.is_none(),
             "not_runnable_because": supported,
         });
@@ -198,13 +237,65 @@ fn check(path: &Path, json: bool) -> ExitCode {
     println!("steps               {}", plan.steps);
     println!("laser travel/step   {:.4} beam radii", plan.laser_travel_per_step_radii);
     println!("cell updates        {:.3e}", plan.cell_updates);
+    if let Some(d) = &deposit {
+        println!("deposit (layer 1):");
+        println!(
+            "  particles         {} ({:.1} to {:.1} um), cloud {:e} to {:e} m",
+            d.particles,
+            d.smallest_diameter_m * 1e6,
+            d.largest_diameter_m * 1e6,
+            d.cloud_bottom_m,
+            d.cloud_top_m
+        );
+        println!("  floor             {}", d.floor);
+        println!(
+            "  DEM dt            {:e} s (Rayleigh time of the smallest particle {:e} s)",
+            d.dt_s, d.rayleigh_time_s
+        );
+        println!("  settled no sooner {:e} s ({} steps: the cloud's fall)", d.min_time_s, d.min_steps);
+    }
     if let Some(why) = supported {
         println!("\nnote: valid, but this build cannot run it yet: {why}");
     }
     ExitCode::SUCCESS
 }
 
-fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool) -> ExitCode {
+fn bench_alpha(size_x: f64, size_y: f64, layer: f64, cell_size: f64, repeats: usize, json: bool) -> ExitCode {
+    for (name, v, hi) in [("--size-x", size_x, 0.1), ("--size-y", size_y, 0.1), ("--layer", layer, 0.01)] {
+        if !(v.is_finite() && v > 0.0 && v <= hi) {
+            eprintln!("error: {name} = {v}: allowed (0, {hi}] m");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    }
+    let cells = size_x * size_y * (layer + 100e-6) / cell_size.powi(3);
+    if !(cell_size.is_finite() && cell_size > 0.0 && cells < 1.0e9) {
+        eprintln!("error: --cell-size = {cell_size}: allowed > 0 m, with fewer than 1e9 cells ({cells:.2e} asked)");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let setup = slmsim::studies::alpha_bench::AlphaBenchSetup {
+        size_xy: [size_x, size_y],
+        layer_thickness: layer,
+        cell_size,
+        fill_fraction: 0.5,
+        repeats,
+    };
+    let r = slmsim::studies::alpha_bench::run_alpha_bench(&setup);
+    if json {
+        println!("{}", serde_json::to_string(&r).unwrap_or_default());
+    } else {
+        println!("particles                 {}", r.particles);
+        println!("cells                     {} ({:.1} um)", r.cells, r.cell_size_m * 1e6);
+        println!("threads                   {}", r.threads);
+        println!("wall time                 {:.4} s (best of {repeats})", r.wall_time_s);
+        println!("particles/s               {:.3e}", r.particles_per_s);
+        println!("(cell, particle) pairs/s  {:.3e} ({} pairs)", r.cell_sphere_pairs_per_s, r.cell_sphere_pairs);
+        println!("particles x cells/s       {:.3e}", r.particle_cells_per_s);
+        println!("metal volume error        {:.2e} (relative)", r.volume_error_rel);
+    }
+    ExitCode::SUCCESS
+}
+
+fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool, until: Option<pipeline::Stage>) -> ExitCode {
     let scene = match load(path) {
         Ok(s) => s,
         Err(c) => return c,
@@ -237,8 +328,17 @@ fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool) -> ExitCode 
         bar.set_position(p.step);
         bar.set_message(format!("t = {:.3e} s", p.time_s));
     };
-    let result =
-        pipeline::run_scene(&scene, RunOptions { out: out.clone(), resume, cancel: &cancel, progress: &mut progress });
+    let result = pipeline::run_scene(
+        &scene,
+        RunOptions {
+            out: out.clone(),
+            resume,
+            cancel: &cancel,
+            progress: &mut progress,
+            deposit_bar: Some(bar.clone()),
+            until,
+        },
+    );
     bar.finish_and_clear();
     match result {
         Ok(report) => {

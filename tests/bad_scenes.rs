@@ -34,6 +34,14 @@ fn every_bad_scene_is_refused_by_the_library_naming_the_field() {
             Err(e) => e.to_string(),
             Ok(scene) => match slmsim::pipeline::plan::Plan::new(&scene) {
                 Err(e) => e.to_string(),
+                // A scene with powder is also checked by the deposit plan
+                // (Rayleigh time step, STL floor), as `slmsim check` does.
+                Ok(plan) if scene.spec.powder.is_some() => {
+                    match slmsim::pipeline::deposit::plan_deposit(&scene, &plan.grid, 1) {
+                        Err(e) => e.to_string(),
+                        Ok(_) => panic!("{} was accepted", path.display()),
+                    }
+                }
                 Ok(_) => panic!("{} was accepted", path.display()),
             },
         };

@@ -1,2 +1,3 @@
+pub mod liggghts;
 pub mod openfoam;
 pub mod runner;

@@ -2,5 +2,8 @@
 
 pub mod csv;
 pub mod foam;
+pub mod liggghts;
 pub mod scanpath;
+pub mod stl;
 pub mod vtk;
+pub mod vtk_particles;

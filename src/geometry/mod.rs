@@ -1,5 +1,10 @@
 //! Geometry: exact metal fractions of simple shapes on the melt grid.
 
+pub mod alpha;
+pub mod bed;
+pub mod heightfield;
+pub mod powder;
+
 use crate::native::Grid;
 
 /// Metal fraction of a flat substrate filling `0 <= z < thickness` (m): exact

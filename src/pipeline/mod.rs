@@ -3,6 +3,8 @@
 //! interrupted run resumes where it stopped.
 
 pub mod artifacts;
+pub mod deposit;
+pub mod deposit_outputs;
 pub mod melt;
 pub mod outputs;
 pub mod plan;
@@ -46,6 +48,12 @@ pub enum PipelineError {
         #[source]
         source: outputs::OutputError,
     },
+    #[error("{source}")]
+    Deposit {
+        layer: u32,
+        #[source]
+        source: crate::engines::liggghts::LiggghtsError,
+    },
     #[error("{}: {field}: {what} is not available yet ({needs})", file.display())]
     Unsupported { file: PathBuf, field: String, what: String, needs: String },
 }
@@ -64,7 +72,22 @@ impl PipelineError {
     /// Whether the run was interrupted (Ctrl-C / SIGTERM) and can be resumed.
     pub fn is_interrupted(&self) -> bool {
         matches!(self, PipelineError::Melt { source: MeltError::Interrupted { .. }, .. })
+            || matches!(
+                self,
+                PipelineError::Deposit {
+                    source: crate::engines::liggghts::LiggghtsError::Run(e), ..
+                } if matches!(**e, crate::engines::runner::EngineError::Cancelled { .. })
+            )
     }
+}
+
+/// A stage of a layer, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    Deposit,
+    Alpha,
+    Melt,
 }
 
 /// How to run.
@@ -75,6 +98,10 @@ pub struct RunOptions<'a> {
     pub cancel: &'a AtomicBool,
     /// Called as the melt stage advances.
     pub progress: &'a mut dyn FnMut(u32, StepProgress),
+    /// Moved as a deposition settles (simulated time, fastest particle).
+    pub deposit_bar: Option<indicatif::ProgressBar>,
+    /// Stop after this stage of the last layer (`None`: run everything).
+    pub until: Option<Stage>,
 }
 
 /// What a finished run reports.
@@ -83,6 +110,7 @@ pub struct RunReport {
     pub run_dir: PathBuf,
     pub stages_run: Vec<String>,
     pub stages_skipped: Vec<String>,
+    pub deposit: Vec<deposit::DepositSummary>,
     pub melt: Vec<artifacts::MeltSummary>,
     pub wall_time_s: f64,
 }
@@ -96,15 +124,18 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
         what: what.to_string(),
         needs: needs.to_string(),
     };
-    if s.powder.is_some() {
-        let what = match s.backend.deposit {
-            DepositBackend::Native => "powder deposition with the native DEM",
-            DepositBackend::Liggghts => "powder deposition with LIGGGHTS",
-        };
+    if s.powder.is_some() && s.backend.deposit == DepositBackend::Native {
         return Err(unsupported(
-            "powder",
-            what,
-            "the deposition stage lands with issues 4 and 5; run a bare-substrate scene, without [powder]",
+            "backend.deposit",
+            "powder deposition with the native DEM",
+            "the native DEM lands with issue 5; use deposit = \"liggghts\" (apt-get install liggghts)",
+        ));
+    }
+    if s.deposit.blade.is_some() {
+        return Err(unsupported(
+            "deposit.blade",
+            "blade recoating",
+            "not built yet; leave deposit.blade out (particles settle from a loose cloud)",
         ));
     }
     if s.backend.melt == MeltBackend::Openfoam {
@@ -150,12 +181,31 @@ pub fn run_scene(scene: &Scene, opts: RunOptions) -> Result<RunReport, PipelineE
         run_dir: opts.out.clone(),
         stages_run: Vec::new(),
         stages_skipped: Vec::new(),
+        deposit: Vec::new(),
         melt: Vec::new(),
         wall_time_s: 0.0,
     };
     for layer in 1..=scene.spec.layers.count {
-        // Stage alpha: the metal fraction of the substrate (exact cut cells).
-        let alpha_hash = hash_parts(&[version.as_bytes(), b"alpha", scene_hash.as_bytes(), &layer.to_le_bytes()]);
+        // Stage deposit: a powder layer settled by the DEM backend.
+        let deposit_hash = hash_parts(&[version.as_bytes(), b"deposit", scene_hash.as_bytes(), &layer.to_le_bytes()]);
+        let bed = if scene.spec.powder.is_some() {
+            Some(deposit_stage(scene, &plan, &mut dir, layer, &deposit_hash, &opts, &mut report)?)
+        } else {
+            None
+        };
+        let last = layer == scene.spec.layers.count;
+        if last && opts.until == Some(Stage::Deposit) {
+            break;
+        }
+        // Stage alpha: the metal fraction of the floor (substrate or STL) plus
+        // the particles, exact cut-cell volumes.
+        let alpha_hash = hash_parts(&[
+            version.as_bytes(),
+            b"alpha",
+            scene_hash.as_bytes(),
+            deposit_hash.as_bytes(),
+            &layer.to_le_bytes(),
+        ]);
         let alpha_dir = dir.stage_dir(layer, "alpha")?;
         let alpha_file = alpha_dir.join("alpha.bin");
         let alpha = if dir.completed(layer, "alpha", &alpha_hash).is_some() {
@@ -163,27 +213,32 @@ pub fn run_scene(scene: &Scene, opts: RunOptions) -> Result<RunReport, PipelineE
             AlphaField::load(&alpha_file).map_err(|source| PipelineError::Artifact { layer, stage: "alpha", source })?
         } else {
             let t0 = Instant::now();
-            let thickness = scene.spec.domain.substrate_thickness;
-            let field = AlphaField {
-                grid: plan.grid,
-                alpha: crate::geometry::substrate_alpha(&plan.grid, thickness),
-                surface_height: thickness,
-            };
+            let (field, summary) = build_alpha(scene, &plan, layer, bed.as_ref())?;
             field.save(&alpha_file).map_err(|source| PipelineError::Artifact { layer, stage: "alpha", source })?;
-            let metal: f64 = field.alpha.iter().sum::<f64>() * plan.grid.cell_volume();
+            let foam = alpha_dir.join("alpha.metal");
+            crate::geometry::alpha::write_openfoam_alpha(&foam, &plan.grid, &field.alpha, "alpha.metal").map_err(
+                |e| PipelineError::Output {
+                    layer,
+                    stage: "alpha",
+                    source: outputs::OutputError { path: foam.clone(), reason: e.to_string() },
+                },
+            )?;
             dir.record(StageRecord {
                 layer,
                 stage: "alpha".into(),
                 backend: "analytic".into(),
                 inputs_hash: alpha_hash.clone(),
-                outputs: vec![dir.relative(&alpha_file)],
+                outputs: vec![dir.relative(&alpha_file), dir.relative(&foam)],
                 wall_time_s: t0.elapsed().as_secs_f64(),
                 completed_at_unix_s: now(),
-                summary: serde_json::json!({"cells": plan.cells, "metal_volume_m3": metal}),
+                summary,
             })?;
             report.stages_run.push(format!("layer-{layer:02}/alpha"));
             field
         };
+        if last && opts.until == Some(Stage::Alpha) {
+            break;
+        }
         // Stage melt.
         let melt_hash = hash_parts(&[version.as_bytes(), b"melt", scene_hash.as_bytes(), alpha_hash.as_bytes()]);
         let melt_dir = dir.stage_dir(layer, "melt")?;
@@ -242,6 +297,163 @@ pub fn run_scene(scene: &Scene, opts: RunOptions) -> Result<RunReport, PipelineE
     }
     report.wall_time_s = started.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// The deposit stage of one layer (skipped when complete); returns the bed.
+fn deposit_stage(
+    scene: &Scene,
+    plan: &Plan,
+    dir: &mut RunDir,
+    layer: u32,
+    hash: &str,
+    opts: &RunOptions,
+    report: &mut RunReport,
+) -> Result<artifacts::ParticleBed, PipelineError> {
+    let stage_dir = dir.stage_dir(layer, "deposit")?;
+    let bed_file = stage_dir.join(deposit_outputs::BED_FILE);
+    let out_err = |source| PipelineError::Output { layer, stage: "deposit", source };
+    if let Some(rec) = dir.completed(layer, "deposit", hash) {
+        if let Ok(s) = serde_json::from_value(rec.summary.clone()) {
+            report.deposit.push(s);
+        }
+        report.stages_skipped.push(format!("layer-{layer:02}/deposit"));
+        return deposit_outputs::load_bed(&bed_file).map_err(out_err);
+    }
+    let t0 = Instant::now();
+    let dplan = deposit::plan_deposit(scene, &plan.grid, layer)?;
+    tracing::info!(
+        layer,
+        particles = dplan.cloud.radii.len(),
+        dt_s = dplan.dt_s,
+        rayleigh_time_s = dplan.rayleigh_time_s,
+        "deposit stage (liggghts) starts"
+    );
+    let bar = opts.deposit_bar.clone();
+    let max_time = scene.spec.deposit.max_time;
+    let progress = move |p: crate::engines::liggghts::DepositProgress| {
+        if let Some(b) = &bar {
+            b.set_length(1000);
+            b.set_position(((p.time_s / max_time).clamp(0.0, 1.0) * 1000.0) as u64);
+            b.set_message(format!(
+                "deposit layer {layer}: t = {:.3e} s, step {}, fastest particle {:.2e} m/s",
+                p.time_s, p.step, p.max_speed
+            ));
+        }
+    };
+    let (bed, run) = deposit::run_liggghts(scene, &dplan, &stage_dir.join("liggghts"), opts.cancel, progress)
+        .map_err(|source| PipelineError::Deposit { layer, source })?;
+    let raster = 64usize;
+    let (metrics, profile, tops) = deposit::measure_bed(&bed, &dplan, raster);
+    let ny = ((raster as f64 * dplan.ly / dplan.lx).round() as usize).max(4);
+    let summary = deposit::DepositSummary {
+        backend: "liggghts".into(),
+        layer,
+        particles: metrics.particles,
+        dt_s: dplan.dt_s,
+        rayleigh_time_s: dplan.rayleigh_time_s,
+        young_modulus_pa: scene.spec.deposit.young_modulus,
+        steps: run.steps,
+        simulated_time_s: run.time_s,
+        max_speed_m_per_s: run.max_speed,
+        kinetic_energy_j: run.kinetic_energy_j,
+        rotational_energy_j: run.rotational_energy_j,
+        wall_time_s: run.wall_time_s,
+        particle_steps_per_s: metrics.particles as f64 * run.steps as f64 / run.wall_time_s.max(1e-9),
+        processes: run.processes,
+        packing_fraction: metrics.packing_fraction,
+        mean_top_height_m: metrics.mean_top_height_m,
+        coordination_number: metrics.coordination_number,
+        max_overlap_rel: metrics.max_overlap_rel,
+        max_floor_overlap_rel: metrics.max_floor_overlap_rel,
+        segregation_index: metrics.segregation_index,
+        below_floor: metrics.below_floor,
+        size_ks_distance: metrics.size_ks_distance,
+        metrics,
+    };
+    deposit_outputs::save_bed(&bed_file, &bed).map_err(out_err)?;
+    let mut files = vec![bed_file.clone()];
+    files.extend(
+        deposit_outputs::write_deposit_outputs(
+            &stage_dir,
+            &bed,
+            &dplan,
+            &summary,
+            &profile,
+            &tops,
+            [raster, ny],
+            scene.spec.output.plots,
+        )
+        .map_err(out_err)?,
+    );
+    tracing::info!(
+        layer,
+        wall_time_s = summary.wall_time_s,
+        packing_fraction = summary.packing_fraction,
+        mean_top_height_m = summary.mean_top_height_m,
+        "deposit stage done"
+    );
+    dir.record(StageRecord {
+        layer,
+        stage: "deposit".into(),
+        backend: "liggghts".into(),
+        inputs_hash: hash.to_string(),
+        outputs: files.iter().map(|f| dir.relative(f)).collect(),
+        wall_time_s: t0.elapsed().as_secs_f64(),
+        completed_at_unix_s: now(),
+        summary: serde_json::to_value(&summary).unwrap_or_default(),
+    })?;
+    report.deposit.push(summary);
+    report.stages_run.push(format!("layer-{layer:02}/deposit"));
+    Ok(bed)
+}
+
+/// The metal fraction a layer's melt starts from: the floor's solid (the
+/// substrate plate or the solid below the STL floor) plus the particles.
+fn build_alpha(
+    scene: &Scene,
+    plan: &Plan,
+    layer: u32,
+    bed: Option<&artifacts::ParticleBed>,
+) -> Result<(AlphaField, serde_json::Value), PipelineError> {
+    let grid = plan.grid;
+    let thickness = scene.spec.domain.substrate_thickness;
+    let (mut alpha, surface_height, floor) = match (&scene.spec.deposit.floor, bed) {
+        (crate::scene::deposit::FloorSpec::Stl { .. }, Some(_)) => {
+            let dplan = deposit::plan_deposit(scene, &grid, layer)?;
+            match &dplan.floor {
+                deposit::FloorGeometry::Mesh { triangles, .. } => {
+                    let a = crate::geometry::heightfield::solid_below_mesh(&grid, triangles);
+                    let area = grid.extent()[0] * grid.extent()[1];
+                    let h = a.iter().sum::<f64>() * grid.cell_volume() / area;
+                    (a, h, "stl")
+                }
+                deposit::FloorGeometry::Plate { z } => (crate::geometry::substrate_alpha(&grid, *z), *z, "plate"),
+            }
+        }
+        _ => (crate::geometry::substrate_alpha(&grid, thickness), thickness, "plate"),
+    };
+    let floor_metal = alpha.iter().sum::<f64>() * grid.cell_volume();
+    let spheres = bed.map(|b| crate::geometry::alpha::add_spheres(&grid, &b.centres, &b.radii, &mut alpha));
+    if let Some(r) = &spheres {
+        if r.capped_cells > 0 || r.clipped_volume_m3 > 0.0 {
+            tracing::warn!(
+                layer,
+                capped_cells = r.capped_cells,
+                capped_volume_m3 = r.capped_volume_m3,
+                clipped_volume_m3 = r.clipped_volume_m3,
+                "alpha: overlapping metal capped at 1 / particle volume outside the domain"
+            );
+        }
+    }
+    let metal: f64 = alpha.iter().sum::<f64>() * grid.cell_volume();
+    let summary = serde_json::json!({
+        "cells": plan.cells,
+        "floor": floor,
+        "floor_metal_volume_m3": floor_metal,
+        "metal_volume_m3": metal,
+        "particles": spheres,
+    });
+    Ok((AlphaField { grid, alpha, surface_height }, summary))
 }
 
 fn now() -> u64 {

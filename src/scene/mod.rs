@@ -1,6 +1,7 @@
 //! The scene: what the user writes (TOML), validated once into a typed,
 //! resolved [`Scene`] that every stage and backend reads.
 
+pub mod deposit;
 pub mod locate;
 pub mod material;
 pub mod scan;

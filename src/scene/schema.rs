@@ -5,6 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use super::deposit::*;
+
 /// The whole scene file.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -22,6 +24,8 @@ pub struct SceneFile {
     pub scan: ScanSpec,
     #[serde(default)]
     pub powder: Option<PowderSpec>,
+    #[serde(default)]
+    pub deposit: DepositSpec,
     #[serde(default)]
     pub layers: Layers,
     #[serde(default)]
@@ -310,37 +314,6 @@ pub struct ScanSpec {
 
 fn one() -> u32 {
     1
-}
-
-/// `[powder]`: used by the deposition stage.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct PowderSpec {
-    /// Powder layer thickness, m. `layer_thickness = 40.0e-6`
-    pub layer_thickness: f64,
-    /// Particle density, kg/m3. `density = 4430.0`
-    #[serde(default = "default_powder_density")]
-    pub density: f64,
-    /// Log-normal diameters: `size_distribution = { median_diameter = 26.0e-6, sigma_ln = 0.3, min_diameter = 10.0e-6, max_diameter = 50.0e-6 }`
-    pub size_distribution: LogNormal,
-}
-
-fn default_powder_density() -> f64 {
-    4430.0
-}
-
-/// A log-normal diameter distribution, truncated to [min, max].
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct LogNormal {
-    /// Median diameter exp(mu), m.
-    pub median_diameter: f64,
-    /// Standard deviation of ln(d).
-    pub sigma_ln: f64,
-    /// Smallest diameter kept, m.
-    pub min_diameter: f64,
-    /// Largest diameter kept, m.
-    pub max_diameter: f64,
 }
 
 /// `[layers]`

@@ -66,6 +66,7 @@ pub fn validate(s: &SceneFile, m: &Material, base: &Path) -> Result<ScanPath, Bo
     if let Some(p) = &s.powder {
         powder(p, &s.domain)?;
     }
+    deposit(&s.deposit)?;
     closed("layers.count", s.layers.count as f64, 1.0, 1000.0, "layers")?;
     physics(&s.physics)?;
     boundary(&s.boundary)?;
@@ -192,6 +193,8 @@ fn powder(p: &PowderSpec, d: &Domain) -> Check {
     let room = d.size[2] - d.substrate_thickness;
     open_closed("powder.layer_thickness", p.layer_thickness, 0.0, room, "m (the room above the substrate)")?;
     open_closed("powder.density", p.density, 0.0, 1.0e5, "kg/m3")?;
+    open_closed("powder.fill_fraction", p.fill_fraction, 0.0, 0.74, "(particle volume over the layer box)")?;
+    open_closed("powder.cloud_fraction", p.cloud_fraction, 0.0, 0.3, "(solid fraction of the initial cloud)")?;
     let s = &p.size_distribution;
     open_closed("powder.size_distribution.min_diameter", s.min_diameter, 0.0, 1.0e-3, "m")?;
     if !(s.max_diameter.is_finite() && s.max_diameter > s.min_diameter && s.max_diameter <= 1.0e-3) {
@@ -202,14 +205,77 @@ fn powder(p: &PowderSpec, d: &Domain) -> Check {
             "out of range",
         ));
     }
-    closed(
-        "powder.size_distribution.median_diameter",
-        s.median_diameter,
-        s.min_diameter,
-        s.max_diameter,
-        "m (between min_diameter and max_diameter)",
-    )?;
-    closed("powder.size_distribution.sigma_ln", s.sigma_ln, 0.0, 2.0, "")
+    let side = d.size[0].min(d.size[1]);
+    if s.max_diameter >= side {
+        return Err(bad(
+            "powder.size_distribution.max_diameter",
+            s.max_diameter,
+            &format!("below the smaller box side {side:e} m (periodic images)"),
+            "a particle wider than the periodic box",
+        ));
+    }
+    let between = "m (between min_diameter and max_diameter)";
+    if let Some(m) = s.median_diameter {
+        closed("powder.size_distribution.median_diameter", m, s.min_diameter, s.max_diameter, between)?;
+    }
+    if let Some(m) = s.mean_diameter {
+        closed("powder.size_distribution.mean_diameter", m, s.min_diameter, s.max_diameter, between)?;
+    }
+    if let Some(v) = s.sigma_ln {
+        closed("powder.size_distribution.sigma_ln", v, 0.0, 2.0, "")?;
+    }
+    if let Some(v) = s.geometric_std {
+        closed("powder.size_distribution.geometric_std", v, 1.0, 2.0f64.exp(), "")?;
+    }
+    if let Some(v) = s.std_diameter {
+        closed("powder.size_distribution.std_diameter", v, 0.0, 1.0e-3, "m")?;
+    }
+    let params = s.params().map_err(|(field, message)| bad(field, "(missing or conflicting)", message, message))?;
+    // The truncation window must keep a usable share of the distribution.
+    let cdf = |x: f64| 0.5 * (1.0 + libm::erf((x.ln() - params.mu) / (params.sigma.max(1e-300) * 2f64.sqrt())));
+    if params.sigma > 0.0 && cdf(s.max_diameter) - cdf(s.min_diameter) < 1e-3 {
+        return Err(bad(
+            "powder.size_distribution.min_diameter",
+            s.min_diameter,
+            "a [min, max] window holding at least 0.1 % of the distribution",
+            "the clipped range keeps almost no particles",
+        ));
+    }
+    Ok(())
+}
+
+fn deposit(p: &DepositSpec) -> Check {
+    open_closed("deposit.young_modulus", p.young_modulus, 1.0e3, 1.0e13, "Pa")?;
+    open_closed("deposit.poisson_ratio", p.poisson_ratio, -1.0, 0.5, "")?;
+    open_closed("deposit.restitution", p.restitution, 0.0, 1.0, "")?;
+    closed("deposit.friction", p.friction, 0.0, 10.0, "")?;
+    closed("deposit.rolling_friction", p.rolling_friction, 0.0, 10.0, "")?;
+    closed("deposit.size_classes", p.size_classes as f64, 1.0, 64.0, "classes")?;
+    if let TimeStep::Fixed(dt) = p.dt {
+        open_closed("deposit.dt", dt, 0.0, 1.0e-3, "s")?;
+    }
+    open_closed("deposit.rayleigh_fraction", p.rayleigh_fraction, 0.0, 1.0, "")?;
+    open_closed("deposit.settle_speed", p.settle_speed, 0.0, 10.0, "m/s")?;
+    open_closed("deposit.max_time", p.max_time, 0.0, 100.0, "s")?;
+    open_closed("deposit.check_interval", p.check_interval, 0.0, p.max_time, "s (up to max_time)")?;
+    closed("deposit.drop_speed", p.drop_speed, 0.0, 100.0, "m/s")?;
+    closed("deposit.processes", p.processes as f64, 1.0, 1024.0, "MPI processes")?;
+    if let FloorSpec::Stl { stl, scale } = &p.floor {
+        if stl.trim().is_empty() {
+            return Err(bad("deposit.floor.stl", "\"\"", "a file name", "empty"));
+        }
+        open_closed("deposit.floor.scale", *scale, 0.0, 1.0e3, "(factor to m)")?;
+    }
+    if let Some(d) = &p.drag {
+        for (i, v) in d.gas_velocity.iter().enumerate() {
+            closed(&format!("deposit.drag.gas_velocity[{i}]"), *v, -100.0, 100.0, "m/s")?;
+        }
+    }
+    if let Some(b) = &p.blade {
+        open_closed("deposit.blade.speed", b.speed, 0.0, 10.0, "m/s")?;
+        open_closed("deposit.blade.gap", b.gap, 0.0, MAX_DOMAIN, "m")?;
+    }
+    Ok(())
 }
 
 fn physics(p: &Physics) -> Check {

@@ -1,4 +1,5 @@
 //! Studies: benchmarks, convergence, comparisons.
 
 pub mod advect;
+pub mod alpha_bench;
 pub mod bench;

@@ -369,13 +369,13 @@ pub async fn run_solver_async(run: &SolverRun, ctl: &RunControl<'_>) -> Result<S
 
 /// Whether this process runs as root (the owner of `/proc/self` is the
 /// effective user).
-fn running_as_root() -> bool {
+pub(crate) fn running_as_root() -> bool {
     use std::os::unix::fs::MetadataExt;
     fs::metadata("/proc/self").is_ok_and(|m| m.uid() == 0)
 }
 
 /// Whether mpirun needs `--oversubscribe` for `np` ranks.
-fn wants_oversubscribe(mode: Oversubscribe, np: usize) -> bool {
+pub(crate) fn wants_oversubscribe(mode: Oversubscribe, np: usize) -> bool {
     match mode {
         Oversubscribe::Always => true,
         Oversubscribe::Never => false,

@@ -1,0 +1,391 @@
+//! The deposit stage: sample the powder, build the loose cloud, let a DEM
+//! backend settle it on the floor (plate or STL), measure the bed. The
+//! [`DepositPlan`] is backend-neutral: the LIGGGHTS backend and the native
+//! DEM start from the same particles, time step and settling rule.
+
+use super::artifacts::ParticleBed;
+use crate::engines::liggghts::{self, Floor, LiggghtsCase, LiggghtsError};
+use crate::engines::runner::RunControl;
+use crate::formats::stl::StlMesh;
+use crate::geometry::bed::{self, Contacts, PackingBin, Stats};
+use crate::geometry::heightfield::{self, Tri};
+use crate::geometry::powder::{self, CloudBox, Spheres};
+use crate::native::Grid;
+use crate::scene::deposit::{rayleigh_time, FloorSpec, LogNormalParams};
+use crate::scene::schema::TimeStep;
+use crate::scene::{Scene, SceneError};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+/// Gravity used by both backends, m/s2.
+pub const GRAVITY: f64 = 9.81;
+
+/// The floor as geometry.
+#[derive(Debug, Clone)]
+pub enum FloorGeometry {
+    /// The substrate's flat top at `z`, m.
+    Plate { z: f64 },
+    /// A triangle mesh (m) read from `path` with `scale`.
+    Mesh { path: PathBuf, scale: f64, triangles: Vec<Tri> },
+}
+
+impl FloorGeometry {
+    /// Highest point of the floor, m.
+    pub fn top(&self) -> f64 {
+        match self {
+            FloorGeometry::Plate { z } => *z,
+            FloorGeometry::Mesh { triangles, .. } => {
+                triangles.iter().flatten().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max)
+            }
+        }
+    }
+    /// Lowest point of the floor, m.
+    pub fn bottom(&self) -> f64 {
+        match self {
+            FloorGeometry::Plate { z } => *z,
+            FloorGeometry::Mesh { triangles, .. } => {
+                triangles.iter().flatten().map(|p| p[2]).fold(f64::INFINITY, f64::min)
+            }
+        }
+    }
+}
+
+/// What both backends need, resolved once from the scene.
+#[derive(Debug, Clone)]
+pub struct DepositPlan {
+    pub layer: u32,
+    /// Periodic box edges (the melt grid's x-y extent), m.
+    pub lx: f64,
+    pub ly: f64,
+    pub floor: FloorGeometry,
+    pub size_params: LogNormalParams,
+    /// The initial loose cloud.
+    pub cloud: Spheres,
+    /// Bottom and top of the cloud, m.
+    pub cloud_range: [f64; 2],
+    /// DEM time step, s, and the Rayleigh time of the smallest particle, s.
+    pub dt_s: f64,
+    pub rayleigh_time_s: f64,
+    /// Earliest time the bed may count as settled (the cloud's fall time), s.
+    pub min_time_s: f64,
+    pub check_steps: u64,
+    pub seed: u64,
+}
+
+/// Build the plan for `layer` (1-based) on the melt grid.
+pub fn plan_deposit(scene: &Scene, grid: &Grid, layer: u32) -> Result<DepositPlan, SceneError> {
+    let s = &scene.spec;
+    let Some(powder) = &s.powder else {
+        return Err(scene.invalid("powder", "(missing)", "a [powder] section", "the deposit stage needs a powder"));
+    };
+    let d = &s.deposit;
+    let ext = grid.extent();
+    let (lx, ly) = (ext[0], ext[1]);
+    let size_params = powder
+        .size_distribution
+        .params()
+        .map_err(|(field, message)| scene.invalid(field, "(missing or conflicting)", message, message))?;
+    let floor = match &d.floor {
+        FloorSpec::Keyword(_) => FloorGeometry::Plate { z: s.domain.substrate_thickness },
+        FloorSpec::Stl { stl, scale } => {
+            let path = scene.path.parent().unwrap_or(Path::new(".")).join(stl);
+            let mesh = crate::formats::stl::read_stl(&path).map_err(|e| {
+                scene.invalid(
+                    "deposit.floor.stl",
+                    stl,
+                    "a readable ASCII or binary STL",
+                    format!("{}: {e}", path.display()),
+                )
+            })?;
+            if mesh.triangles.is_empty() {
+                return Err(scene.invalid("deposit.floor.stl", stl, "an STL with triangles", "no triangles"));
+            }
+            let triangles = scaled(&mesh, *scale);
+            FloorGeometry::Mesh { path, scale: *scale, triangles }
+        }
+    };
+    let seed = powder.seed.wrapping_add(u64::from(layer - 1).wrapping_mul(7919));
+    let target = powder.fill_fraction * lx * ly * powder.layer_thickness;
+    let diameters = powder::sample_to_volume(&size_params, target, seed);
+    if diameters.is_empty() {
+        return Err(scene.invalid(
+            "powder.fill_fraction",
+            powder.fill_fraction,
+            "enough for one particle of the distribution",
+            "the layer holds no particle",
+        ));
+    }
+    let d_min = diameters.iter().cloned().fold(f64::INFINITY, f64::min);
+    let floor_top = floor.top();
+    let cloud_box = CloudBox {
+        lx,
+        ly,
+        z_bottom: floor_top + 0.05 * d_min,
+        solid_fraction: powder.cloud_fraction,
+        gap: 1e-3 * d_min,
+    };
+    let cloud = powder::loose_cloud(&diameters, &cloud_box, seed).map_err(|e| {
+        scene.invalid("powder.cloud_fraction", powder.cloud_fraction, "room for the cloud", e.to_string())
+    })?;
+    let cloud_top = cloud.centres.iter().zip(&cloud.radii).map(|(c, r)| c[2] + r).fold(floor_top, f64::max);
+    let t_r = rayleigh_time(0.5 * d_min, powder.density, d.young_modulus, d.poisson_ratio);
+    let dt = match d.dt {
+        TimeStep::Fixed(dt) => {
+            if dt > t_r {
+                return Err(scene.invalid(
+                    "deposit.dt",
+                    dt,
+                    format!("at most the Rayleigh time {t_r:e} s of the smallest particle"),
+                    "the DEM step would let contacts blow up",
+                ));
+            }
+            dt
+        }
+        TimeStep::Keyword(_) => d.rayleigh_fraction * t_r,
+    };
+    let fall = cloud_top - floor_top;
+    let v0 = d.drop_speed;
+    let t_fall = (-v0 + (v0 * v0 + 2.0 * GRAVITY * fall).sqrt()) / GRAVITY;
+    let min_time = (1.2 * t_fall).min(d.max_time);
+    let check_steps = (d.check_interval / dt).ceil().max(1.0) as u64;
+    Ok(DepositPlan {
+        layer,
+        lx,
+        ly,
+        floor,
+        size_params,
+        cloud,
+        cloud_range: [cloud_box.z_bottom, cloud_top],
+        dt_s: dt,
+        rayleigh_time_s: t_r,
+        min_time_s: min_time,
+        check_steps,
+        seed,
+    })
+}
+
+/// What `slmsim check` shows of the deposit stage of layer 1.
+#[derive(Debug, Clone, Serialize)]
+pub struct DepositCheck {
+    pub particles: usize,
+    pub smallest_diameter_m: f64,
+    pub largest_diameter_m: f64,
+    pub cloud_bottom_m: f64,
+    pub cloud_top_m: f64,
+    pub rayleigh_time_s: f64,
+    pub dt_s: f64,
+    /// Fall time of the cloud, the earliest settled time, s.
+    pub min_time_s: f64,
+    /// DEM steps before the bed can count as settled.
+    pub min_steps: u64,
+    pub floor: String,
+}
+
+impl DepositPlan {
+    /// The summary `slmsim check` prints.
+    pub fn check(&self) -> DepositCheck {
+        let d = |f: fn(f64, f64) -> f64, init| self.cloud.radii.iter().fold(init, |a, r| f(a, 2.0 * r));
+        DepositCheck {
+            particles: self.cloud.radii.len(),
+            smallest_diameter_m: d(f64::min, f64::INFINITY),
+            largest_diameter_m: d(f64::max, 0.0),
+            cloud_bottom_m: self.cloud_range[0],
+            cloud_top_m: self.cloud_range[1],
+            rayleigh_time_s: self.rayleigh_time_s,
+            dt_s: self.dt_s,
+            min_time_s: self.min_time_s,
+            min_steps: (self.min_time_s / self.dt_s).ceil() as u64,
+            floor: match &self.floor {
+                FloorGeometry::Plate { z } => format!("plate at z = {z:e} m"),
+                FloorGeometry::Mesh { path, triangles, .. } => {
+                    format!("{} ({} triangles)", path.display(), triangles.len())
+                }
+            },
+        }
+    }
+}
+
+fn scaled(mesh: &StlMesh, scale: f64) -> Vec<Tri> {
+    mesh.triangles.iter().map(|t| t.map(|p| p.map(|c| c * scale))).collect()
+}
+
+/// Numbers of a deposited bed (the same keys for every backend).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct BedMetrics {
+    pub particles: usize,
+    /// Particle volume over the volume between the floor and the mean top, -.
+    pub packing_fraction: f64,
+    pub mean_top_height_m: f64,
+    /// Top height statistics over the raster, m.
+    pub top_height_m: Stats,
+    /// Mean floor height under the bed, m.
+    pub mean_floor_height_m: f64,
+    pub coordination_number: f64,
+    pub max_overlap_rel: f64,
+    /// Deepest penetration of a particle into the floor over its radius (<= 0: none).
+    pub max_floor_overlap_rel: f64,
+    pub segregation_index: f64,
+    /// Particles with a centre below the floor surface.
+    pub below_floor: usize,
+    pub diameter_m: Stats,
+    /// Kolmogorov-Smirnov distance of the deposited sizes to the requested distribution.
+    pub size_ks_distance: f64,
+}
+
+/// Measure a bed on the plan's box.
+pub fn measure_bed(bed: &ParticleBed, plan: &DepositPlan, raster: usize) -> (BedMetrics, Vec<PackingBin>, Vec<f64>) {
+    let (lx, ly) = (plan.lx, plan.ly);
+    let nx = raster.max(4);
+    let ny = ((raster as f64 * ly / lx).round() as usize).max(4);
+    let floor_heights = match &plan.floor {
+        FloorGeometry::Plate { z } => vec![*z; nx * ny],
+        FloorGeometry::Mesh { triangles, .. } => heightfield::mesh_heights(triangles, lx, ly, nx, ny),
+    };
+    let floor_known: Vec<f64> = floor_heights.iter().cloned().filter(|z| z.is_finite()).collect();
+    let mean_floor = bed::stats(&floor_known).mean;
+    let tops = bed::top_heights(&bed.centres, &bed.radii, lx, ly, nx, ny, plan.floor.bottom());
+    let tops: Vec<f64> =
+        tops.iter().zip(&floor_heights).map(|(t, f)| if f.is_finite() { t.max(*f) } else { *t }).collect();
+    let top_stats = bed::stats(&tops);
+    let volume: f64 = bed.radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
+    let thickness = top_stats.mean - mean_floor;
+    let packing_fraction = if thickness > 0.0 { volume / (lx * ly * thickness) } else { 0.0 };
+    let d_min = bed.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+    let Contacts { coordination_number, max_overlap_rel, .. } =
+        bed::contacts(&bed.centres, &bed.radii, lx, ly, 1e-3 * d_min);
+    let (mut below, mut floor_overlap) = (0usize, f64::NEG_INFINITY);
+    for (c, &r) in bed.centres.iter().zip(&bed.radii) {
+        let (gap, under) = match &plan.floor {
+            FloorGeometry::Plate { z } => (c[2] - z, c[2] < *z),
+            FloorGeometry::Mesh { triangles, .. } => {
+                let dist = heightfield::distance_to_mesh(*c, triangles);
+                let local = local_mesh_height(triangles, c[0], c[1]);
+                (dist, local.is_some_and(|z| c[2] < z))
+            }
+        };
+        floor_overlap = floor_overlap.max((r - gap) / r);
+        below += usize::from(under);
+    }
+    let diameters: Vec<f64> = bed.radii.iter().map(|r| 2.0 * r).collect();
+    let ks = powder::ks_statistic(&diameters, |x| powder::truncated_cdf(&plan.size_params, x));
+    let z0 = plan.floor.bottom();
+    let z1 = bed.centres.iter().zip(&bed.radii).map(|(c, r)| c[2] + r).fold(z0, f64::max);
+    let dz = 0.25 * d_min.max(1e-9) * 2.0;
+    let profile = bed::packing_profile(&bed.centres, &bed.radii, lx * ly, z0, z1.max(z0 + dz), dz);
+    let metrics = BedMetrics {
+        particles: bed.radii.len(),
+        packing_fraction,
+        mean_top_height_m: top_stats.mean,
+        top_height_m: top_stats,
+        mean_floor_height_m: mean_floor,
+        coordination_number,
+        max_overlap_rel,
+        max_floor_overlap_rel: floor_overlap,
+        segregation_index: bed::segregation_index(&bed.centres, &bed.radii),
+        below_floor: below,
+        diameter_m: bed::stats(&diameters),
+        size_ks_distance: ks,
+    };
+    (metrics, profile, tops)
+}
+
+/// Height of the highest upward triangle above (x, y), periodic-wrapped.
+fn local_mesh_height(mesh: &[Tri], x: f64, y: f64) -> Option<f64> {
+    mesh.iter()
+        .filter_map(|t| {
+            let s = |a: [f64; 3], b: [f64; 3]| (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
+            let (d1, d2, d3) = (s(t[0], t[1]), s(t[1], t[2]), s(t[2], t[0]));
+            let inside = !((d1 < 0.0 || d2 < 0.0 || d3 < 0.0) && (d1 > 0.0 || d2 > 0.0 || d3 > 0.0));
+            let area2 = (t[1][0] - t[0][0]) * (t[2][1] - t[0][1]) - (t[2][0] - t[0][0]) * (t[1][1] - t[0][1]);
+            (inside && area2.abs() > 0.0).then(|| {
+                // Barycentric interpolation of z.
+                let l1 = d2 / area2;
+                let l2 = d3 / area2;
+                let l3 = d1 / area2;
+                l1 * t[0][2] + l2 * t[1][2] + l3 * t[2][2]
+            })
+        })
+        .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
+}
+
+/// What the deposit stage reports (manifest summary, `--json`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DepositSummary {
+    pub backend: String,
+    pub layer: u32,
+    pub particles: usize,
+    pub dt_s: f64,
+    pub rayleigh_time_s: f64,
+    pub young_modulus_pa: f64,
+    pub steps: u64,
+    pub simulated_time_s: f64,
+    pub max_speed_m_per_s: f64,
+    pub kinetic_energy_j: f64,
+    pub rotational_energy_j: f64,
+    pub wall_time_s: f64,
+    pub particle_steps_per_s: f64,
+    pub processes: u32,
+    pub packing_fraction: f64,
+    pub mean_top_height_m: f64,
+    pub coordination_number: f64,
+    pub max_overlap_rel: f64,
+    pub max_floor_overlap_rel: f64,
+    pub segregation_index: f64,
+    pub below_floor: usize,
+    pub size_ks_distance: f64,
+    pub metrics: BedMetrics,
+}
+
+/// Run LIGGGHTS on the plan in `case_dir`; returns the settled bed.
+pub fn run_liggghts(
+    scene: &Scene,
+    plan: &DepositPlan,
+    case_dir: &Path,
+    cancel: &AtomicBool,
+    progress: impl FnMut(liggghts::DepositProgress) + Send,
+) -> Result<(ParticleBed, liggghts::LiggghtsRun), LiggghtsError> {
+    let s = &scene.spec;
+    let Some(powder) = &s.powder else {
+        return Err(LiggghtsError::Incomplete { stage: "deposit".into(), log: case_dir.to_path_buf() });
+    };
+    let material = &scene.material;
+    let d_max = plan.cloud.radii.iter().cloned().fold(0.0, f64::max) * 2.0;
+    let d_min = plan.cloud.radii.iter().cloned().fold(f64::INFINITY, f64::min) * 2.0;
+    let floor = match &plan.floor {
+        FloorGeometry::Plate { z } => Floor::Plate { z: *z },
+        FloorGeometry::Mesh { path, scale, .. } => Floor::Mesh { stl: path.clone(), scale: *scale },
+    };
+    let case = LiggghtsCase {
+        stage: format!("layer {}, deposit (liggghts)", plan.layer),
+        title: s.title.clone(),
+        contact: s.deposit.clone(),
+        density: powder.density,
+        gas_density: material.gas.density,
+        gas_viscosity: material.gas.viscosity,
+        lx: plan.lx,
+        ly: plan.ly,
+        zlo: plan.floor.bottom() - d_max,
+        zhi: plan.cloud_range[1] + d_max,
+        floor,
+        insertion: s.deposit.insertion,
+        particles: plan.cloud.clone(),
+        cloud: plan.cloud_range,
+        dt: plan.dt_s,
+        check_steps: plan.check_steps,
+        min_time: plan.min_time_s,
+        max_time: s.deposit.max_time,
+        settle_speed: s.deposit.settle_speed,
+        skin: 0.5 * d_min,
+        seed: plan.seed,
+        processes: s.deposit.processes,
+    };
+    liggghts::write_case(case_dir, &case)?;
+    let run = liggghts::run_case(case_dir, &case, RunControl::new().cancel_flag(cancel), None, progress)?;
+    let bed = ParticleBed {
+        centres: run.particles.iter().map(|p| p.centre).collect(),
+        radii: run.particles.iter().map(|p| p.radius).collect(),
+        velocities: run.particles.iter().map(|p| p.velocity).collect(),
+    };
+    Ok((bed, run))
+}
