@@ -264,3 +264,110 @@ fn template_insertion_inserts_the_sampled_number_of_particles() {
     assert_eq!(summary["below_floor"], 0);
     assert!(summary["max_speed_m_per_s"].as_f64().expect("vmax") < 2.0e-3);
 }
+
+#[test]
+fn mpi_run_with_epsd_rolling_settles_the_bed() {
+    if !liggghts_or_skip() {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("tmp");
+    let text = std::fs::read_to_string(scene_dir().join("powder-plate.toml")).expect("scene");
+    let text = text
+        .replace("size = [300.0e-6, 200.0e-6, 120.0e-6]", "size = [200.0e-6, 148.0e-6, 120.0e-6]")
+        .replace("[deposit]\n", "[deposit]\nprocesses = 2\nrolling_model = \"epsd\"\nrolling_damping = 0.3\n");
+    let scene = tmp.path().join("mpi.toml");
+    std::fs::write(&scene, text).expect("scene");
+    let out = tmp.path().join("run");
+    let o = run_with(&scene, &out, &["--until", "deposit"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = check_settled_bed(&out);
+    assert_eq!(s["processes"], 2);
+    let input = std::fs::read_to_string(out.join("layer-01/deposit/liggghts/in.deposit")).expect("input");
+    assert!(input.contains("rolling_friction epsd") && input.contains("coefficientRollingViscousDamping"));
+}
+
+/// One 20 um particle falling from rest in still gas with a drag law:
+/// LIGGGHTS' velocity after three relaxation times against the solution
+/// of m dv/dt = -m g + F_drag(v) (closed form for Stokes, RK4 otherwise).
+fn falling_particle(law: slmsim::scene::deposit::DragLaw) -> (f64, f64) {
+    use slmsim::engines::liggghts::{run_case, Floor, LiggghtsCase, LiggghtsError};
+    use slmsim::scene::deposit::{DepositSpec, DragSpec, Insertion};
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (d, rho, mu, rho_g, g) = (20e-6f64, 4430.0, 2.2e-5, 1.6, 9.81);
+    let tau = rho * d * d / (18.0 * mu);
+    let dt = 1e-7;
+    let contact = DepositSpec {
+        young_modulus: 1e7,
+        drag: Some(DragSpec { law, gas_velocity: [0.0; 3] }),
+        ..DepositSpec::default()
+    };
+    let check_steps = (0.25 * tau / dt).round() as u64;
+    let case = LiggghtsCase {
+        stage: "drag check".into(),
+        title: "one falling particle".into(),
+        contact,
+        density: rho,
+        gas_density: rho_g,
+        gas_viscosity: mu,
+        lx: 200e-6,
+        ly: 200e-6,
+        zlo: 0.0,
+        zhi: 2e-3,
+        floor: Floor::Plate { z: 0.0 },
+        insertion: Insertion::Exact,
+        particles: slmsim::geometry::powder::Spheres { centres: vec![[1e-4, 1e-4, 1.9e-3]], radii: vec![0.5 * d] },
+        cloud: [0.0, 2e-3],
+        dt,
+        check_steps,
+        min_time: 1.0,
+        max_time: 3.0 * tau,
+        settle_speed: 1e-9,
+        skin: 5e-6,
+        seed: 1,
+        processes: 1,
+    };
+    let dir = tmp.path().join("case");
+    slmsim::engines::liggghts::write_case(&dir, &case).expect("case");
+    // It never settles (min_time is long): the run ends at max_time, keeping its dump.
+    let t = match run_case(&dir, &case, Default::default(), None, |_| {}) {
+        Err(LiggghtsError::NotSettled { time_s, .. }) => time_s,
+        other => panic!("expected an unsettled end, got {other:?}"),
+    };
+    let p = &last_snapshot(dir.join("final.dump")).expect("dump").particles().expect("particle")[0];
+    let m = rho * std::f64::consts::PI / 6.0 * d.powi(3);
+    let accel = |v: f64| {
+        let re = rho_g * v.abs() * d / mu;
+        let f = match law {
+            slmsim::scene::deposit::DragLaw::Stokes => 1.0,
+            slmsim::scene::deposit::DragLaw::SchillerNaumann => 1.0 + 0.15 * re.powf(0.687),
+        };
+        -g - 3.0 * std::f64::consts::PI * mu * d * f * v / m
+    };
+    let n = 20_000;
+    let h = t / n as f64;
+    let mut v = 0.0;
+    for _ in 0..n {
+        let k1 = accel(v);
+        let k2 = accel(v + 0.5 * h * k1);
+        let k3 = accel(v + 0.5 * h * k2);
+        let k4 = accel(v + h * k3);
+        v += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    if law == slmsim::scene::deposit::DragLaw::Stokes {
+        let exact = -g * tau * (1.0 - (-t / tau).exp());
+        assert!((v / exact - 1.0).abs() < 1e-9, "RK4 {v} vs closed form {exact}");
+    }
+    (p.velocity[2], v)
+}
+
+#[test]
+fn stokes_and_schiller_naumann_drag_match_the_equation_of_motion() {
+    if !liggghts_or_skip() {
+        return;
+    }
+    for law in [slmsim::scene::deposit::DragLaw::Stokes, slmsim::scene::deposit::DragLaw::SchillerNaumann] {
+        let (liggghts, expected) = falling_particle(law);
+        println!("{law:?}: LIGGGHTS v_z = {liggghts:.6e} m/s, equation of motion {expected:.6e} m/s");
+        assert!((liggghts / expected - 1.0).abs() < 1e-4, "{law:?}: {liggghts} vs {expected}");
+    }
+}

@@ -254,6 +254,10 @@ pub struct DepositSpec {
     /// `rolling_model = "cdt"` (default), `"epsd"` or `"off"`.
     #[serde(default)]
     pub rolling_model: RollingModel,
+    /// Viscous damping of the `epsd` rolling spring (LIGGGHTS'
+    /// `coefficientRollingViscousDamping`), [0, 1]. `rolling_damping = 0.3`
+    #[serde(default = "default_rolling_damping")]
+    pub rolling_damping: f64,
     /// `floor = "plate"` (default) or `{ stl = "floor.stl", scale = 1.0e-6 }`.
     #[serde(default)]
     pub floor: FloorSpec,
@@ -308,6 +312,9 @@ fn default_friction() -> f64 {
 fn default_rolling() -> f64 {
     0.1
 }
+fn default_rolling_damping() -> f64 {
+    0.3
+}
 fn default_classes() -> u32 {
     8
 }
@@ -339,6 +346,7 @@ impl Default for DepositSpec {
             friction: default_friction(),
             rolling_friction: default_rolling(),
             rolling_model: RollingModel::default(),
+            rolling_damping: default_rolling_damping(),
             floor: FloorSpec::default(),
             insertion: Insertion::default(),
             size_classes: default_classes(),

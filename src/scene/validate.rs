@@ -250,6 +250,7 @@ fn deposit(p: &DepositSpec) -> Check {
     open_closed("deposit.restitution", p.restitution, 0.0, 1.0, "")?;
     closed("deposit.friction", p.friction, 0.0, 10.0, "")?;
     closed("deposit.rolling_friction", p.rolling_friction, 0.0, 10.0, "")?;
+    closed("deposit.rolling_damping", p.rolling_damping, 0.0, 1.0, "")?;
     closed("deposit.size_classes", p.size_classes as f64, 1.0, 64.0, "classes")?;
     if let TimeStep::Fixed(dt) = p.dt {
         open_closed("deposit.dt", dt, 0.0, 1.0e-3, "s")?;

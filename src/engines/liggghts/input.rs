@@ -269,6 +269,17 @@ impl LiggghtsCase {
             ("friction_matrix", format!("{}", c.friction)),
             ("rolling_matrix", format!("{}", c.rolling_friction)),
             ("rolling_pair", rolling_pair),
+            (
+                "rolling_damping",
+                if c.rolling_model == RollingModel::Epsd {
+                    format!(
+                        "fix             m6 all property/global coefficientRollingViscousDamping peratomtypepair 1 {}",
+                        c.rolling_damping
+                    )
+                } else {
+                    String::new()
+                },
+            ),
             ("dt", e(self.dt)),
             ("floor", floor),
             ("drag", drag),
