@@ -7,6 +7,16 @@ use serde::{Deserialize, Serialize};
 
 pub use super::deposit::*;
 
+impl SceneFile {
+    /// `native` or `liggghts`.
+    pub fn deposit_backend_name(&self) -> &'static str {
+        match self.backend.deposit {
+            DepositBackend::Native => "native",
+            DepositBackend::Liggghts => "liggghts",
+        }
+    }
+}
+
 /// The whole scene file.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]

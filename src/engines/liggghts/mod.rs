@@ -87,6 +87,8 @@ pub struct DepositProgress {
     pub atoms: u64,
     /// Fastest particle, m/s.
     pub max_speed: f64,
+    /// Translational kinetic energy, J (NaN when not printed).
+    pub kinetic_energy_j: f64,
 }
 
 /// What a finished LIGGGHTS deposition leaves.
@@ -110,16 +112,21 @@ pub struct LiggghtsRun {
     pub warnings: Vec<String>,
 }
 
-/// One `SLMSIM CHECK step S time T atoms N vmax V` line.
+/// One `SLMSIM CHECK step S time T atoms N vmax V [ke K]` line.
 pub fn parse_check_line(line: &str) -> Option<DepositProgress> {
     let rest = line.trim().strip_prefix("SLMSIM CHECK ")?;
     let w: Vec<&str> = rest.split_whitespace().collect();
-    match w.as_slice() {
+    let (head, ke) = match w.as_slice() {
+        [head @ .., "ke", k] => (head, k.parse().ok()?),
+        all => (all, f64::NAN),
+    };
+    match head {
         ["step", s, "time", t, "atoms", a, "vmax", v] => Some(DepositProgress {
             step: s.parse::<f64>().ok()? as u64,
             time_s: t.parse().ok()?,
             atoms: a.parse::<f64>().ok()? as u64,
             max_speed: v.parse().ok()?,
+            kinetic_energy_j: ke,
         }),
         _ => None,
     }
@@ -270,6 +277,9 @@ mod tests {
             .expect("a check line");
         assert_eq!((p.step, p.atoms), (186000, 60));
         assert!((p.time_s - 0.0186).abs() < 1e-15 && (p.max_speed - 8.12097914869149e-4).abs() < 1e-18);
+        assert!(p.kinetic_energy_j.is_nan());
+        let q = parse_check_line("SLMSIM CHECK step 10 time 1e-6 atoms 5 vmax 0.5 ke 1.5e-12").expect("with ke");
+        assert_eq!(q.kinetic_energy_j, 1.5e-12);
         assert!(parse_check_line("print \"SLMSIM CHECK step ${stp} time\"").is_none());
         assert!(parse_check_line("SLMSIM CHECK step x time 1 atoms 2 vmax 3").is_none());
     }
