@@ -50,10 +50,29 @@ enum Command {
         #[arg(long, value_enum)]
         until: Option<pipeline::Stage>,
     },
+    /// Native against reference engine on the same inputs.
+    Compare {
+        #[command(subcommand)]
+        which: Compare,
+    },
     /// Throughput benchmarks.
     Bench {
         #[command(subcommand)]
         which: Bench,
+    },
+}
+
+#[derive(Subcommand)]
+enum Compare {
+    /// The native DEM and LIGGGHTS settle the same particles: one table.
+    Deposit {
+        scene: PathBuf,
+        /// Where both beds and the plots go (default: runs/compare-deposit-<scene name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print a JSON array, one object per backend.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -127,6 +146,10 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Check { scene, json } => check(&scene, json),
         Command::Run { scene, out, resume, json, until } => run(&scene, out, resume, json, until),
+        Command::Compare { which: Compare::Deposit { scene, out, json } } => {
+            init_stderr_logging();
+            compare_deposit(&scene, out, json)
+        }
         Command::Bench { which: Bench::Alpha { size_x, size_y, layer, cell_size, repeats, json } } => {
             init_stderr_logging();
             bench_alpha(size_x, size_y, layer, cell_size, repeats, json)
@@ -258,6 +281,80 @@ fn check(path: &Path, json: bool) -> ExitCode {
         println!("\nnote: valid, but this build cannot run it yet: {why}");
     }
     ExitCode::SUCCESS
+}
+
+fn compare_deposit(path: &Path, out: Option<PathBuf>, json: bool) -> ExitCode {
+    let scene = match load(path) {
+        Ok(s) => s,
+        Err(c) => return c,
+    };
+    if scene.spec.powder.is_none() {
+        eprintln!("error: {}: powder: (missing): a [powder] section is needed to compare deposition", path.display());
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let stem = path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().to_string());
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("compare-deposit-{stem}")));
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        let _ = ctrlc::set_handler(move || c.store(true, Ordering::SeqCst));
+    }
+    match slmsim::studies::compare_deposit::compare_deposit(&scene, &out, &cancel) {
+        Ok(rows) => {
+            if json {
+                println!("{}", serde_json::to_string(&rows).unwrap_or_default());
+            } else {
+                println!(
+                    "same {} particles, same contact model and dt; outputs in {}",
+                    rows[0].particles,
+                    out.display()
+                );
+                println!(
+                    "{:<9} {:>9} {:>12} {:>8} {:>11} {:>11} {:>9} {:>10} {:>10} {:>13}",
+                    "backend",
+                    "packing",
+                    "top [um]",
+                    "coord",
+                    "segregation",
+                    "KE [J]",
+                    "overlap",
+                    "steps",
+                    "wall [s]",
+                    "particle-st/s"
+                );
+                for r in &rows {
+                    println!(
+                        "{:<9} {:>9.4} {:>12.2} {:>8.3} {:>11.4} {:>11.2e} {:>9.2e} {:>10} {:>10.2} {:>13.3e}",
+                        r.backend,
+                        r.packing_fraction,
+                        r.mean_top_height_m * 1e6,
+                        r.coordination_number,
+                        r.segregation_index,
+                        r.kinetic_energy_j,
+                        r.max_overlap_rel,
+                        r.steps,
+                        r.wall_time_s,
+                        r.particle_steps_per_s
+                    );
+                }
+                if let [a, b] = rows.as_slice() {
+                    println!(
+                        "native / liggghts: packing {:+.2} %, top height {:+.2} %, coordination {:+.2} %, speed {:.2}x",
+                        100.0 * (a.packing_fraction / b.packing_fraction - 1.0),
+                        100.0 * (a.mean_top_height_m / b.mean_top_height_m - 1.0),
+                        100.0 * (a.coordination_number / b.coordination_number - 1.0),
+                        a.particle_steps_per_s / b.particle_steps_per_s
+                    );
+                }
+                println!("packing profiles: {}", out.join("packing_compare.png").display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+    }
 }
 
 fn bench_alpha(size_x: f64, size_y: f64, layer: f64, cell_size: f64, repeats: usize, json: bool) -> ExitCode {

@@ -5,12 +5,13 @@
 pub mod artifacts;
 pub mod deposit;
 pub mod deposit_outputs;
+pub mod deposit_run;
 pub mod melt;
 pub mod outputs;
 pub mod plan;
 pub mod rundir;
 
-use crate::scene::schema::{DepositBackend, MeltBackend, PhysicsModel};
+use crate::scene::schema::{MeltBackend, PhysicsModel};
 use crate::scene::{Scene, SceneError};
 use artifacts::{AlphaField, ArtifactError};
 use melt::{MeltError, StepProgress};
@@ -52,7 +53,7 @@ pub enum PipelineError {
     Deposit {
         layer: u32,
         #[source]
-        source: crate::engines::liggghts::LiggghtsError,
+        source: deposit_run::DepositError,
     },
     #[error("{}: {field}: {what} is not available yet ({needs})", file.display())]
     Unsupported { file: PathBuf, field: String, what: String, needs: String },
@@ -72,12 +73,7 @@ impl PipelineError {
     /// Whether the run was interrupted (Ctrl-C / SIGTERM) and can be resumed.
     pub fn is_interrupted(&self) -> bool {
         matches!(self, PipelineError::Melt { source: MeltError::Interrupted { .. }, .. })
-            || matches!(
-                self,
-                PipelineError::Deposit {
-                    source: crate::engines::liggghts::LiggghtsError::Run(e), ..
-                } if matches!(**e, crate::engines::runner::EngineError::Cancelled { .. })
-            )
+            || matches!(self, PipelineError::Deposit { source, .. } if source.is_interrupted())
     }
 }
 
@@ -124,13 +120,6 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
         what: what.to_string(),
         needs: needs.to_string(),
     };
-    if s.powder.is_some() && s.backend.deposit == DepositBackend::Native {
-        return Err(unsupported(
-            "backend.deposit",
-            "powder deposition with the native DEM",
-            "the native DEM lands with issue 5; use deposit = \"liggghts\" (apt-get install liggghts)",
-        ));
-    }
     if s.deposit.blade.is_some() {
         return Err(unsupported(
             "deposit.blade",
@@ -321,12 +310,14 @@ fn deposit_stage(
     }
     let t0 = Instant::now();
     let dplan = deposit::plan_deposit(scene, &plan.grid, layer)?;
+    let backend = scene.spec.deposit_backend_name();
     tracing::info!(
         layer,
+        backend,
         particles = dplan.cloud.radii.len(),
         dt_s = dplan.dt_s,
         rayleigh_time_s = dplan.rayleigh_time_s,
-        "deposit stage (liggghts) starts"
+        "deposit stage starts"
     );
     let bar = opts.deposit_bar.clone();
     let max_time = scene.spec.deposit.max_time;
@@ -335,41 +326,23 @@ fn deposit_stage(
             b.set_length(1000);
             b.set_position(((p.time_s / max_time).clamp(0.0, 1.0) * 1000.0) as u64);
             b.set_message(format!(
-                "deposit layer {layer}: t = {:.3e} s, step {}, fastest particle {:.2e} m/s",
-                p.time_s, p.step, p.max_speed
+                "deposit layer {layer}: t = {:.3e} s, step {}, {} particles, fastest {:.2e} m/s, KE {:.2e} J",
+                p.time_s, p.step, p.atoms, p.max_speed, p.kinetic_energy_j
             ));
         }
     };
-    let (bed, run) = deposit::run_liggghts(scene, &dplan, &stage_dir.join("liggghts"), opts.cancel, progress)
-        .map_err(|source| PipelineError::Deposit { layer, source })?;
-    let raster = 64usize;
-    let (metrics, profile, tops) = deposit::measure_bed(&bed, &dplan, raster);
-    let ny = ((raster as f64 * dplan.ly / dplan.lx).round() as usize).max(4);
-    let summary = deposit::DepositSummary {
-        backend: "liggghts".into(),
-        layer,
-        particles: metrics.particles,
-        dt_s: dplan.dt_s,
-        rayleigh_time_s: dplan.rayleigh_time_s,
-        young_modulus_pa: scene.spec.deposit.young_modulus,
-        steps: run.steps,
-        simulated_time_s: run.time_s,
-        max_speed_m_per_s: run.max_speed,
-        kinetic_energy_j: run.kinetic_energy_j,
-        rotational_energy_j: run.rotational_energy_j,
-        wall_time_s: run.wall_time_s,
-        particle_steps_per_s: metrics.particles as f64 * run.steps as f64 / run.wall_time_s.max(1e-9),
-        processes: run.processes,
-        packing_fraction: metrics.packing_fraction,
-        mean_top_height_m: metrics.mean_top_height_m,
-        coordination_number: metrics.coordination_number,
-        max_overlap_rel: metrics.max_overlap_rel,
-        max_floor_overlap_rel: metrics.max_floor_overlap_rel,
-        segregation_index: metrics.segregation_index,
-        below_floor: metrics.below_floor,
-        size_ks_distance: metrics.size_ks_distance,
-        metrics,
-    };
+    let run = deposit_run::run_backend(
+        scene,
+        &dplan,
+        scene.spec.backend.deposit,
+        &stage_dir.join("liggghts"),
+        opts.cancel,
+        progress,
+    )
+    .map_err(|source| PipelineError::Deposit { layer, source })?;
+    let (summary, profile, tops) = deposit_run::summarize(scene, &dplan, &run);
+    let bed = run.bed;
+    let (raster, ny) = (deposit_run::RASTER, deposit_run::raster_ny(&dplan));
     deposit_outputs::save_bed(&bed_file, &bed).map_err(out_err)?;
     let mut files = vec![bed_file.clone()];
     files.extend(
@@ -395,7 +368,7 @@ fn deposit_stage(
     dir.record(StageRecord {
         layer,
         stage: "deposit".into(),
-        backend: "liggghts".into(),
+        backend: backend.into(),
         inputs_hash: hash.to_string(),
         outputs: files.iter().map(|f| dir.relative(f)).collect(),
         wall_time_s: t0.elapsed().as_secs_f64(),

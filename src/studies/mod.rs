@@ -3,3 +3,4 @@
 pub mod advect;
 pub mod alpha_bench;
 pub mod bench;
+pub mod compare_deposit;

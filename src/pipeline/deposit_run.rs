@@ -1,0 +1,237 @@
+//! Running a [`DepositPlan`] on a backend (LIGGGHTS or the native DEM) and
+//! summarising the result with the same metrics for both.
+
+use super::artifacts::ParticleBed;
+use super::deposit::{self, BedMetrics, DepositPlan, DepositSummary, FloorGeometry};
+use crate::engines::liggghts::{DepositProgress, LiggghtsError};
+use crate::geometry::bed::PackingBin;
+use crate::native::dem::{DemError, DemParams, DemSystem, Wall};
+use crate::scene::schema::DepositBackend;
+use crate::scene::Scene;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// A settled bed and how it was reached.
+#[derive(Debug, Clone)]
+pub struct DepositRun {
+    pub backend: DepositBackend,
+    pub bed: ParticleBed,
+    pub steps: u64,
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// Fastest particle at the end, m/s.
+    pub max_speed: f64,
+    pub kinetic_energy_j: f64,
+    pub rotational_energy_j: f64,
+    pub wall_time_s: f64,
+    /// MPI ranks (LIGGGHTS) or threads (native).
+    pub processes: u32,
+}
+
+/// Why a native deposition stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum NativeDepositError {
+    #[error("{stage}: {source}")]
+    Dem {
+        stage: String,
+        #[source]
+        source: DemError,
+    },
+    #[error(
+        "{stage}: not settled after {time_s:e} s (deposit.max_time): the fastest particle moves at \
+         {max_speed:e} m/s, above deposit.settle_speed = {settle_speed:e} m/s"
+    )]
+    NotSettled { stage: String, time_s: f64, max_speed: f64, settle_speed: f64, bed: Box<ParticleBed> },
+    #[error(
+        "{stage}: a particle speed became NaN or infinite at step {step}: the DEM step is too large for the \
+         contacts (lower deposit.rayleigh_fraction or deposit.dt)"
+    )]
+    BlowUp { stage: String, step: u64 },
+    #[error("{stage}: interrupted at {time_s:e} s simulated (no checkpoint: the stage restarts on --resume)")]
+    Interrupted { stage: String, time_s: f64 },
+}
+
+/// Either backend's failure.
+#[derive(Debug, thiserror::Error)]
+pub enum DepositError {
+    #[error(transparent)]
+    Liggghts(#[from] LiggghtsError),
+    #[error(transparent)]
+    Native(#[from] NativeDepositError),
+}
+
+impl DepositError {
+    /// Whether it stopped on Ctrl-C / SIGTERM.
+    pub fn is_interrupted(&self) -> bool {
+        match self {
+            DepositError::Native(NativeDepositError::Interrupted { .. }) => true,
+            DepositError::Liggghts(LiggghtsError::Run(e)) => {
+                matches!(**e, crate::engines::runner::EngineError::Cancelled { .. })
+            }
+            _ => false,
+        }
+    }
+}
+
+/// The native DEM's parameters from the scene and plan (the same values the
+/// LIGGGHTS input gets).
+pub fn dem_params(scene: &Scene, plan: &DepositPlan) -> DemParams {
+    let d = &scene.spec.deposit;
+    let density = scene.spec.powder.as_ref().map_or(4430.0, |p| p.density);
+    let d_min = plan.cloud.radii.iter().cloned().fold(f64::INFINITY, f64::min) * 2.0;
+    DemParams {
+        young_modulus: d.young_modulus,
+        poisson_ratio: d.poisson_ratio,
+        restitution: d.restitution,
+        friction: d.friction,
+        rolling_friction: d.rolling_friction,
+        rolling_model: d.rolling_model,
+        rolling_damping: d.rolling_damping,
+        density,
+        gravity: [0.0, 0.0, -deposit::GRAVITY],
+        dt: plan.dt_s,
+        skin: 0.5 * d_min,
+        drag: d
+            .drag
+            .as_ref()
+            .map(|g| (g.law, scene.material.gas.density, scene.material.gas.viscosity, g.gas_velocity)),
+    }
+}
+
+/// Settle the plan's cloud with the native DEM: `check_steps` at a time
+/// until every particle is slower than `settle_speed` after the cloud's fall
+/// time, as the LIGGGHTS input does.
+pub fn run_native(
+    scene: &Scene,
+    plan: &DepositPlan,
+    cancel: &AtomicBool,
+    mut progress: impl FnMut(DepositProgress),
+) -> Result<DepositRun, NativeDepositError> {
+    let stage = format!("layer {}, deposit (native)", plan.layer);
+    let d = &scene.spec.deposit;
+    let walls = match &plan.floor {
+        FloorGeometry::Plate { z } => vec![Wall::PlaneZ { z: *z }],
+        FloorGeometry::Mesh { triangles, .. } => vec![Wall::Mesh { triangles: triangles.clone() }],
+    };
+    let v0 = vec![[0.0, 0.0, -d.drop_speed]; plan.cloud.radii.len()];
+    let t0 = Instant::now();
+    let mut sys =
+        DemSystem::new(dem_params(scene, plan), plan.lx, plan.ly, &plan.cloud.centres, &plan.cloud.radii, &v0, walls)
+            .map_err(|source| NativeDepositError::Dem { stage: stage.clone(), source })?;
+    let bed_of = |sys: &DemSystem| ParticleBed {
+        centres: sys.positions().to_vec(),
+        radii: sys.radii().to_vec(),
+        velocities: sys.velocities().to_vec(),
+    };
+    loop {
+        sys.run(plan.check_steps);
+        let (t, vmax) = (sys.time(), sys.max_speed());
+        progress(DepositProgress {
+            step: sys.steps(),
+            time_s: t,
+            atoms: sys.radii().len() as u64,
+            max_speed: vmax,
+            kinetic_energy_j: sys.kinetic_energy(),
+        });
+        if cancel.load(Ordering::SeqCst) {
+            return Err(NativeDepositError::Interrupted { stage, time_s: t });
+        }
+        if !vmax.is_finite() {
+            return Err(NativeDepositError::BlowUp { stage, step: sys.steps() });
+        }
+        if t >= d.max_time {
+            return Err(NativeDepositError::NotSettled {
+                stage,
+                time_s: t,
+                max_speed: vmax,
+                settle_speed: d.settle_speed,
+                bed: Box::new(bed_of(&sys)),
+            });
+        }
+        if vmax <= d.settle_speed && t >= plan.min_time_s {
+            break;
+        }
+    }
+    Ok(DepositRun {
+        backend: DepositBackend::Native,
+        bed: bed_of(&sys),
+        steps: sys.steps(),
+        time_s: sys.time(),
+        max_speed: sys.max_speed(),
+        kinetic_energy_j: sys.kinetic_energy(),
+        rotational_energy_j: sys.rotational_energy(),
+        wall_time_s: t0.elapsed().as_secs_f64(),
+        processes: rayon::current_num_threads() as u32,
+    })
+}
+
+/// Run the plan on `backend` (`case_dir` holds the LIGGGHTS case).
+pub fn run_backend(
+    scene: &Scene,
+    plan: &DepositPlan,
+    backend: DepositBackend,
+    case_dir: &Path,
+    cancel: &AtomicBool,
+    progress: impl FnMut(DepositProgress) + Send,
+) -> Result<DepositRun, DepositError> {
+    match backend {
+        DepositBackend::Native => Ok(run_native(scene, plan, cancel, progress)?),
+        DepositBackend::Liggghts => {
+            let (bed, run) = deposit::run_liggghts(scene, plan, case_dir, cancel, progress)?;
+            Ok(DepositRun {
+                backend,
+                bed,
+                steps: run.steps,
+                time_s: run.time_s,
+                max_speed: run.max_speed,
+                kinetic_energy_j: run.kinetic_energy_j,
+                rotational_energy_j: run.rotational_energy_j,
+                wall_time_s: run.wall_time_s,
+                processes: run.processes,
+            })
+        }
+    }
+}
+
+/// Raster of the top-height map (columns along x).
+pub const RASTER: usize = 64;
+
+/// The summary, packing profile and top heights of a finished run.
+pub fn summarize(scene: &Scene, plan: &DepositPlan, run: &DepositRun) -> (DepositSummary, Vec<PackingBin>, Vec<f64>) {
+    let (metrics, profile, tops): (BedMetrics, _, _) = deposit::measure_bed(&run.bed, plan, RASTER);
+    let summary = DepositSummary {
+        backend: match run.backend {
+            DepositBackend::Native => "native".into(),
+            DepositBackend::Liggghts => "liggghts".into(),
+        },
+        layer: plan.layer,
+        particles: metrics.particles,
+        dt_s: plan.dt_s,
+        rayleigh_time_s: plan.rayleigh_time_s,
+        young_modulus_pa: scene.spec.deposit.young_modulus,
+        steps: run.steps,
+        simulated_time_s: run.time_s,
+        max_speed_m_per_s: run.max_speed,
+        kinetic_energy_j: run.kinetic_energy_j,
+        rotational_energy_j: run.rotational_energy_j,
+        wall_time_s: run.wall_time_s,
+        particle_steps_per_s: metrics.particles as f64 * run.steps as f64 / run.wall_time_s.max(1e-9),
+        processes: run.processes,
+        packing_fraction: metrics.packing_fraction,
+        mean_top_height_m: metrics.mean_top_height_m,
+        coordination_number: metrics.coordination_number,
+        max_overlap_rel: metrics.max_overlap_rel,
+        max_floor_overlap_rel: metrics.max_floor_overlap_rel,
+        segregation_index: metrics.segregation_index,
+        below_floor: metrics.below_floor,
+        size_ks_distance: metrics.size_ks_distance,
+        metrics,
+    };
+    (summary, profile, tops)
+}
+
+/// Rows of the top-height raster in y.
+pub fn raster_ny(plan: &DepositPlan) -> usize {
+    ((RASTER as f64 * plan.ly / plan.lx).round() as usize).max(4)
+}
