@@ -230,18 +230,24 @@ fn an_stl_outside_the_box_fails_quoting_liggghts() {
     assert!(out.join("layer-01/deposit/liggghts/log.liggghts").is_file());
 }
 
+/// The CI scene on a smaller box (about 170 particles) with extra `[deposit]` lines.
+fn small_scene(dir: &Path, name: &str, deposit_lines: &str) -> PathBuf {
+    let text = std::fs::read_to_string(scene_dir().join("powder-plate.toml")).expect("scene");
+    let text = text
+        .replace("size = [300.0e-6, 200.0e-6, 120.0e-6]", "size = [200.0e-6, 148.0e-6, 120.0e-6]")
+        .replace("[deposit]\n", &format!("[deposit]\n{deposit_lines}"));
+    let scene = dir.join(name);
+    std::fs::write(&scene, text).expect("scene");
+    scene
+}
+
 #[test]
 fn template_insertion_inserts_the_sampled_number_of_particles() {
     if !liggghts_or_skip() {
         return;
     }
     let tmp = tempfile::tempdir().expect("tmp");
-    let text = std::fs::read_to_string(scene_dir().join("powder-plate.toml")).expect("scene");
-    let text = text
-        .replace("size = [300.0e-6, 200.0e-6, 120.0e-6]", "size = [200.0e-6, 148.0e-6, 120.0e-6]")
-        .replace("[deposit]\n", "[deposit]\ninsertion = \"pack\"\nsize_classes = 6\n");
-    let scene = tmp.path().join("pack.toml");
-    std::fs::write(&scene, text).expect("scene");
+    let scene = small_scene(tmp.path(), "pack.toml", "insertion = \"pack\"\nsize_classes = 6\n");
     let out = tmp.path().join("run");
     let o = run(&scene, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -271,12 +277,7 @@ fn mpi_run_with_epsd_rolling_settles_the_bed() {
         return;
     }
     let tmp = tempfile::tempdir().expect("tmp");
-    let text = std::fs::read_to_string(scene_dir().join("powder-plate.toml")).expect("scene");
-    let text = text
-        .replace("size = [300.0e-6, 200.0e-6, 120.0e-6]", "size = [200.0e-6, 148.0e-6, 120.0e-6]")
-        .replace("[deposit]\n", "[deposit]\nprocesses = 2\nrolling_model = \"epsd\"\nrolling_damping = 0.3\n");
-    let scene = tmp.path().join("mpi.toml");
-    std::fs::write(&scene, text).expect("scene");
+    let scene = small_scene(tmp.path(), "mpi.toml", "processes = 2\nrolling_model = \"epsd\"\nrolling_damping = 0.3\n");
     let out = tmp.path().join("run");
     let o = run_with(&scene, &out, &["--until", "deposit"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
