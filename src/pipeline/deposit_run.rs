@@ -3,7 +3,7 @@
 
 use super::artifacts::ParticleBed;
 use super::deposit::{self, BedMetrics, DepositPlan, DepositSummary, FloorGeometry};
-use crate::engines::liggghts::{DepositProgress, LiggghtsError};
+use crate::engines::liggghts::{DepositProgress, LiggghtsError, SettleStats};
 use crate::geometry::bed::PackingBin;
 use crate::native::dem::{DemError, DemParams, DemSystem, Wall};
 use crate::scene::schema::DepositBackend;
@@ -17,16 +17,7 @@ use std::time::Instant;
 pub struct DepositRun {
     pub backend: DepositBackend,
     pub bed: ParticleBed,
-    pub steps: u64,
-    /// Simulated time, s.
-    pub time_s: f64,
-    /// Fastest particle at the end, m/s.
-    pub max_speed: f64,
-    pub kinetic_energy_j: f64,
-    pub rotational_energy_j: f64,
-    pub wall_time_s: f64,
-    /// MPI ranks (LIGGGHTS) or threads (native).
-    pub processes: u32,
+    pub stats: SettleStats,
 }
 
 /// Why a native deposition stopped.
@@ -156,13 +147,15 @@ pub fn run_native(
     Ok(DepositRun {
         backend: DepositBackend::Native,
         bed: bed_of(&sys),
-        steps: sys.steps(),
-        time_s: sys.time(),
-        max_speed: sys.max_speed(),
-        kinetic_energy_j: sys.kinetic_energy(),
-        rotational_energy_j: sys.rotational_energy(),
-        wall_time_s: t0.elapsed().as_secs_f64(),
-        processes: rayon::current_num_threads() as u32,
+        stats: SettleStats {
+            steps: sys.steps(),
+            time_s: sys.time(),
+            max_speed: sys.max_speed(),
+            kinetic_energy_j: sys.kinetic_energy(),
+            rotational_energy_j: sys.rotational_energy(),
+            wall_time_s: t0.elapsed().as_secs_f64(),
+            processes: rayon::current_num_threads() as u32,
+        },
     })
 }
 
@@ -179,17 +172,7 @@ pub fn run_backend(
         DepositBackend::Native => Ok(run_native(scene, plan, cancel, progress)?),
         DepositBackend::Liggghts => {
             let (bed, run) = deposit::run_liggghts(scene, plan, case_dir, cancel, progress)?;
-            Ok(DepositRun {
-                backend,
-                bed,
-                steps: run.steps,
-                time_s: run.time_s,
-                max_speed: run.max_speed,
-                kinetic_energy_j: run.kinetic_energy_j,
-                rotational_energy_j: run.rotational_energy_j,
-                wall_time_s: run.wall_time_s,
-                processes: run.processes,
-            })
+            Ok(DepositRun { backend, bed, stats: run.stats })
         }
     }
 }
@@ -200,6 +183,7 @@ pub const RASTER: usize = 64;
 /// The summary, packing profile and top heights of a finished run.
 pub fn summarize(scene: &Scene, plan: &DepositPlan, run: &DepositRun) -> (DepositSummary, Vec<PackingBin>, Vec<f64>) {
     let (metrics, profile, tops): (BedMetrics, _, _) = deposit::measure_bed(&run.bed, plan, RASTER);
+    let st = &run.stats;
     let summary = DepositSummary {
         backend: match run.backend {
             DepositBackend::Native => "native".into(),
@@ -210,14 +194,14 @@ pub fn summarize(scene: &Scene, plan: &DepositPlan, run: &DepositRun) -> (Deposi
         dt_s: plan.dt_s,
         rayleigh_time_s: plan.rayleigh_time_s,
         young_modulus_pa: scene.spec.deposit.young_modulus,
-        steps: run.steps,
-        simulated_time_s: run.time_s,
-        max_speed_m_per_s: run.max_speed,
-        kinetic_energy_j: run.kinetic_energy_j,
-        rotational_energy_j: run.rotational_energy_j,
-        wall_time_s: run.wall_time_s,
-        particle_steps_per_s: metrics.particles as f64 * run.steps as f64 / run.wall_time_s.max(1e-9),
-        processes: run.processes,
+        steps: st.steps,
+        simulated_time_s: st.time_s,
+        max_speed_m_per_s: st.max_speed,
+        kinetic_energy_j: st.kinetic_energy_j,
+        rotational_energy_j: st.rotational_energy_j,
+        wall_time_s: st.wall_time_s,
+        particle_steps_per_s: metrics.particles as f64 * st.steps as f64 / st.wall_time_s.max(1e-9),
+        processes: st.processes,
         packing_fraction: metrics.packing_fraction,
         mean_top_height_m: metrics.mean_top_height_m,
         coordination_number: metrics.coordination_number,

@@ -91,11 +91,9 @@ pub struct DepositProgress {
     pub kinetic_energy_j: f64,
 }
 
-/// What a finished LIGGGHTS deposition leaves.
-#[derive(Debug, Clone)]
-pub struct LiggghtsRun {
-    /// The settled particles, sorted by id.
-    pub particles: Vec<DumpParticle>,
+/// How a deposition (either backend) reached its settled state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SettleStats {
     pub steps: u64,
     /// Simulated time, s.
     pub time_s: f64,
@@ -106,7 +104,16 @@ pub struct LiggghtsRun {
     /// Rotational kinetic energy at the end, J.
     pub rotational_energy_j: f64,
     pub wall_time_s: f64,
+    /// MPI ranks (LIGGGHTS) or threads (native).
     pub processes: u32,
+}
+
+/// What a finished LIGGGHTS deposition leaves.
+#[derive(Debug, Clone)]
+pub struct LiggghtsRun {
+    /// The settled particles, sorted by id.
+    pub particles: Vec<DumpParticle>,
+    pub stats: SettleStats,
     pub log: PathBuf,
     /// LIGGGHTS' warnings, as printed.
     pub warnings: Vec<String>,
@@ -255,13 +262,15 @@ pub fn run_case<'a>(
     }
     Ok(LiggghtsRun {
         particles,
-        steps: last_check.step,
-        time_s: last_check.time_s,
-        max_speed: last_check.max_speed,
-        kinetic_energy_j: log.last_value("KinEng").unwrap_or(f64::NAN),
-        rotational_energy_j: log.last_value("rke").unwrap_or(f64::NAN),
-        wall_time_s: wall,
-        processes: np,
+        stats: SettleStats {
+            steps: last_check.step,
+            time_s: last_check.time_s,
+            max_speed: last_check.max_speed,
+            kinetic_energy_j: log.last_value("KinEng").unwrap_or(f64::NAN),
+            rotational_energy_j: log.last_value("rke").unwrap_or(f64::NAN),
+            wall_time_s: wall,
+            processes: np,
+        },
         log: log_path,
         warnings: log.warnings.iter().map(|w| w.message.clone()).collect(),
     })

@@ -312,18 +312,24 @@ fn cloud(n: usize, seed: u64, lx: f64, rmin: f64, rmax: f64) -> (Vec<[f64; 3]>, 
     (c, r)
 }
 
+/// Soft spheres (E = 1e7) under gravity with cdt rolling, dt = 0.1 Rayleigh time of `rmin`.
+fn settling_params(rmin: f64) -> DemParams {
+    let young = 1.0e7;
+    let mut p = params(0.3, 0.5, young, 0.1 * rayleigh_time(rmin, RHO, young, 0.3));
+    p.gravity = [0.0, 0.0, -9.81];
+    p.rolling_model = RollingModel::Cdt;
+    p.rolling_friction = 0.1;
+    p.skin = 0.3 * rmin;
+    p
+}
+
 fn pile(threads: usize) -> Vec<[f64; 3]> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
     pool.install(|| {
         let (rmin, rmax) = (8.0e-6, 15.0e-6);
         let lx = 20.0 * rmax;
         let (c, r) = cloud(200, 7, lx, rmin, rmax);
-        let young = 1.0e7;
-        let mut p = params(0.3, 0.5, young, 0.1 * rayleigh_time(rmin, RHO, young, 0.3));
-        p.gravity = [0.0, 0.0, -9.81];
-        p.rolling_model = RollingModel::Cdt;
-        p.rolling_friction = 0.1;
-        p.skin = 0.3 * rmin;
+        let p = settling_params(rmin);
         let v = vec![[0.0, 0.0, -0.1]; c.len()];
         let mut s = DemSystem::new(p, lx, lx, &c, &r, &v, vec![Wall::PlaneZ { z: 0.0 }]).expect("valid");
         s.run(5000);
@@ -404,12 +410,7 @@ fn a_loose_cloud_settles_on_a_plane_floor() {
     let (rmin, rmax) = (10.0e-6, 15.0e-6);
     let lx = 24.0 * rmax;
     let (c, r) = cloud(300, 11, lx, rmin, rmax);
-    let young = 1.0e7;
-    let mut p = params(0.3, 0.5, young, 0.1 * rayleigh_time(rmin, RHO, young, 0.3));
-    p.gravity = [0.0, 0.0, -9.81];
-    p.rolling_model = RollingModel::Cdt;
-    p.rolling_friction = 0.1;
-    p.skin = 0.3 * rmin;
+    let p = settling_params(rmin);
     let v = vec![[0.0; 3]; c.len()];
     let mut s = DemSystem::new(p, lx, lx, &c, &r, &v, vec![Wall::PlaneZ { z: 0.0 }]).expect("valid");
     let mut below = false;
@@ -466,12 +467,7 @@ fn benchmark_settled_bed() {
     let lx = 60.0 * rmax;
     let n = 3000;
     let (c, r) = cloud(n, 3, lx, rmin, rmax);
-    let young = 1.0e7;
-    let mut p = params(0.3, 0.5, young, 0.1 * rayleigh_time(rmin, RHO, young, 0.3));
-    p.gravity = [0.0, 0.0, -9.81];
-    p.rolling_model = RollingModel::Cdt;
-    p.rolling_friction = 0.1;
-    p.skin = 0.3 * rmin;
+    let p = settling_params(rmin);
     let v = vec![[0.0; 3]; c.len()];
     let mut s = DemSystem::new(p, lx, lx, &c, &r, &v, vec![Wall::PlaneZ { z: 0.0 }]).expect("valid");
     let t0 = std::time::Instant::now();
