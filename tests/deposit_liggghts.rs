@@ -372,3 +372,41 @@ fn stokes_and_schiller_naumann_drag_match_the_equation_of_motion() {
         assert!((liggghts / expected - 1.0).abs() < 1e-4, "{law:?}: {liggghts} vs {expected}");
     }
 }
+
+#[test]
+fn native_and_liggghts_agree_on_a_bumpy_stl_floor() {
+    if !liggghts_or_skip() {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (mesh, _) = bumpy_floor(300e-6, 200e-6, 0.0);
+    let scene = stl_scene(tmp.path(), &mesh);
+    let out = tmp.path().join("compare");
+    let o = Command::new(env!("CARGO_BIN_EXE_slmsim"))
+        .args(["compare", "deposit", "--json", "--out"])
+        .arg(&out)
+        .arg(&scene)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows: Vec<Value> = serde_json::from_slice(&o.stdout).expect("json array");
+    let f = |b: &str, k: &str| {
+        rows.iter().find(|r| r["backend"] == b).and_then(|r| r[k].as_f64()).unwrap_or_else(|| panic!("{b} {k}"))
+    };
+    for (k, tol) in [("packing_fraction", 0.03), ("mean_top_height_m", 0.03), ("coordination_number", 0.10)] {
+        let rel = f("native", k) / f("liggghts", k) - 1.0;
+        println!(
+            "STL floor {k}: native {:.5e}, liggghts {:.5e} ({:+.2} %)",
+            f("native", k),
+            f("liggghts", k),
+            100.0 * rel
+        );
+        assert!(rel.abs() < tol, "{k} differs by {:.2} %", 100.0 * rel);
+    }
+    for b in ["native", "liggghts"] {
+        let s = json(&out.join(b).join("deposit.json"));
+        assert_eq!(s["below_floor"], 0, "{b}");
+        assert!(s["max_floor_overlap_rel"].as_f64().expect("floor overlap") < 0.01, "{b}");
+        assert!(s["max_speed_m_per_s"].as_f64().expect("vmax") < 2.0e-3, "{b}");
+    }
+}
