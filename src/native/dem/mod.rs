@@ -406,13 +406,19 @@ impl DemSystem {
             .map(|(i, (((x, v), w), d))| {
                 kick_one(v, w, f[i], t[i], h / m[i], h / inertia[i]);
                 let dx = scale(*v, dt);
-                *x = wrap(add(*x, dx), lx, ly);
+                let moved = add(*x, dx);
+                *x = wrap(moved, lx, ly);
                 *d = add(*d, dx);
-                dot(*d, *d)
+                // A wrap through a periodic side moves the particle away from
+                // the mesh candidates found for it (meshes are not periodic).
+                let wrapped = if *x != moved { 1.0 } else { 0.0 };
+                (dot(*d, *d), wrapped)
             })
-            .reduce(|| 0.0, f64::max);
+            .reduce(|| (0.0f64, 0.0f64), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+        let (maxd2, wrapped) = maxd2;
+        let has_mesh = self.walls.iter().any(|w| matches!(w, WallData::Mesh(_)));
         let half_skin = 0.5 * self.params.skin;
-        if maxd2 > half_skin * half_skin {
+        if maxd2 > half_skin * half_skin || (has_mesh && wrapped > 0.0) {
             self.rebuild();
         }
         self.forces(Some(h));

@@ -504,3 +504,38 @@ fn benchmark_settled_bed() {
         }
     }
 }
+
+/// A loaded sphere sliding across the periodic side on a mesh floor keeps
+/// its floor contact: crossing x = lx moves it away from the mesh
+/// candidates found for it, so the wrap must trigger a rebuild (before this
+/// was fixed, the sphere lost the floor for up to skin/2 of travel and sank
+/// through it under load, then was shot out of the bed).
+#[test]
+fn a_loaded_sphere_crossing_the_periodic_side_stays_on_a_mesh_floor() {
+    let (r, lx, young) = (10.0e-6, 100.0e-6, 1.0e7);
+    let mut p = params(0.3, 0.0, young, 0.1 * rayleigh_time(r, RHO, young, 0.3));
+    // The load of a powder pile, as a strong gravity.
+    p.gravity = [0.0, 0.0, -1.0e4];
+    p.skin = 0.5 * r;
+    let floor = crate::geometry::heightfield::triangulate_height_field(lx, lx, 4, 4, |_, _| 0.0);
+    let mut s = DemSystem::new(
+        p,
+        lx,
+        lx,
+        &[[lx - 2.0e-6, 50.0e-6, r]],
+        &[r],
+        &[[0.05, 0.0, 0.0]],
+        vec![Wall::Mesh { triangles: floor }],
+    )
+    .expect("valid");
+    let (mut z_min, mut z_max, mut crossed) = (f64::INFINITY, 0.0f64, false);
+    for _ in 0..400 {
+        s.run(5);
+        let x = s.positions()[0];
+        z_min = z_min.min(x[2]);
+        z_max = z_max.max(x[2]);
+        crossed |= x[0] < 0.5 * lx;
+    }
+    assert!(crossed, "the sphere never crossed x = lx");
+    assert!(z_min > 0.95 * r && z_max < 1.05 * r, "height left [{z_min:e}, {z_max:e}] around r = {r:e}");
+}
