@@ -207,6 +207,15 @@ pub fn mesh_heights(mesh: &[Tri], lx: f64, ly: f64, nx: usize, ny: usize) -> Vec
     top
 }
 
+/// The height of the highest triangle whose x-y projection contains
+/// (x, y), m, or `None` where no (non-vertical) triangle covers it.
+pub fn mesh_height_at(mesh: &[Tri], x: f64, y: f64) -> Option<f64> {
+    mesh.iter()
+        .filter(|t| inside([x, y], t))
+        .filter_map(|t| plane(t).map(|(gx, gy, z0, _)| gx * x + gy * y + z0))
+        .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
+}
+
 /// Whether the x-y projection of `t` contains `p` (edges included).
 fn inside(p: [f64; 2], t: &Tri) -> bool {
     let s = |a: [f64; 3], b: [f64; 3]| (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);

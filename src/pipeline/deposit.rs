@@ -55,6 +55,8 @@ impl FloorGeometry {
 #[derive(Debug, Clone)]
 pub struct DepositPlan {
     pub layer: u32,
+    /// Particle density, kg/m3.
+    pub density: f64,
     /// Periodic box edges (the melt grid's x-y extent), m.
     pub lx: f64,
     pub ly: f64,
@@ -73,20 +75,11 @@ pub struct DepositPlan {
     pub seed: u64,
 }
 
-/// Build the plan for `layer` (1-based) on the melt grid.
-pub fn plan_deposit(scene: &Scene, grid: &Grid, layer: u32) -> Result<DepositPlan, SceneError> {
+/// The scene's floor: the substrate plate, or the STL of `deposit.floor`
+/// read and scaled to m.
+pub fn floor_geometry(scene: &Scene) -> Result<FloorGeometry, SceneError> {
     let s = &scene.spec;
-    let Some(powder) = &s.powder else {
-        return Err(scene.invalid("powder", "(missing)", "a [powder] section", "the deposit stage needs a powder"));
-    };
-    let d = &s.deposit;
-    let ext = grid.extent();
-    let (lx, ly) = (ext[0], ext[1]);
-    let size_params = powder
-        .size_distribution
-        .params()
-        .map_err(|(field, message)| scene.invalid(field, "(missing or conflicting)", message, message))?;
-    let floor = match &d.floor {
+    Ok(match &s.deposit.floor {
         FloorSpec::Keyword(_) => FloorGeometry::Plate { z: s.domain.substrate_thickness },
         FloorSpec::Stl { stl, scale } => {
             let path = scene.path.parent().unwrap_or(Path::new(".")).join(stl);
@@ -104,7 +97,23 @@ pub fn plan_deposit(scene: &Scene, grid: &Grid, layer: u32) -> Result<DepositPla
             let triangles = scaled(&mesh, *scale);
             FloorGeometry::Mesh { path, scale: *scale, triangles }
         }
+    })
+}
+
+/// Build the plan for `layer` (1-based) on the melt grid.
+pub fn plan_deposit(scene: &Scene, grid: &Grid, layer: u32) -> Result<DepositPlan, SceneError> {
+    let s = &scene.spec;
+    let Some(powder) = &s.powder else {
+        return Err(scene.invalid("powder", "(missing)", "a [powder] section", "the deposit stage needs a powder"));
     };
+    let d = &s.deposit;
+    let ext = grid.extent();
+    let (lx, ly) = (ext[0], ext[1]);
+    let size_params = powder
+        .size_distribution
+        .params()
+        .map_err(|(field, message)| scene.invalid(field, "(missing or conflicting)", message, message))?;
+    let floor = floor_geometry(scene)?;
     let seed = powder.seed.wrapping_add(u64::from(layer - 1).wrapping_mul(7919));
     let target = powder.fill_fraction * lx * ly * powder.layer_thickness;
     let diameters = powder::sample_to_volume(&size_params, target, seed);
@@ -151,6 +160,7 @@ pub fn plan_deposit(scene: &Scene, grid: &Grid, layer: u32) -> Result<DepositPla
     let check_steps = (d.check_interval / dt).ceil().max(1.0) as u64;
     Ok(DepositPlan {
         layer,
+        density: powder.density,
         lx,
         ly,
         floor,
@@ -182,7 +192,15 @@ pub struct DepositCheck {
     pub floor: String,
 }
 
+/// Columns of the top-height raster along x.
+pub const RASTER: usize = 64;
+
 impl DepositPlan {
+    /// The top-height raster, [columns along x, rows along y] (square-ish columns).
+    pub fn raster(&self) -> [usize; 2] {
+        [RASTER, ((RASTER as f64 * self.ly / self.lx).round() as usize).max(4)]
+    }
+
     /// The summary `slmsim check` prints.
     pub fn check(&self) -> DepositCheck {
         let d = |f: fn(f64, f64) -> f64, init| self.cloud.radii.iter().fold(init, |a, r| f(a, 2.0 * r));
@@ -234,10 +252,9 @@ pub struct BedMetrics {
 }
 
 /// Measure a bed on the plan's box.
-pub fn measure_bed(bed: &ParticleBed, plan: &DepositPlan, raster: usize) -> (BedMetrics, Vec<PackingBin>, Vec<f64>) {
+pub fn measure_bed(bed: &ParticleBed, plan: &DepositPlan) -> (BedMetrics, Vec<PackingBin>, Vec<f64>) {
     let (lx, ly) = (plan.lx, plan.ly);
-    let nx = raster.max(4);
-    let ny = ((raster as f64 * ly / lx).round() as usize).max(4);
+    let [nx, ny] = plan.raster();
     let floor_heights = match &plan.floor {
         FloorGeometry::Plate { z } => vec![*z; nx * ny],
         FloorGeometry::Mesh { triangles, .. } => heightfield::mesh_heights(triangles, lx, ly, nx, ny),
@@ -251,16 +268,16 @@ pub fn measure_bed(bed: &ParticleBed, plan: &DepositPlan, raster: usize) -> (Bed
     let volume: f64 = bed.radii.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum();
     let thickness = top_stats.mean - mean_floor;
     let packing_fraction = if thickness > 0.0 { volume / (lx * ly * thickness) } else { 0.0 };
-    let d_min = bed.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+    let r_min = bed.radii.iter().cloned().fold(f64::INFINITY, f64::min);
     let Contacts { coordination_number, max_overlap_rel, .. } =
-        bed::contacts(&bed.centres, &bed.radii, lx, ly, 1e-3 * d_min);
+        bed::contacts(&bed.centres, &bed.radii, lx, ly, 1e-3 * r_min);
     let (mut below, mut floor_overlap) = (0usize, f64::NEG_INFINITY);
     for (c, &r) in bed.centres.iter().zip(&bed.radii) {
         let (gap, under) = match &plan.floor {
             FloorGeometry::Plate { z } => (c[2] - z, c[2] < *z),
             FloorGeometry::Mesh { triangles, .. } => {
                 let dist = heightfield::distance_to_mesh(*c, triangles);
-                let local = local_mesh_height(triangles, c[0], c[1]);
+                let local = heightfield::mesh_height_at(triangles, c[0], c[1]);
                 (dist, local.is_some_and(|z| c[2] < z))
             }
         };
@@ -271,7 +288,7 @@ pub fn measure_bed(bed: &ParticleBed, plan: &DepositPlan, raster: usize) -> (Bed
     let ks = powder::ks_statistic(&diameters, |x| powder::truncated_cdf(&plan.size_params, x));
     let z0 = plan.floor.bottom();
     let z1 = bed.centres.iter().zip(&bed.radii).map(|(c, r)| c[2] + r).fold(z0, f64::max);
-    let dz = 0.25 * d_min.max(1e-9) * 2.0;
+    let dz = 0.5 * r_min.max(1e-9);
     let profile = bed::packing_profile(&bed.centres, &bed.radii, lx * ly, z0, z1.max(z0 + dz), dz);
     let metrics = BedMetrics {
         particles: bed.radii.len(),
@@ -288,25 +305,6 @@ pub fn measure_bed(bed: &ParticleBed, plan: &DepositPlan, raster: usize) -> (Bed
         size_ks_distance: ks,
     };
     (metrics, profile, tops)
-}
-
-/// Height of the highest upward triangle above (x, y), periodic-wrapped.
-fn local_mesh_height(mesh: &[Tri], x: f64, y: f64) -> Option<f64> {
-    mesh.iter()
-        .filter_map(|t| {
-            let s = |a: [f64; 3], b: [f64; 3]| (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
-            let (d1, d2, d3) = (s(t[0], t[1]), s(t[1], t[2]), s(t[2], t[0]));
-            let inside = !((d1 < 0.0 || d2 < 0.0 || d3 < 0.0) && (d1 > 0.0 || d2 > 0.0 || d3 > 0.0));
-            let area2 = (t[1][0] - t[0][0]) * (t[2][1] - t[0][1]) - (t[2][0] - t[0][0]) * (t[1][1] - t[0][1]);
-            (inside && area2.abs() > 0.0).then(|| {
-                // Barycentric interpolation of z.
-                let l1 = d2 / area2;
-                let l2 = d3 / area2;
-                let l3 = d1 / area2;
-                l1 * t[0][2] + l2 * t[1][2] + l3 * t[2][2]
-            })
-        })
-        .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
 }
 
 /// What the deposit stage reports (manifest summary, `--json`).
@@ -346,9 +344,6 @@ pub fn run_liggghts(
     progress: impl FnMut(liggghts::DepositProgress) + Send,
 ) -> Result<(ParticleBed, liggghts::LiggghtsRun), LiggghtsError> {
     let s = &scene.spec;
-    let Some(powder) = &s.powder else {
-        return Err(LiggghtsError::Incomplete { stage: "deposit".into(), log: case_dir.to_path_buf() });
-    };
     let material = &scene.material;
     let d_max = plan.cloud.radii.iter().cloned().fold(0.0, f64::max) * 2.0;
     let d_min = plan.cloud.radii.iter().cloned().fold(f64::INFINITY, f64::min) * 2.0;
@@ -360,7 +355,7 @@ pub fn run_liggghts(
         stage: format!("layer {}, deposit (liggghts)", plan.layer),
         title: s.title.clone(),
         contact: s.deposit.clone(),
-        density: powder.density,
+        density: plan.density,
         gas_density: material.gas.density,
         gas_viscosity: material.gas.viscosity,
         lx: plan.lx,

@@ -47,8 +47,9 @@ pub fn write_bed_vtk(path: &Path, bed: &ParticleBed, title: &str) -> Result<(), 
     write_atomic(path, &buf).map_err(|e| err(path, e))
 }
 
-/// Everything people look at; returns the files written.
-#[allow(clippy::too_many_arguments)]
+/// The bed (`bed.json`, the alpha stage's input) and everything people look
+/// at; `tops` is the top-height raster of [`super::deposit_run::summarize`].
+/// Returns the files written.
 pub fn write_deposit_outputs(
     dir: &Path,
     bed: &ParticleBed,
@@ -56,10 +57,11 @@ pub fn write_deposit_outputs(
     summary: &DepositSummary,
     profile: &[PackingBin],
     tops: &[f64],
-    raster: [usize; 2],
     plots: bool,
 ) -> Result<Vec<PathBuf>, OutputError> {
-    let mut files = Vec::new();
+    let bed_file = dir.join(BED_FILE);
+    save_bed(&bed_file, bed)?;
+    let mut files = vec![bed_file];
     let vtk = dir.join("particles.vtk");
     write_bed_vtk(&vtk, bed, &format!("slmsim layer {} bed", plan.layer))?;
     files.push(vtk);
@@ -80,7 +82,7 @@ pub fn write_deposit_outputs(
     let rows: Vec<Vec<f64>> = profile.iter().map(|b| vec![b.z_m, b.packing_fraction]).collect();
     files.push(table(&csv, &["z_m", "packing_fraction"], &rows)?);
     // Top heights.
-    let [nx, ny] = raster;
+    let [nx, ny] = plan.raster();
     let csv = dir.join("top_heights.csv");
     let rows: Vec<Vec<f64>> = (0..nx * ny)
         .map(|c| {

@@ -69,7 +69,6 @@ impl DepositError {
 /// LIGGGHTS input gets).
 pub fn dem_params(scene: &Scene, plan: &DepositPlan) -> DemParams {
     let d = &scene.spec.deposit;
-    let density = scene.spec.powder.as_ref().map_or(4430.0, |p| p.density);
     let d_min = plan.cloud.radii.iter().cloned().fold(f64::INFINITY, f64::min) * 2.0;
     DemParams {
         young_modulus: d.young_modulus,
@@ -79,7 +78,7 @@ pub fn dem_params(scene: &Scene, plan: &DepositPlan) -> DemParams {
         rolling_friction: d.rolling_friction,
         rolling_model: d.rolling_model,
         rolling_damping: d.rolling_damping,
-        density,
+        density: plan.density,
         gravity: [0.0, 0.0, -deposit::GRAVITY],
         dt: plan.dt_s,
         skin: 0.5 * d_min,
@@ -177,12 +176,9 @@ pub fn run_backend(
     }
 }
 
-/// Raster of the top-height map (columns along x).
-pub const RASTER: usize = 64;
-
 /// The summary, packing profile and top heights of a finished run.
 pub fn summarize(scene: &Scene, plan: &DepositPlan, run: &DepositRun) -> (DepositSummary, Vec<PackingBin>, Vec<f64>) {
-    let (metrics, profile, tops): (BedMetrics, _, _) = deposit::measure_bed(&run.bed, plan, RASTER);
+    let (metrics, profile, tops): (BedMetrics, _, _) = deposit::measure_bed(&run.bed, plan);
     let st = &run.stats;
     let summary = DepositSummary {
         backend: match run.backend {
@@ -213,9 +209,4 @@ pub fn summarize(scene: &Scene, plan: &DepositPlan, run: &DepositRun) -> (Deposi
         metrics,
     };
     (summary, profile, tops)
-}
-
-/// Rows of the top-height raster in y.
-pub fn raster_ny(plan: &DepositPlan) -> usize {
-    ((RASTER as f64 * plan.ly / plan.lx).round() as usize).max(4)
 }

@@ -342,22 +342,16 @@ fn deposit_stage(
     .map_err(|source| PipelineError::Deposit { layer, source })?;
     let (summary, profile, tops) = deposit_run::summarize(scene, &dplan, &run);
     let bed = run.bed;
-    let (raster, ny) = (deposit_run::RASTER, deposit_run::raster_ny(&dplan));
-    deposit_outputs::save_bed(&bed_file, &bed).map_err(out_err)?;
-    let mut files = vec![bed_file.clone()];
-    files.extend(
-        deposit_outputs::write_deposit_outputs(
-            &stage_dir,
-            &bed,
-            &dplan,
-            &summary,
-            &profile,
-            &tops,
-            [raster, ny],
-            scene.spec.output.plots,
-        )
-        .map_err(out_err)?,
-    );
+    let files = deposit_outputs::write_deposit_outputs(
+        &stage_dir,
+        &bed,
+        &dplan,
+        &summary,
+        &profile,
+        &tops,
+        scene.spec.output.plots,
+    )
+    .map_err(out_err)?;
     tracing::info!(
         layer,
         wall_time_s = summary.wall_time_s,
@@ -390,20 +384,17 @@ fn build_alpha(
 ) -> Result<(AlphaField, serde_json::Value), PipelineError> {
     let grid = plan.grid;
     let thickness = scene.spec.domain.substrate_thickness;
-    let (mut alpha, surface_height, floor) = match (&scene.spec.deposit.floor, bed) {
-        (crate::scene::deposit::FloorSpec::Stl { .. }, Some(_)) => {
-            let dplan = deposit::plan_deposit(scene, &grid, layer)?;
-            match &dplan.floor {
-                deposit::FloorGeometry::Mesh { triangles, .. } => {
-                    let a = crate::geometry::heightfield::solid_below_mesh(&grid, triangles);
-                    let area = grid.extent()[0] * grid.extent()[1];
-                    let h = a.iter().sum::<f64>() * grid.cell_volume() / area;
-                    (a, h, "stl")
-                }
-                deposit::FloorGeometry::Plate { z } => (crate::geometry::substrate_alpha(&grid, *z), *z, "plate"),
-            }
+    // The STL floor counts only under a powder (without one the scene is a bare substrate).
+    let floor =
+        if bed.is_some() { deposit::floor_geometry(scene)? } else { deposit::FloorGeometry::Plate { z: thickness } };
+    let (mut alpha, surface_height, floor) = match &floor {
+        deposit::FloorGeometry::Mesh { triangles, .. } => {
+            let a = crate::geometry::heightfield::solid_below_mesh(&grid, triangles);
+            let area = grid.extent()[0] * grid.extent()[1];
+            let h = a.iter().sum::<f64>() * grid.cell_volume() / area;
+            (a, h, "stl")
         }
-        _ => (crate::geometry::substrate_alpha(&grid, thickness), thickness, "plate"),
+        deposit::FloorGeometry::Plate { z } => (crate::geometry::substrate_alpha(&grid, *z), *z, "plate"),
     };
     let floor_metal = alpha.iter().sum::<f64>() * grid.cell_volume();
     let spheres = bed.map(|b| crate::geometry::alpha::add_spheres(&grid, &b.centres, &b.radii, &mut alpha));

@@ -5,7 +5,7 @@
 
 use crate::pipeline::deposit::{plan_deposit, DepositSummary};
 use crate::pipeline::deposit_outputs::write_deposit_outputs;
-use crate::pipeline::deposit_run::{raster_ny, run_backend, summarize, DepositError, RASTER};
+use crate::pipeline::deposit_run::{run_backend, summarize, DepositError};
 use crate::pipeline::plan::Plan;
 use crate::pipeline::PipelineError;
 use crate::report::plots::line_plot;
@@ -68,9 +68,7 @@ pub fn compare_deposit(scene: &Scene, out: &Path, cancel: &AtomicBool) -> Result
         tracing::info!(backend = name, particles = dplan.cloud.radii.len(), "compare deposit: running");
         let run = run_backend(scene, &dplan, backend, &dir.join("liggghts"), cancel, |_| {})?;
         let (summary, profile, tops): (DepositSummary, _, _) = summarize(scene, &dplan, &run);
-        write_deposit_outputs(&dir, &run.bed, &dplan, &summary, &profile, &tops, [RASTER, raster_ny(&dplan)], true)
-            .map_err(|e| CompareError::Output { path: e.path, reason: e.reason })?;
-        crate::pipeline::deposit_outputs::save_bed(&dir.join("bed.json"), &run.bed)
+        write_deposit_outputs(&dir, &run.bed, &dplan, &summary, &profile, &tops, true)
             .map_err(|e| CompareError::Output { path: e.path, reason: e.reason })?;
         profiles.push((
             name.to_string(),

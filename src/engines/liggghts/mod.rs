@@ -171,9 +171,11 @@ pub fn run_case<'a>(
     let stage = case.stage.clone();
     let dir = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
     let np = case.processes.max(1);
-    let mut liggghts_args: Vec<String> =
-        vec!["liggghts".into(), "-in".into(), INPUT_FILE.into(), "-log".into(), LOG_FILE.into()];
-    let mut cmd = if np > 1 {
+    let liggghts_args = ["-in", INPUT_FILE, "-log", LOG_FILE];
+    let cmd = if !liggghts_installed() {
+        // Name LIGGGHTS, not a wrapper, when it is missing: the runner reports it with the hint.
+        EngineCommand::new("liggghts", &dir).install_hint("apt-get install liggghts")
+    } else if np > 1 {
         let mut c = EngineCommand::new("mpirun", &dir).install_hint("apt-get install openmpi-bin");
         if crate::engines::openfoam::parallel::running_as_root() {
             c = c.arg("--allow-run-as-root");
@@ -181,17 +183,13 @@ pub fn run_case<'a>(
         if crate::engines::openfoam::parallel::wants_oversubscribe(Default::default(), np as usize) {
             c = c.arg("--oversubscribe");
         }
-        c.arg("-np").arg(np.to_string()).args(["stdbuf", "-oL", "-eL"]).args(liggghts_args.drain(..))
+        c.arg("-np").arg(np.to_string()).args(["stdbuf", "-oL", "-eL", "liggghts"]).args(liggghts_args)
     } else if runner::is_installed("stdbuf") {
-        EngineCommand::new("stdbuf", &dir).args(["-oL", "-eL"]).args(liggghts_args.drain(..))
+        EngineCommand::new("stdbuf", &dir).args(["-oL", "-eL", "liggghts"]).args(liggghts_args)
     } else {
-        EngineCommand::new("liggghts", &dir).args(liggghts_args.drain(1..))
+        EngineCommand::new("liggghts", &dir).args(liggghts_args)
     };
-    if !liggghts_installed() {
-        // Name LIGGGHTS, not the wrapper, when it is missing.
-        cmd = EngineCommand::new("liggghts", &dir);
-    }
-    cmd = cmd.log_name("stdout.liggghts").stage(stage.clone()).install_hint("apt-get install liggghts");
+    let mut cmd = cmd.log_name("stdout.liggghts").stage(stage.clone());
     if let Some(t) = timeout {
         cmd = cmd.timeout(t);
     }
