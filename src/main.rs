@@ -463,6 +463,22 @@ fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool, until: Optio
                         m.energy_balance_error
                     );
                 }
+                for l in &report.layers {
+                    println!(
+                        "  layer {} surface: Sa {:.2} um, Sq {:.2} um over the scanned area, {} pores ({:.3e} m3), {} of {} particles unmelted, relative density {:.3}",
+                        l.layer,
+                        l.roughness.sa_m * 1e6,
+                        l.roughness.sq_m * 1e6,
+                        l.pores,
+                        l.pore_volume_m3,
+                        l.unmelted_particles,
+                        l.particles,
+                        l.relative_density
+                    );
+                }
+                if !report.layers.is_empty() {
+                    println!("  per layer and track: {}", report.run_dir.join("layers.csv").display());
+                }
             }
             ExitCode::SUCCESS
         }

@@ -28,7 +28,7 @@ fn run_writes_the_run_directory_and_resume_skips_complete_stages() {
     let r = bin().args(["run", "--json", "--out"]).arg(&out).arg(scene("tiny.toml")).output().expect("runs");
     assert!(r.status.success(), "run failed: {}", String::from_utf8_lossy(&r.stderr));
     let report: serde_json::Value = serde_json::from_slice(&r.stdout).expect("one JSON value");
-    assert_eq!(report["stages_run"], serde_json::json!(["layer-01/alpha", "layer-01/melt"]));
+    assert_eq!(report["stages_run"], serde_json::json!(["layer-01/alpha", "layer-01/melt", "layer-01/surface"]));
     let melt = &report["melt"][0];
     assert!(melt["energy_balance_error"].as_f64().expect("number") < 1e-8);
     assert!(melt["max_melt"]["depth_m"].as_f64().expect("number") > 0.0, "the tiny scene melts the substrate");
@@ -62,7 +62,7 @@ fn run_writes_the_run_directory_and_resume_skips_complete_stages() {
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).expect("manifest")).expect("json");
     let stages = manifest["stages"].as_array().expect("stages");
-    assert_eq!(stages.len(), 2);
+    assert_eq!(stages.len(), 3);
     assert!(stages
         .iter()
         .all(|s| s["inputs_hash"].as_str().is_some_and(|h| h.len() == 64) && s["wall_time_s"].as_f64().is_some()));
@@ -76,7 +76,7 @@ fn run_writes_the_run_directory_and_resume_skips_complete_stages() {
     assert!(resumed.status.success());
     let report: serde_json::Value = serde_json::from_slice(&resumed.stdout).expect("json");
     assert_eq!(report["stages_run"], serde_json::json!([]));
-    assert_eq!(report["stages_skipped"], serde_json::json!(["layer-01/alpha", "layer-01/melt"]));
+    assert_eq!(report["stages_skipped"], serde_json::json!(["layer-01/alpha", "layer-01/melt", "layer-01/surface"]));
 }
 
 /// Start a run, wait for its first checkpoint, deliver `signal`, then resume.

@@ -98,7 +98,7 @@ fn the_native_backend_runs_the_whole_layer() {
     assert!(d["max_speed_m_per_s"].as_f64().expect("vmax") < 2.0e-3);
     assert!(d["max_overlap_rel"].as_f64().expect("overlap") < 0.01);
     assert!(d["max_floor_overlap_rel"].as_f64().expect("floor overlap") < 0.01);
-    assert_eq!(report["stages_run"].as_array().map(|a| a.len()), Some(3), "{report}");
+    assert_eq!(report["stages_run"].as_array().map(|a| a.len()), Some(4), "{report}");
     let bed: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("layer-01/deposit/bed.json")).expect("bed"))
             .expect("json");

@@ -3,7 +3,12 @@
 pub mod alpha;
 pub mod bed;
 pub mod heightfield;
+pub mod layer_metrics;
+pub mod mesh_distance;
+pub mod pores;
 pub mod powder;
+pub mod serde_nan;
+pub mod surface;
 
 use crate::native::Grid;
 

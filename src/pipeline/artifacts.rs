@@ -176,3 +176,38 @@ impl AlphaField {
         Ok(AlphaField { grid, alpha, surface_height })
     }
 }
+
+/// The fields a finished melt stage leaves (`melt/state.bin`), what the
+/// surface stage reads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeltState {
+    pub grid: Grid,
+    /// K per cell at the end of the stage.
+    pub temperature: Vec<f64>,
+    /// Highest T each cell reached, K.
+    pub peak_temperature: Vec<f64>,
+    pub alpha: Vec<f64>,
+}
+
+impl MeltState {
+    /// Read `state.bin` as the melt outputs write it.
+    pub fn load(path: &Path) -> Result<MeltState, ArtifactError> {
+        let bad = |reason: &str| ArtifactError::Format { path: path.to_path_buf(), reason: reason.to_string() };
+        let (header, fields) = read_fields(path)?;
+        let grid: Grid = serde_json::from_value(header["grid"].clone()).map_err(|_| bad("no grid"))?;
+        let get = |name: &str| {
+            fields
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, v)| v.clone())
+                .filter(|v| v.len() == grid.cells())
+                .ok_or_else(|| bad(&format!("no {name} field of the grid's size")))
+        };
+        Ok(MeltState {
+            grid,
+            temperature: get("temperature")?,
+            peak_temperature: get("peak_temperature")?,
+            alpha: get("alpha")?,
+        })
+    }
+}

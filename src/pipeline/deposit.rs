@@ -100,8 +100,27 @@ pub fn floor_geometry(scene: &Scene) -> Result<FloorGeometry, SceneError> {
     })
 }
 
-/// Build the plan for `layer` (1-based) on the melt grid.
+/// Build the plan for the first layer (1-based `layer`) on the scene's own
+/// floor: it holds `fill_fraction` of one nominal layer box.
 pub fn plan_deposit(scene: &Scene, grid: &Grid, layer: u32) -> Result<DepositPlan, SceneError> {
+    let Some(powder) = &scene.spec.powder else {
+        return Err(scene.invalid("powder", "(missing)", "a [powder] section", "the deposit stage needs a powder"));
+    };
+    let ext = grid.extent();
+    let nominal = ext[0] * ext[1] * powder.layer_thickness;
+    plan_deposit_on(scene, grid, layer, floor_geometry(scene)?, nominal)
+}
+
+/// Build the plan for `layer` (1-based) on `floor`, where the powder fills
+/// `gap_volume` (m3: the space between the floor and the recoat plane) to
+/// `powder.fill_fraction`.
+pub fn plan_deposit_on(
+    scene: &Scene,
+    grid: &Grid,
+    layer: u32,
+    floor: FloorGeometry,
+    gap_volume: f64,
+) -> Result<DepositPlan, SceneError> {
     let s = &scene.spec;
     let Some(powder) = &s.powder else {
         return Err(scene.invalid("powder", "(missing)", "a [powder] section", "the deposit stage needs a powder"));
@@ -113,9 +132,8 @@ pub fn plan_deposit(scene: &Scene, grid: &Grid, layer: u32) -> Result<DepositPla
         .size_distribution
         .params()
         .map_err(|(field, message)| scene.invalid(field, "(missing or conflicting)", message, message))?;
-    let floor = floor_geometry(scene)?;
     let seed = powder.seed.wrapping_add(u64::from(layer - 1).wrapping_mul(7919));
-    let target = powder.fill_fraction * lx * ly * powder.layer_thickness;
+    let target = powder.fill_fraction * gap_volume;
     let diameters = powder::sample_to_volume(&size_params, target, seed);
     if diameters.is_empty() {
         return Err(scene.invalid(

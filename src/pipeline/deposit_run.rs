@@ -5,6 +5,7 @@ use super::artifacts::ParticleBed;
 use super::deposit::{self, BedMetrics, DepositPlan, DepositSummary, FloorGeometry};
 use crate::engines::liggghts::{DepositProgress, LiggghtsError, SettleStats};
 use crate::geometry::bed::PackingBin;
+use crate::geometry::heightfield::Tri;
 use crate::native::dem::{DemError, DemParams, DemSystem, Wall};
 use crate::scene::schema::DepositBackend;
 use crate::scene::Scene;
@@ -65,6 +66,34 @@ impl DepositError {
     }
 }
 
+/// The floor triangles plus their periodic images that come within `margin`
+/// (m) of the box in x and y: a particle over a periodic side then sees the
+/// floor continue across it, as it does in the melt grid.
+pub fn periodic_images(triangles: &[Tri], lx: f64, ly: f64, margin: f64) -> Vec<Tri> {
+    let mut out = triangles.to_vec();
+    for sx in [-1.0, 0.0, 1.0] {
+        for sy in [-1.0, 0.0, 1.0] {
+            if sx == 0.0 && sy == 0.0 {
+                continue;
+            }
+            for t in triangles {
+                let moved = t.map(|p| [p[0] + sx * lx, p[1] + sy * ly, p[2]]);
+                let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+                for p in &moved {
+                    for a in 0..2 {
+                        lo[a] = lo[a].min(p[a]);
+                        hi[a] = hi[a].max(p[a]);
+                    }
+                }
+                if hi[0] >= -margin && lo[0] <= lx + margin && hi[1] >= -margin && lo[1] <= ly + margin {
+                    out.push(moved);
+                }
+            }
+        }
+    }
+    out
+}
+
 /// The native DEM's parameters from the scene and plan (the same values the
 /// LIGGGHTS input gets).
 pub fn dem_params(scene: &Scene, plan: &DepositPlan) -> DemParams {
@@ -102,7 +131,10 @@ pub fn run_native(
     let d = &scene.spec.deposit;
     let walls = match &plan.floor {
         FloorGeometry::Plate { z } => vec![Wall::PlaneZ { z: *z }],
-        FloorGeometry::Mesh { triangles, .. } => vec![Wall::Mesh { triangles: triangles.clone() }],
+        FloorGeometry::Mesh { triangles, .. } => {
+            let margin = 2.0 * plan.cloud.radii.iter().cloned().fold(0.0, f64::max);
+            vec![Wall::Mesh { triangles: periodic_images(triangles, plan.lx, plan.ly, margin) }]
+        }
     };
     let v0 = vec![[0.0, 0.0, -d.drop_speed]; plan.cloud.radii.len()];
     let t0 = Instant::now();

@@ -80,8 +80,13 @@ fn thermal_boundary(b: ThermalBoundarySpec) -> Boundary {
     }
 }
 
-/// The thermal solver a scene asks for, on `alpha`.
-pub fn build_solver(scene: &Scene, alpha: &AlphaField) -> Result<ThermalSolver, ThermalError> {
+/// The thermal solver a scene asks for, on `alpha`, starting from
+/// `temperature` (K per cell; `None`: the scene's initial temperature).
+pub fn build_solver(
+    scene: &Scene,
+    alpha: &AlphaField,
+    temperature: Option<&[f64]>,
+) -> Result<ThermalSolver, ThermalError> {
     let s = &scene.spec;
     let m = &scene.material;
     let p = &s.physics;
@@ -90,7 +95,8 @@ pub fn build_solver(scene: &Scene, alpha: &AlphaField) -> Result<ThermalSolver, 
     let setup = ThermalSetup {
         grid: alpha.grid,
         alpha: alpha.alpha.clone(),
-        temperature: vec![s.domain.initial_temperature; alpha.grid.cells()],
+        temperature: temperature
+            .map_or_else(|| vec![s.domain.initial_temperature; alpha.grid.cells()], <[f64]>::to_vec),
         law: ThermalLaw::new(m, p.has(PhysicsModel::LatentHeat)),
         beam: Beam {
             radius: s.laser.radius,
@@ -234,6 +240,9 @@ pub struct MeltJob<'a> {
     pub checkpoint: &'a Path,
     /// Hash of everything the stage reads; a checkpoint of other inputs is ignored.
     pub inputs_hash: &'a str,
+    /// Temperature the stage starts from (the previous layer's, new powder
+    /// blended in), K per cell; `None`: the scene's initial temperature.
+    pub initial_temperature: Option<&'a [f64]>,
 }
 
 /// Run the stage from the start or from the job's checkpoint (if it matches
@@ -243,8 +252,8 @@ pub fn run_melt(
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(StepProgress),
 ) -> Result<MeltRun, MeltError> {
-    let MeltJob { scene, plan, alpha, path, checkpoint, inputs_hash } = *job;
-    let mut solver = build_solver(scene, alpha)?;
+    let MeltJob { scene, plan, alpha, path, checkpoint, inputs_hash, initial_temperature } = *job;
+    let mut solver = build_solver(scene, alpha, initial_temperature)?;
     let out = &scene.spec.output;
     let dt = plan.dt_s;
     let surface = alpha.surface_height;

@@ -6,14 +6,18 @@ pub mod artifacts;
 pub mod deposit;
 pub mod deposit_outputs;
 pub mod deposit_run;
+pub mod layer_state;
+pub mod layers_table;
 pub mod melt;
 pub mod outputs;
 pub mod plan;
 pub mod rundir;
+pub mod surface_stage;
 
 use crate::scene::schema::{MeltBackend, PhysicsModel};
 use crate::scene::{Scene, SceneError};
 use artifacts::{AlphaField, ArtifactError};
+use layer_state::LayerState;
 use melt::{MeltError, StepProgress};
 use plan::Plan;
 use rundir::{hash_parts, RunDir, RunDirError, StageRecord};
@@ -84,6 +88,7 @@ pub enum Stage {
     Deposit,
     Alpha,
     Melt,
+    Surface,
 }
 
 /// How to run.
@@ -108,6 +113,8 @@ pub struct RunReport {
     pub stages_skipped: Vec<String>,
     pub deposit: Vec<deposit::DepositSummary>,
     pub melt: Vec<artifacts::MeltSummary>,
+    /// One entry per finished layer (surface stage), in layer order.
+    pub layers: Vec<surface_stage::LayerSummary>,
     pub wall_time_s: f64,
 }
 
@@ -137,7 +144,11 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
     if let Some((i, m)) = s.physics.models.iter().enumerate().find(|(_, m)| {
         !matches!(
             m,
-            PhysicsModel::Conduction | PhysicsModel::LatentHeat | PhysicsModel::Radiation | PhysicsModel::Convection
+            PhysicsModel::Conduction
+                | PhysicsModel::LatentHeat
+                | PhysicsModel::Radiation
+                | PhysicsModel::Convection
+                | PhysicsModel::Consolidation
         )
     }) {
         return Err(unsupported(
@@ -146,18 +157,14 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
             "the native flow solver lands with issue 7; this build runs conduction, latent_heat, radiation, convection",
         ));
     }
-    if s.layers.count > 1 {
-        return Err(unsupported(
-            "layers.count",
-            "more than one layer",
-            "the surface stage and layer loop land with issue 6",
-        ));
-    }
     Ok(())
 }
 
-/// Run every stage of every layer.
-pub fn run_scene(scene: &Scene, opts: RunOptions) -> Result<RunReport, PipelineError> {
+/// Run every stage of every layer: deposit on the previous layer's surface,
+/// alpha from the new particles plus the solidified metal, melt from the
+/// previous layer's temperature, surface (consolidate, reconstruct,
+/// measure, dwell) handing the state to the next layer.
+pub fn run_scene(scene: &Scene, mut opts: RunOptions) -> Result<RunReport, PipelineError> {
     check_supported(scene)?;
     let plan = Plan::new(scene)?;
     let started = Instant::now();
@@ -172,132 +179,237 @@ pub fn run_scene(scene: &Scene, opts: RunOptions) -> Result<RunReport, PipelineE
         stages_skipped: Vec::new(),
         deposit: Vec::new(),
         melt: Vec::new(),
+        layers: Vec::new(),
         wall_time_s: 0.0,
     };
-    for layer in 1..=scene.spec.layers.count {
-        // Stage deposit: a powder layer settled by the DEM backend.
-        let deposit_hash = hash_parts(&[version.as_bytes(), b"deposit", scene_hash.as_bytes(), &layer.to_le_bytes()]);
-        let bed = if scene.spec.powder.is_some() {
-            Some(deposit_stage(scene, &plan, &mut dir, layer, &deposit_hash, &opts, &mut report)?)
-        } else {
-            None
+    let count = scene.spec.layers.count;
+    // Hash of what the previous layer handed over ("" for the first layer).
+    let mut previous: Option<(LayerState, String)> = None;
+    for layer in 1..=count {
+        let last = layer == count;
+        let prev_hash = previous.as_ref().map_or(String::new(), |(_, h)| h.clone());
+        let chain = |stage: &[u8], extra: &[u8]| {
+            hash_parts(&[
+                version.as_bytes(),
+                stage,
+                scene_hash.as_bytes(),
+                &layer.to_le_bytes(),
+                prev_hash.as_bytes(),
+                extra,
+            ])
         };
-        let last = layer == scene.spec.layers.count;
+        // Stage deposit: a powder layer settled by the DEM backend, on the
+        // floor (layer 1) or on the previous layer's solidified surface.
+        let deposit_hash = chain(b"deposit", b"");
+        let (bed, bed_hash) = if scene.spec.powder.is_some() {
+            let prev = previous.as_ref().map(|(s, _)| s);
+            let (bed, h) = deposit_stage(scene, &plan, &mut dir, layer, &deposit_hash, prev, &opts, &mut report)?;
+            (Some(bed), h)
+        } else {
+            (None, String::new())
+        };
         if last && opts.until == Some(Stage::Deposit) {
             break;
         }
-        // Stage alpha: the metal fraction of the floor (substrate or STL) plus
-        // the particles, exact cut-cell volumes.
-        let alpha_hash = hash_parts(&[
-            version.as_bytes(),
-            b"alpha",
-            scene_hash.as_bytes(),
-            deposit_hash.as_bytes(),
-            &layer.to_le_bytes(),
-        ]);
-        let alpha_dir = dir.stage_dir(layer, "alpha")?;
-        let alpha_file = alpha_dir.join("alpha.bin");
-        let alpha = if dir.completed(layer, "alpha", &alpha_hash).is_some() {
-            report.stages_skipped.push(format!("layer-{layer:02}/alpha"));
-            AlphaField::load(&alpha_file).map_err(|source| PipelineError::Artifact { layer, stage: "alpha", source })?
-        } else {
-            let t0 = Instant::now();
-            let (field, summary) = build_alpha(scene, &plan, layer, bed.as_ref())?;
-            field.save(&alpha_file).map_err(|source| PipelineError::Artifact { layer, stage: "alpha", source })?;
-            let foam = alpha_dir.join("alpha.metal");
-            crate::geometry::alpha::write_openfoam_alpha(&foam, &plan.grid, &field.alpha, "alpha.metal").map_err(
-                |e| PipelineError::Output {
-                    layer,
-                    stage: "alpha",
-                    source: outputs::OutputError { path: foam.clone(), reason: e.to_string() },
-                },
-            )?;
-            dir.record(StageRecord {
-                layer,
-                stage: "alpha".into(),
-                backend: "analytic".into(),
-                inputs_hash: alpha_hash.clone(),
-                outputs: vec![dir.relative(&alpha_file), dir.relative(&foam)],
-                wall_time_s: t0.elapsed().as_secs_f64(),
-                completed_at_unix_s: now(),
-                summary,
-            })?;
-            report.stages_run.push(format!("layer-{layer:02}/alpha"));
-            field
-        };
+        // Stage alpha: the metal fraction of the solid below (substrate, STL
+        // floor or the previous layer's metal) plus the particles, exact
+        // cut-cell volumes.
+        let alpha_hash = chain(b"alpha", bed_hash.as_bytes());
+        let prev = previous.as_ref().map(|(s, _)| s);
+        let (alpha, alpha_product) =
+            alpha_stage(scene, &plan, &mut dir, layer, &alpha_hash, bed.as_ref(), prev, &mut report)?;
         if last && opts.until == Some(Stage::Alpha) {
             break;
         }
-        // Stage melt.
-        let melt_hash = hash_parts(&[version.as_bytes(), b"melt", scene_hash.as_bytes(), alpha_hash.as_bytes()]);
-        let melt_dir = dir.stage_dir(layer, "melt")?;
-        if let Some(rec) = dir.completed(layer, "melt", &melt_hash) {
-            if let Ok(s) = serde_json::from_value(rec.summary.clone()) {
-                report.melt.push(s);
-            }
-            report.stages_skipped.push(format!("layer-{layer:02}/melt"));
-            continue;
-        }
+        // Stage melt: from the previous layer's temperature, new powder mixed in.
+        let melt_hash = chain(b"melt", alpha_product.as_bytes());
+        let initial_t = prev.map(|p| {
+            layer_state::blend_new_powder(&p.alpha, &p.temperature, &alpha.alpha, scene.spec.domain.initial_temperature)
+        });
         let path = scene.scan_for_layer(layer - 1);
-        let t0 = Instant::now();
-        tracing::info!(
+        let (melt, melt_product) = melt_stage(
+            scene,
+            &plan,
+            &mut dir,
             layer,
-            cells = plan.cells,
-            steps = plan.steps,
-            dt_s = plan.dt_s,
-            "melt stage (native conduction) starts"
-        );
-        let checkpoint = melt_dir.join("checkpoint.bin");
-        let progress = &mut *opts.progress;
-        let job = melt::MeltJob {
+            &melt_hash,
+            &alpha,
+            &path,
+            initial_t.as_deref(),
+            &mut opts,
+            &mut report,
+        )?;
+        if last && opts.until == Some(Stage::Melt) {
+            break;
+        }
+        // Stage surface: consolidate, reconstruct, measure, dwell; hand over.
+        let surface_hash = chain(b"surface", melt_product.as_bytes());
+        let job = surface_stage::SurfaceJob {
             scene,
             plan: &plan,
+            layer,
+            last,
+            melt: &melt,
             alpha: &alpha,
+            bed: bed.as_ref(),
             path: &path,
-            checkpoint: &checkpoint,
-            inputs_hash: &melt_hash,
         };
-        let run = melt::run_melt(&job, opts.cancel, &mut |p| progress(layer, p))
-            .map_err(|source| PipelineError::Melt { layer, source })?;
-        let files = outputs::write_melt_outputs(&melt_dir, scene, &run, alpha.surface_height)
-            .map_err(|source| PipelineError::Output { layer, stage: "melt", source })?;
-        let summary = run.result.summary.clone();
-        tracing::info!(
-            layer,
-            wall_time_s = summary.wall_time_s,
-            cell_updates_per_s = summary.cell_updates_per_s,
-            energy_balance_error = summary.energy_balance_error,
-            "melt stage done"
-        );
-        dir.record(StageRecord {
-            layer,
-            stage: "melt".into(),
-            backend: "native".into(),
-            inputs_hash: melt_hash,
-            outputs: files.iter().map(|f| dir.relative(f)).collect(),
-            wall_time_s: t0.elapsed().as_secs_f64(),
-            completed_at_unix_s: now(),
-            summary: serde_json::to_value(&summary).unwrap_or_default(),
-        })?;
-        // The checkpoint has served its purpose once the outputs are recorded.
-        let _ = std::fs::remove_file(&checkpoint);
-        report.melt.push(summary);
-        report.stages_run.push(format!("layer-{layer:02}/melt"));
+        let (state, state_hash) = surface_stage::run(&job, &mut dir, &surface_hash, &mut report)?;
+        layers_table::write(&dir.root, &report.layers, scene.spec.output.plots)
+            .map_err(|source| PipelineError::Output { layer, stage: "surface", source })?;
+        previous = Some((state, state_hash));
     }
     report.wall_time_s = started.elapsed().as_secs_f64();
     Ok(report)
 }
 
+/// The hash a completed stage recorded for its output file ending in `name`
+/// (the content the next stage builds on).
+fn product_hash(rec: &StageRecord, name: &str) -> String {
+    rec.outputs
+        .iter()
+        .zip(&rec.output_hashes)
+        .find(|(o, _)| o.ends_with(name))
+        .map_or_else(|| rec.inputs_hash.clone(), |(_, h)| h.clone())
+}
+
+/// The alpha stage of one layer (skipped when complete).
+#[allow(clippy::too_many_arguments)]
+fn alpha_stage(
+    scene: &Scene,
+    plan: &Plan,
+    dir: &mut RunDir,
+    layer: u32,
+    hash: &str,
+    bed: Option<&artifacts::ParticleBed>,
+    previous: Option<&LayerState>,
+    report: &mut RunReport,
+) -> Result<(AlphaField, String), PipelineError> {
+    let alpha_dir = dir.stage_dir(layer, "alpha")?;
+    let alpha_file = alpha_dir.join("alpha.bin");
+    let art = |source| PipelineError::Artifact { layer, stage: "alpha", source };
+    if let Some(rec) = dir.completed(layer, "alpha", hash) {
+        let product = product_hash(rec, "alpha.bin");
+        report.stages_skipped.push(format!("layer-{layer:02}/alpha"));
+        return Ok((AlphaField::load(&alpha_file).map_err(art)?, product));
+    }
+    let t0 = Instant::now();
+    let (field, summary) = build_alpha(scene, plan, layer, bed, previous)?;
+    field.save(&alpha_file).map_err(art)?;
+    let foam = alpha_dir.join("alpha.metal");
+    crate::geometry::alpha::write_openfoam_alpha(&foam, &plan.grid, &field.alpha, "alpha.metal").map_err(|e| {
+        PipelineError::Output {
+            layer,
+            stage: "alpha",
+            source: outputs::OutputError { path: foam.clone(), reason: e.to_string() },
+        }
+    })?;
+    dir.record(StageRecord {
+        layer,
+        stage: "alpha".into(),
+        backend: "analytic".into(),
+        inputs_hash: hash.to_string(),
+        outputs: vec![dir.relative(&alpha_file), dir.relative(&foam)],
+        output_hashes: Vec::new(),
+        wall_time_s: t0.elapsed().as_secs_f64(),
+        completed_at_unix_s: now(),
+        summary,
+    })?;
+    report.stages_run.push(format!("layer-{layer:02}/alpha"));
+    let product = dir.completed(layer, "alpha", hash).map_or_else(String::new, |r| product_hash(r, "alpha.bin"));
+    Ok((field, product))
+}
+
+/// The melt stage of one layer (skipped when complete; resumed from its
+/// checkpoint when interrupted).
+#[allow(clippy::too_many_arguments)]
+fn melt_stage(
+    scene: &Scene,
+    plan: &Plan,
+    dir: &mut RunDir,
+    layer: u32,
+    hash: &str,
+    alpha: &AlphaField,
+    path: &crate::scene::scan::ScanPath,
+    initial_temperature: Option<&[f64]>,
+    opts: &mut RunOptions,
+    report: &mut RunReport,
+) -> Result<(artifacts::MeltState, String), PipelineError> {
+    let melt_dir = dir.stage_dir(layer, "melt")?;
+    let state_file = melt_dir.join("state.bin");
+    let art = |source| PipelineError::Artifact { layer, stage: "melt", source };
+    if let Some(rec) = dir.completed(layer, "melt", hash) {
+        if let Ok(s) = serde_json::from_value(rec.summary.clone()) {
+            report.melt.push(s);
+        }
+        let product = product_hash(rec, "state.bin");
+        report.stages_skipped.push(format!("layer-{layer:02}/melt"));
+        return Ok((artifacts::MeltState::load(&state_file).map_err(art)?, product));
+    }
+    let t0 = Instant::now();
+    tracing::info!(
+        layer,
+        cells = plan.cells,
+        steps = plan.steps,
+        dt_s = plan.dt_s,
+        "melt stage (native conduction) starts"
+    );
+    let checkpoint = melt_dir.join("checkpoint.bin");
+    let job =
+        melt::MeltJob { scene, plan, alpha, path, checkpoint: &checkpoint, inputs_hash: hash, initial_temperature };
+    let progress = &mut *opts.progress;
+    let run = melt::run_melt(&job, opts.cancel, &mut |p| progress(layer, p))
+        .map_err(|source| PipelineError::Melt { layer, source })?;
+    let files = outputs::write_melt_outputs(&melt_dir, scene, &run, alpha.surface_height, path)
+        .map_err(|source| PipelineError::Output { layer, stage: "melt", source })?;
+    let summary = run.result.summary.clone();
+    tracing::info!(
+        layer,
+        wall_time_s = summary.wall_time_s,
+        cell_updates_per_s = summary.cell_updates_per_s,
+        energy_balance_error = summary.energy_balance_error,
+        "melt stage done"
+    );
+    dir.record(StageRecord {
+        layer,
+        stage: "melt".into(),
+        backend: "native".into(),
+        inputs_hash: hash.to_string(),
+        outputs: files.iter().map(|f| dir.relative(f)).collect(),
+        output_hashes: Vec::new(),
+        wall_time_s: t0.elapsed().as_secs_f64(),
+        completed_at_unix_s: now(),
+        summary: serde_json::to_value(&summary).unwrap_or_default(),
+    })?;
+    // The checkpoint has served its purpose once the outputs are recorded.
+    let _ = std::fs::remove_file(&checkpoint);
+    report.melt.push(summary);
+    report.stages_run.push(format!("layer-{layer:02}/melt"));
+    let product = dir.completed(layer, "melt", hash).map_or_else(String::new, |r| product_hash(r, "state.bin"));
+    let r = run.result;
+    Ok((
+        artifacts::MeltState {
+            grid: r.grid,
+            temperature: r.temperature,
+            peak_temperature: r.peak_temperature,
+            alpha: r.alpha,
+        },
+        product,
+    ))
+}
+
 /// The deposit stage of one layer (skipped when complete); returns the bed.
+#[allow(clippy::too_many_arguments)]
 fn deposit_stage(
     scene: &Scene,
     plan: &Plan,
     dir: &mut RunDir,
     layer: u32,
     hash: &str,
+    previous: Option<&LayerState>,
     opts: &RunOptions,
     report: &mut RunReport,
-) -> Result<artifacts::ParticleBed, PipelineError> {
+) -> Result<(artifacts::ParticleBed, String), PipelineError> {
     let stage_dir = dir.stage_dir(layer, "deposit")?;
     let bed_file = stage_dir.join(deposit_outputs::BED_FILE);
     let out_err = |source| PipelineError::Output { layer, stage: "deposit", source };
@@ -305,11 +417,15 @@ fn deposit_stage(
         if let Ok(s) = serde_json::from_value(rec.summary.clone()) {
             report.deposit.push(s);
         }
+        let product = product_hash(rec, deposit_outputs::BED_FILE);
         report.stages_skipped.push(format!("layer-{layer:02}/deposit"));
-        return deposit_outputs::load_bed(&bed_file).map_err(out_err);
+        return Ok((deposit_outputs::load_bed(&bed_file).map_err(out_err)?, product));
     }
     let t0 = Instant::now();
-    let dplan = deposit::plan_deposit(scene, &plan.grid, layer)?;
+    let dplan = match previous {
+        None => deposit::plan_deposit(scene, &plan.grid, layer)?,
+        Some(p) => deposit::plan_deposit_on(scene, &plan.grid, layer, p.floor.clone(), p.gap_volume_m3)?,
+    };
     let backend = scene.spec.deposit_backend_name();
     tracing::info!(
         layer,
@@ -365,13 +481,16 @@ fn deposit_stage(
         backend: backend.into(),
         inputs_hash: hash.to_string(),
         outputs: files.iter().map(|f| dir.relative(f)).collect(),
+        output_hashes: Vec::new(),
         wall_time_s: t0.elapsed().as_secs_f64(),
         completed_at_unix_s: now(),
         summary: serde_json::to_value(&summary).unwrap_or_default(),
     })?;
     report.deposit.push(summary);
     report.stages_run.push(format!("layer-{layer:02}/deposit"));
-    Ok(bed)
+    let product =
+        dir.completed(layer, "deposit", hash).map_or_else(String::new, |r| product_hash(r, deposit_outputs::BED_FILE));
+    Ok((bed, product))
 }
 
 /// The metal fraction a layer's melt starts from: the floor's solid (the
@@ -381,25 +500,28 @@ fn build_alpha(
     plan: &Plan,
     layer: u32,
     bed: Option<&artifacts::ParticleBed>,
+    previous: Option<&LayerState>,
 ) -> Result<(AlphaField, serde_json::Value), PipelineError> {
     let grid = plan.grid;
     let thickness = scene.spec.domain.substrate_thickness;
     // The STL floor counts only under a powder (without one the scene is a bare substrate).
     let floor =
         if bed.is_some() { deposit::floor_geometry(scene)? } else { deposit::FloorGeometry::Plate { z: thickness } };
-    let (mut alpha, surface_height, floor) = match &floor {
-        deposit::FloorGeometry::Mesh { triangles, .. } => {
+    let (mut alpha, surface_height, floor) = match (&floor, previous) {
+        (_, Some(p)) => (p.alpha.clone(), p.surface_height, "previous_layer"),
+        (deposit::FloorGeometry::Mesh { triangles, .. }, None) => {
             let a = crate::geometry::heightfield::solid_below_mesh(&grid, triangles);
             let area = grid.extent()[0] * grid.extent()[1];
             let h = a.iter().sum::<f64>() * grid.cell_volume() / area;
             (a, h, "stl")
         }
-        deposit::FloorGeometry::Plate { z } => (crate::geometry::substrate_alpha(&grid, *z), *z, "plate"),
+        (deposit::FloorGeometry::Plate { z }, None) => (crate::geometry::substrate_alpha(&grid, *z), *z, "plate"),
     };
     let floor_metal = alpha.iter().sum::<f64>() * grid.cell_volume();
     let spheres = bed.map(|b| crate::geometry::alpha::add_spheres(&grid, &b.centres, &b.radii, &mut alpha));
     if let Some(r) = &spheres {
-        if r.capped_cells > 0 || r.clipped_volume_m3 > 0.0 {
+        // Capping at round-off level (a particle touching the solid) is not worth a warning.
+        if r.capped_volume_m3 > 1e-9 * r.particle_volume_m3 || r.clipped_volume_m3 > 0.0 {
             tracing::warn!(
                 layer,
                 capped_cells = r.capped_cells,

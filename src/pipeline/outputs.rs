@@ -6,6 +6,7 @@ use super::melt::{MeltRun, HISTORY_COLUMNS};
 use crate::formats::vtk::ImageData;
 use crate::native::enthalpy::ThermalLaw;
 use crate::report::plots::{heat_map, line_plot, Slice};
+use crate::scene::scan::ScanPath;
 use crate::scene::schema::PhysicsModel;
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
@@ -28,6 +29,7 @@ pub fn write_melt_outputs(
     scene: &Scene,
     run: &MeltRun,
     surface_height: f64,
+    path: &ScanPath,
 ) -> Result<Vec<PathBuf>, OutputError> {
     let mut files = Vec::new();
     let r = &run.result;
@@ -58,7 +60,7 @@ pub fn write_melt_outputs(
         files.push(write_vtk(&dir.join("fields_scan_end.vtk"), r, &law, &run.scan_end.temperature)?);
     }
     if scene.spec.output.plots {
-        files.extend(write_plots(dir, scene, run, surface_height)?);
+        files.extend(write_plots(dir, scene, run, surface_height, path)?);
     }
     Ok(files)
 }
@@ -85,7 +87,13 @@ fn write_vtk(path: &Path, r: &MeltResult, law: &ThermalLaw, temperature: &[f64])
     Ok(path.to_path_buf())
 }
 
-fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) -> Result<Vec<PathBuf>, OutputError> {
+fn write_plots(
+    dir: &Path,
+    scene: &Scene,
+    run: &MeltRun,
+    surface_height: f64,
+    path: &ScanPath,
+) -> Result<Vec<PathBuf>, OutputError> {
     let r = &run.result;
     let g = r.grid;
     let h = g.cell_size;
@@ -128,7 +136,7 @@ fn write_plots(dir: &Path, scene: &Scene, run: &MeltRun, surface_height: f64) ->
     .map_err(|e| err(&p, e))?;
     files.push(p);
     // Cross-section of the melted track: peak T ever in the y-z plane at mid-track.
-    let first = scene.scan.segments.iter().find(|s| s.power > 0.0 && s.duration > 0.0);
+    let first = path.segments.iter().find(|s| s.power > 0.0 && s.duration > 0.0);
     let xm = first.map_or(0.5 * ext[0], |s| 0.5 * (s.from[0] + s.to[0]));
     let i = ((xm / h).floor().max(0.0) as usize).min(g.nx - 1);
     let cross: Vec<f64> = (0..g.nz)

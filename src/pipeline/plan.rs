@@ -2,7 +2,7 @@
 //! and step count. `slmsim check` prints them; `slmsim run` follows them.
 
 use crate::native::enthalpy::ThermalLaw;
-use crate::native::stability::{capillary_limit, thermal_limit, viscous_limit, Limit};
+use crate::native::stability::{capillary_limit, thermal_limit, thermal_limit_any_alpha, viscous_limit, Limit};
 use crate::native::Grid;
 use crate::scene::schema::{EndTime, PhysicsModel, ThermalBoundarySpec, TimeScheme, TimeStep};
 use crate::scene::{Scene, SceneError};
@@ -63,13 +63,21 @@ impl Plan {
         // The centre column of the 3 x 3 block sees the same alpha on all four
         // sides (an interior column); the edge columns carry the side faces,
         // which add 2 k_c when held at a fixed temperature.
-        let dt_thermal = thermal_limit(&column, &alpha, &law, t_lo, law.property_cap, faces);
+        let substrate_only = s.powder.is_none() && s.layers.count == 1;
+        let dt_thermal = if substrate_only {
+            thermal_limit(&column, &alpha, &law, t_lo, law.property_cap, faces)
+        } else {
+            thermal_limit_any_alpha(&law, t_lo, law.property_cap, h, faces.iter().any(|&f| f))
+        };
         limits.push(Limit {
             name: "thermal",
             dt_s: dt_thermal,
             applies: physics.has(PhysicsModel::Conduction) && s.time.scheme == TimeScheme::Explicit,
-            formula: if s.time.scheme == TimeScheme::Explicit {
+            formula: if s.time.scheme == TimeScheme::Explicit && substrate_only {
                 "min over cells of H'(T) h^2 / sum_faces k_f (explicit conduction)".into()
+            } else if s.time.scheme == TimeScheme::Explicit {
+                "min over any alpha in [0, 1] of H'(T) h^2 / (6 k_f), metal neighbours (powder: explicit conduction)"
+                    .into()
             } else {
                 "none: time.scheme = \"implicit\" is unconditionally stable".into()
             },

@@ -19,6 +19,10 @@ pub struct StageRecord {
     pub inputs_hash: String,
     /// Output files, relative to the run directory.
     pub outputs: Vec<String>,
+    /// SHA-256 of each output file, in the order of `outputs`; a file that
+    /// no longer matches (damaged, truncated, edited) makes the stage run again.
+    #[serde(default)]
+    pub output_hashes: Vec<String>,
     pub wall_time_s: f64,
     /// Seconds since the Unix epoch.
     pub completed_at_unix_s: u64,
@@ -67,6 +71,14 @@ pub fn hash_parts(parts: &[&[u8]]) -> String {
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// Hex SHA-256 of a file's bytes.
+pub fn file_hash(path: &Path) -> Result<String, std::io::Error> {
+    let mut f = std::fs::File::open(path)?;
+    let mut h = Sha256::new();
+    std::io::copy(&mut f, &mut h)?;
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
 /// Write `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunDirError> {
     let io = |source| RunDirError::Io { path: path.to_path_buf(), source };
@@ -110,21 +122,59 @@ impl RunDir {
         Ok(p)
     }
 
-    /// The record of a stage whose inputs match and whose outputs all exist.
+    /// The record of a stage whose inputs match and whose outputs all exist
+    /// with the content they were recorded with. A stage whose folder was
+    /// damaged is reported (warning) and counts as not done.
     pub fn completed(&self, layer: u32, stage: &str, inputs_hash: &str) -> Option<&StageRecord> {
-        self.manifest.stages.iter().find(|r| {
-            r.layer == layer
-                && r.stage == stage
-                && r.inputs_hash == inputs_hash
-                && r.outputs.iter().all(|o| self.root.join(o).is_file())
-        })
+        let rec = self.manifest.stages.iter().find(|r| r.layer == layer && r.stage == stage)?;
+        if rec.inputs_hash != inputs_hash {
+            return None;
+        }
+        if rec.output_hashes.len() != rec.outputs.len() {
+            tracing::warn!(layer, stage, "manifest record without output hashes; running the stage again");
+            return None;
+        }
+        for (o, want) in rec.outputs.iter().zip(&rec.output_hashes) {
+            match file_hash(&self.root.join(o)) {
+                Ok(h) if &h == want => {}
+                Ok(_) => {
+                    tracing::warn!(layer, stage, file = %o, "output changed since it was recorded; running the stage again");
+                    return None;
+                }
+                Err(_) => {
+                    tracing::warn!(layer, stage, file = %o, "output missing; running the stage again");
+                    return None;
+                }
+            }
+        }
+        Some(rec)
     }
 
-    /// Record a completed stage (replacing an older record of it) and save.
-    pub fn record(&mut self, rec: StageRecord) -> Result<(), RunDirError> {
+    /// Record a completed stage (replacing an older record of it) and save;
+    /// the outputs' content hashes are taken now.
+    pub fn record(&mut self, mut rec: StageRecord) -> Result<(), RunDirError> {
+        rec.output_hashes = rec
+            .outputs
+            .iter()
+            .map(|o| {
+                let p = self.root.join(o);
+                file_hash(&p).map_err(|source| RunDirError::Io { path: p, source })
+            })
+            .collect::<Result<_, _>>()?;
         self.manifest.stages.retain(|r| !(r.layer == rec.layer && r.stage == rec.stage));
         self.manifest.stages.push(rec);
         self.save()
+    }
+
+    /// Forget the records of every stage after (`layer`, `stage`) in run
+    /// order, so that work built on a redone stage is redone too.
+    pub fn forget_after(&mut self, layer: u32, stage_rank: impl Fn(&str) -> u32, rank: u32) -> Result<(), RunDirError> {
+        let before = self.manifest.stages.len();
+        self.manifest.stages.retain(|r| (r.layer, stage_rank(&r.stage)) <= (layer, rank));
+        if self.manifest.stages.len() != before {
+            self.save()?;
+        }
+        Ok(())
     }
 
     /// Path relative to the root, as stored in the manifest.

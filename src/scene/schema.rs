@@ -326,6 +326,41 @@ fn one() -> u32 {
     1
 }
 
+/// Where the simulated box sits as the build grows.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LayerFrame {
+    /// The box is fixed to the build plate: layers stack up inside it, so
+    /// it must be tall enough for all of them (checked). The whole build
+    /// stays in the fields and compares cell by cell with an OpenFOAM case
+    /// of the same box; the cost grows with nothing but the box.
+    #[default]
+    Fixed,
+    /// The box moves with the recoater, as the platform drops one layer
+    /// thickness per layer: after each layer the fields shift down by
+    /// `layer_thickness` (a whole number of cells), the bottom planes leave
+    /// (their metal is booked) and gas at the preheat temperature enters at
+    /// the top. The recoat plane and the laser focus stay put; the cost per
+    /// layer stays constant for any number of layers.
+    Platform,
+}
+
+/// The triangles the next layer's powder settles on.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FloorMesh {
+    /// Two triangles per column on the cell corners, heights sampled from
+    /// the topmost alpha = 0.5 crossing of each column (bilinear): regular,
+    /// no slivers (LIGGGHTS refuses angles below 0.057 degrees), the fewest
+    /// triangles for the DEM; undercuts are filled.
+    #[default]
+    HeightMap,
+    /// The marching-tetrahedra surface itself, pore walls removed and
+    /// simplified within `floor_tolerance_cells` (keeps undercuts; its
+    /// slivers may be refused by LIGGGHTS, the native DEM takes it).
+    Isosurface,
+}
+
 /// `[layers]`
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -333,11 +368,48 @@ pub struct Layers {
     /// Number of layers. `count = 1`
     #[serde(default = "one")]
     pub count: u32,
+    /// Cooling time between the end of one layer's melt stage and the next
+    /// layer's powder (platform drop and recoat), laser off, s. `dwell_time = 1.0e-3`
+    #[serde(default)]
+    pub dwell_time: f64,
+    /// Backward-Euler steps the dwell is split into (laser off: accuracy
+    /// needs only the slow decay, not the diffusion limit). `dwell_steps = 20`
+    #[serde(default = "default_dwell_steps")]
+    pub dwell_steps: u32,
+    /// `frame = "fixed"` (box on the build plate) or `"platform"` (box moves
+    /// with the recoater); see [`LayerFrame`].
+    #[serde(default)]
+    pub frame: LayerFrame,
+    /// With `floor_mesh = "isosurface"`: largest distance, in cells, by which
+    /// the simplified floor STL the next layer settles on may depart from the
+    /// reconstructed alpha = 0.5 surface (0 keeps every triangle; the metal
+    /// itself is carried exactly).
+    /// `floor_tolerance_cells = 0.25`
+    #[serde(default = "default_floor_tolerance")]
+    pub floor_tolerance_cells: f64,
+    /// `floor_mesh = "height_map"` or `"isosurface"`; see [`FloorMesh`].
+    #[serde(default)]
+    pub floor_mesh: FloorMesh,
+}
+
+fn default_dwell_steps() -> u32 {
+    20
+}
+
+fn default_floor_tolerance() -> f64 {
+    0.25
 }
 
 impl Default for Layers {
     fn default() -> Self {
-        Layers { count: 1 }
+        Layers {
+            count: 1,
+            dwell_time: 0.0,
+            dwell_steps: default_dwell_steps(),
+            frame: LayerFrame::Fixed,
+            floor_tolerance_cells: default_floor_tolerance(),
+            floor_mesh: FloorMesh::HeightMap,
+        }
     }
 }
 
@@ -354,6 +426,9 @@ pub enum PhysicsModel {
     Marangoni,
     Darcy,
     Buoyancy,
+    /// Conduction-only shrinkage of molten powder (see
+    /// `pipeline::consolidate`); the flow solve moves metal itself.
+    Consolidation,
 }
 
 impl PhysicsModel {
@@ -369,6 +444,7 @@ impl PhysicsModel {
             PhysicsModel::Marangoni => "marangoni",
             PhysicsModel::Darcy => "darcy",
             PhysicsModel::Buoyancy => "buoyancy",
+            PhysicsModel::Consolidation => "consolidation",
         }
     }
 }

@@ -67,11 +67,50 @@ pub fn validate(s: &SceneFile, m: &Material, base: &Path) -> Result<ScanPath, Bo
         powder(p, &s.domain)?;
     }
     deposit(&s.deposit)?;
-    closed("layers.count", s.layers.count as f64, 1.0, 1000.0, "layers")?;
+    layers(s)?;
     physics(&s.physics)?;
     boundary(&s.boundary)?;
     output(&s.output)?;
-    scan(&s.scan, &s.laser, &s.domain, base)
+    let path = scan(&s.scan, &s.laser, &s.domain, base)?;
+    rotated_layers(&path, s)?;
+    Ok(path)
+}
+
+/// Every layer's scan path (rotated by `scan.rotation_per_layer_deg` per
+/// layer about the box centre) must stay inside the box.
+fn rotated_layers(path: &ScanPath, s: &SceneFile) -> Check {
+    let d = &s.domain;
+    let step = s.scan.rotation_per_layer_deg;
+    if step == 0.0 {
+        return Ok(());
+    }
+    let tol = 1e-9;
+    for layer in 1..s.layers.count {
+        let angle = (step * f64::from(layer)).to_radians();
+        let rotated = path.rotated(angle, [0.5 * d.size[0], 0.5 * d.size[1]]);
+        for seg in rotated.segments.iter().filter(|g| g.power > 0.0) {
+            for p in [seg.from, seg.to] {
+                if p[0] < -tol || p[1] < -tol || p[0] > d.size[0] + tol || p[1] > d.size[1] + tol {
+                    return Err(bad(
+                        "scan.rotation_per_layer_deg",
+                        step,
+                        &format!(
+                            "an angle that keeps every layer's tracks inside [0, {:e}] x [0, {:e}] m",
+                            d.size[0], d.size[1]
+                        ),
+                        &format!(
+                            "layer {} (rotated {:.1} deg) puts the beam at ({:e}, {:e}) m, outside the box",
+                            layer + 1,
+                            step * f64::from(layer),
+                            p[0],
+                            p[1]
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn domain(d: &Domain) -> Check {
@@ -279,6 +318,72 @@ fn deposit(p: &DepositSpec) -> Check {
     Ok(())
 }
 
+/// Headroom the fixed frame keeps above the last recoat plane, in layer
+/// thicknesses (room for the loose cloud to fall from and for powder peaks).
+pub const FIXED_FRAME_HEADROOM_LAYERS: f64 = 0.5;
+
+fn layers(s: &SceneFile) -> Check {
+    let l = &s.layers;
+    closed("layers.count", l.count as f64, 1.0, 1000.0, "layers")?;
+    closed("layers.dwell_time", l.dwell_time, 0.0, 10.0, "s")?;
+    closed("layers.dwell_steps", l.dwell_steps as f64, 1.0, 1.0e5, "steps")?;
+    closed("layers.floor_tolerance_cells", l.floor_tolerance_cells, 0.0, 2.0, "cells")?;
+    let Some(p) = &s.powder else {
+        if l.count > 1 {
+            return Err(bad(
+                "layers.count",
+                l.count,
+                "1 without a [powder] section",
+                "a layer loop deposits powder on each layer; add [powder]",
+            ));
+        }
+        return Ok(());
+    };
+    let h = s.mesh.cell_size;
+    let z = s.domain.size[2];
+    match l.frame {
+        LayerFrame::Fixed => {
+            let need =
+                s.domain.substrate_thickness + (l.count as f64 + FIXED_FRAME_HEADROOM_LAYERS) * p.layer_thickness;
+            if need > z * (1.0 + 1e-9) {
+                return Err(bad(
+                    "domain.size[2]",
+                    z,
+                    &format!(
+                        "at least substrate_thickness + (layers.count + {FIXED_FRAME_HEADROOM_LAYERS}) x \
+                         powder.layer_thickness = {need:e} m with layers.frame = \"fixed\""
+                    ),
+                    "the box cannot hold every layer; make it taller or use layers.frame = \"platform\"",
+                ));
+            }
+        }
+        LayerFrame::Platform => {
+            let cells = p.layer_thickness / h;
+            if (cells - cells.round()).abs() > 1e-6 * cells.max(1.0) || cells.round() < 1.0 {
+                return Err(bad(
+                    "powder.layer_thickness",
+                    p.layer_thickness,
+                    &format!("a whole number of cells (mesh.cell_size = {h:e} m) with layers.frame = \"platform\""),
+                    &format!("is {cells:.4} cells; the fields shift by whole cells"),
+                ));
+            }
+            let need = s.domain.substrate_thickness + (1.0 + FIXED_FRAME_HEADROOM_LAYERS) * p.layer_thickness;
+            if need > z * (1.0 + 1e-9) || s.domain.substrate_thickness < p.layer_thickness {
+                return Err(bad(
+                    "domain.substrate_thickness",
+                    s.domain.substrate_thickness,
+                    &format!(
+                        "at least powder.layer_thickness ({:e} m), with substrate + 1.5 layers below the box top ({z:e} m)",
+                        p.layer_thickness
+                    ),
+                    "the platform frame shifts one layer of solid out at the bottom per layer",
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn physics(p: &Physics) -> Check {
     let names: Vec<&str> = p.models.iter().map(|m| m.name()).collect();
     for (i, m) in p.models.iter().enumerate() {
@@ -296,6 +401,22 @@ fn physics(p: &Physics) -> Check {
             format!("{names:?}"),
             "\"conduction\" whenever a thermal term is named",
             "thermal terms need the energy equation",
+        ));
+    }
+    if p.has(PhysicsModel::Consolidation) && p.has(PhysicsModel::Flow) {
+        return Err(bad(
+            "physics.models",
+            format!("{names:?}"),
+            "\"consolidation\" or \"flow\", not both",
+            "the flow solve moves the molten metal itself",
+        ));
+    }
+    if p.has(PhysicsModel::Consolidation) && !p.has(PhysicsModel::Conduction) {
+        return Err(bad(
+            "physics.models",
+            format!("{names:?}"),
+            "\"conduction\" with \"consolidation\"",
+            "consolidation acts on the molten region the energy equation finds",
         ));
     }
     let needs_flow =

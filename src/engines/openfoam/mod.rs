@@ -1,3 +1,4 @@
 pub mod env;
+pub mod isosurface;
 pub mod laplacian_bench;
 pub mod parallel;

@@ -428,9 +428,14 @@ impl DemSystem {
 
     /// `steps` steps.
     pub fn run(&mut self, steps: u64) {
-        for _ in 0..steps {
-            self.step();
-        }
+        // On a pool thread the parallel loops of each step are handed out
+        // without waking a thread from outside the pool per loop (which
+        // dominates the step of a bed of a few hundred particles).
+        rayon::scope(|_| {
+            for _ in 0..steps {
+                self.step();
+            }
+        });
     }
 
     /// Simulated time, s.

@@ -1,0 +1,165 @@
+//! The multi-layer loop end to end: three layers deposited (native DEM),
+//! melted (native conduction with consolidation), reconstructed and
+//! measured; `layers.csv` with one row per layer and track; metal carried
+//! over exactly; SIGKILL at several points and `--resume` giving the same
+//! final fields bit for bit; a damaged stage folder redone, not trusted.
+
+use slmsim::pipeline::artifacts::read_fields;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_slmsim"))
+}
+
+fn scene(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/scenes").join(name)
+}
+
+fn run(out: &Path, extra: &[&str]) -> serde_json::Value {
+    let r = bin()
+        .args(["run", "--json", "--out"])
+        .arg(out)
+        .args(extra)
+        .arg(scene("three-layers.toml"))
+        .output()
+        .expect("runs");
+    assert!(r.status.success(), "run failed: {}", String::from_utf8_lossy(&r.stderr));
+    serde_json::from_slice(&r.stdout).expect("one JSON value")
+}
+
+fn fields(path: &Path) -> Vec<(String, Vec<f64>)> {
+    read_fields(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).1
+}
+
+fn manifest(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).expect("manifest")).expect("json")
+}
+
+fn stage<'a>(m: &'a serde_json::Value, layer: u64, name: &str) -> &'a serde_json::Value {
+    m["stages"]
+        .as_array()
+        .expect("stages")
+        .iter()
+        .find(|s| s["layer"] == layer && s["stage"] == name)
+        .unwrap_or_else(|| panic!("no record of layer {layer} {name}"))
+}
+
+#[test]
+fn three_layers_run_end_to_end_and_resume_after_sigkill_bit_for_bit() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let reference = tmp.path().join("reference");
+    let t0 = Instant::now();
+    let report = run(&reference, &[]);
+    let wall = t0.elapsed().as_secs_f64();
+    eprintln!("three-layer run: {wall:.1} s");
+    let stages: Vec<&str> = report["stages_run"].as_array().expect("list").iter().filter_map(|s| s.as_str()).collect();
+    assert_eq!(stages.len(), 12, "{stages:?}");
+    // One row per layer and track.
+    let csv = std::fs::read_to_string(reference.join("layers.csv")).expect("layers.csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    assert_eq!(&header[..4], &["layer", "track", "hatch_angle_deg", "track_width_m"]);
+    let rows: Vec<Vec<f64>> =
+        lines.map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap_or(f64::NAN)).collect()).collect();
+    assert_eq!(rows.len(), 6, "{csv}");
+    for (n, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], (n / 2 + 1) as f64, "layer column");
+        assert_eq!(r[1], (n % 2 + 1) as f64, "track column");
+    }
+    // Hatch rotated by 67 degrees per layer.
+    let angle = |layer: usize| rows[2 * layer][2];
+    for l in 1..3 {
+        let d = (angle(l) - angle(l - 1)).rem_euclid(360.0);
+        assert!((d - 67.0).abs() < 1e-6 || (d - 247.0).abs() < 1e-6, "hatch {} -> {}", angle(l - 1), angle(l));
+    }
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    for r in &rows {
+        let width = r[col("track_width_m")];
+        assert!(width > 20e-6 && width < 200e-6, "track width {width}");
+        let density = r[col("relative_density")];
+        assert!(density > 0.5 && density <= 1.0 + 1e-9, "relative density {density}");
+    }
+    // Each layer's outputs exist; the surface STL parses and is a clean sheet.
+    for layer in 1..=3 {
+        let dir = reference.join(format!("layer-{layer:02}/surface"));
+        for f in
+            ["surface.stl", "floor.stl", "state.bin", "layer.json", "height_map.csv", "height_map.png", "tracks.csv"]
+        {
+            assert!(dir.join(f).is_file(), "layer {layer}: {f} missing");
+        }
+        let stl = slmsim::formats::stl::read_stl(dir.join("surface.stl")).expect("stl");
+        assert!(stl.triangles.len() > 1000);
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("layer.json")).expect("json")).expect("json");
+        assert_eq!(summary["surface_open_edges_inside"], 0, "layer {layer}: surface not clean");
+        assert!(summary["particles"].as_u64().expect("n") > 20);
+    }
+    // Metal is carried over exactly: layer n's alpha holds the previous
+    // layer's solid plus its particles (less what was capped at alpha = 1).
+    let m = manifest(&reference);
+    for layer in 2..=3u64 {
+        let a = &stage(&m, layer, "alpha")["summary"];
+        let floor = a["floor_metal_volume_m3"].as_f64().expect("floor metal");
+        let total = a["metal_volume_m3"].as_f64().expect("metal");
+        let p = &a["particles"];
+        let spheres = p["particle_volume_m3"].as_f64().expect("sphere volume");
+        let lost = p["capped_volume_m3"].as_f64().expect("capped") + p["clipped_volume_m3"].as_f64().expect("clipped");
+        let prev = fields(&reference.join(format!("layer-{:02}/surface/state.bin", layer - 1)));
+        let prev_alpha = &prev.iter().find(|(n, _)| n == "alpha").expect("alpha").1;
+        let h: f64 = 4.0e-6;
+        let prev_metal: f64 = prev_alpha.iter().sum::<f64>() * h.powi(3);
+        assert!(
+            (floor - prev_metal).abs() < 1e-12 * prev_metal,
+            "layer {layer}: floor {floor} vs carried {prev_metal}"
+        );
+        let want = floor + spheres - lost;
+        assert!((total - want).abs() < 1e-9 * total, "layer {layer}: metal {total} vs {want}");
+    }
+
+    // Kill the run with SIGKILL at several points, resume each time, and
+    // compare the final state bit for bit.
+    let killed = tmp.path().join("killed");
+    let final_state = |out: &Path| std::fs::read(out.join("layer-03/surface/state.bin")).expect("final state");
+    let mut kills = 0;
+    for fraction in [0.25, 0.6] {
+        let mut cmd = bin();
+        cmd.args(["run", "--out"]).arg(&killed);
+        if killed.join("manifest.json").exists() {
+            cmd.arg("--resume");
+        }
+        let mut child =
+            cmd.arg(scene("three-layers.toml")).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("spawns");
+        std::thread::sleep(Duration::from_secs_f64(fraction * wall));
+        if child.try_wait().expect("wait").is_none() {
+            let pid = child.id().to_string();
+            assert!(Command::new("kill").args(["-KILL", &pid]).status().expect("kill").success());
+            kills += 1;
+        }
+        let _ = child.wait();
+    }
+    assert!(kills >= 1, "the run finished before the kills; the test needs a longer scene");
+    let resumed = run(&killed, &["--resume"]);
+    assert!(!resumed["stages_skipped"].as_array().expect("list").is_empty(), "nothing was kept across the kills");
+    assert_eq!(
+        final_state(&killed),
+        final_state(&reference),
+        "resumed after SIGKILL differs from the uninterrupted run"
+    );
+    assert_eq!(
+        std::fs::read_to_string(killed.join("layers.csv")).expect("csv"),
+        csv,
+        "layers.csv differs after kills and resume"
+    );
+
+    // A damaged stage folder is detected and redone, not trusted.
+    let melt_state = killed.join("layer-02/melt/state.bin");
+    let bytes = std::fs::read(&melt_state).expect("state");
+    std::fs::write(&melt_state, &bytes[..bytes.len() / 2]).expect("truncate");
+    let redone = run(&killed, &["--resume"]);
+    let ran: Vec<&str> = redone["stages_run"].as_array().expect("list").iter().filter_map(|s| s.as_str()).collect();
+    assert_eq!(ran, ["layer-02/melt"], "only the damaged stage is redone (its product is identical)");
+    assert_eq!(std::fs::read(&melt_state).expect("state"), bytes, "the redone melt stage differs");
+    assert_eq!(final_state(&killed), final_state(&reference));
+}
