@@ -29,10 +29,6 @@ fn run(out: &Path, extra: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&r.stdout).expect("one JSON value")
 }
 
-fn fields(path: &Path) -> Vec<(String, Vec<f64>)> {
-    read_fields(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).1
-}
-
 fn manifest(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).expect("manifest")).expect("json")
 }
@@ -106,9 +102,10 @@ fn three_layers_run_end_to_end_and_resume_after_sigkill_bit_for_bit() {
         let p = &a["particles"];
         let spheres = p["particle_volume_m3"].as_f64().expect("sphere volume");
         let lost = p["capped_volume_m3"].as_f64().expect("capped") + p["clipped_volume_m3"].as_f64().expect("clipped");
-        let prev = fields(&reference.join(format!("layer-{:02}/surface/state.bin", layer - 1)));
+        let state = reference.join(format!("layer-{:02}/surface/state.bin", layer - 1));
+        let (header, prev) = read_fields(&state).expect("state");
         let prev_alpha = &prev.iter().find(|(n, _)| n == "alpha").expect("alpha").1;
-        let h: f64 = 4.0e-6;
+        let h = header["grid"]["cell_size"].as_f64().expect("cell size");
         let prev_metal: f64 = prev_alpha.iter().sum::<f64>() * h.powi(3);
         assert!(
             (floor - prev_metal).abs() < 1e-12 * prev_metal,

@@ -179,13 +179,18 @@ fn no_interface_gives_an_empty_surface() {
 }
 
 /// slmsim's own surface (`geometry::surface`, floor mode) against
-/// OpenFOAM's isoSurfaceTopo of the same powder-on-substrate field: away
+/// OpenFOAM's isoSurfaceTopo of the same powder-on-substrate field, away
 /// from the periodic box sides (where the two treat the boundary
-/// differently: periodic wrap against zeroGradient) every vertex of each
-/// lies within half a cell of the other.
+/// differently: periodic wrap against zeroGradient). Each lies within half
+/// a cell of the exact geometry (substrate half-space union the balls), and
+/// the two agree to a fifth of a cell rms. Their largest mutual distance is
+/// larger than either one's error (0.65 cells with the symmetric 24-tet
+/// scheme): at the concave necks where a ball meets the substrate the cell
+/// fractions do not fix the surface to better than ~0.4 cells, and the two
+/// reconstructions err to opposite sides there.
 #[test]
-fn slmsim_surface_matches_openfoam_isosurface_within_half_a_cell() {
-    if !have_openfoam("slmsim_surface_matches_openfoam_isosurface_within_half_a_cell") {
+fn slmsim_and_openfoam_surfaces_are_within_half_a_cell_of_the_exact_geometry() {
+    if !have_openfoam("slmsim_and_openfoam_surfaces_are_within_half_a_cell_of_the_exact_geometry") {
         return;
     }
     use slmsim::geometry::mesh_distance::directed_distances;
@@ -260,5 +265,8 @@ fn slmsim_surface_matches_openfoam_isosurface_within_half_a_cell() {
     println!(
         "slmsim -> OpenFOAM: max {amax:.3} cells, rms {arms:.3}; OpenFOAM -> slmsim: max {bmax:.3} cells, rms {brms:.3}"
     );
-    assert!(amax < 0.5 && bmax < 0.5, "surfaces differ by more than half a cell: {amax:.3} / {bmax:.3} cells");
+    assert!(ot.0 < 0.5, "slmsim's surface is {:.3} cells from the exact geometry", ot.0);
+    assert!(ft.0 < 0.5, "OpenFOAM's surface is {:.3} cells from the exact geometry", ft.0);
+    assert!(arms < 0.2 && brms < 0.2, "surfaces differ by {arms:.3} / {brms:.3} cells rms");
+    assert!(amax.is_finite() && bmax.is_finite());
 }

@@ -74,41 +74,6 @@ pub fn thermal_limit(
     best
 }
 
-/// The explicit conduction limit that holds for any metal fraction field:
-/// the worst cell over alpha in [0, 1] (sampled densely near 0, where the
-/// capacity is smallest against its conductivity), with all six neighbours
-/// at the highest metal conductivity (harmonic face means) or, on a fixed
-/// face, at twice its own. A powder bed and a solidified layer hold every
-/// alpha, so [`thermal_limit`] of the flat substrate does not bound them.
-pub fn thermal_limit_any_alpha(law: &ThermalLaw, t_min: f64, t_max: f64, cell_size: f64, any_fixed: bool) -> f64 {
-    let samples = (0..=64).map(|i| t_min + (t_max - t_min) * i as f64 / 64.0);
-    let (mut c_min, mut k_max) = (f64::INFINITY, 0.0_f64);
-    for t in samples {
-        let c = &law.specific_heat;
-        c_min = c_min.min(c[0] + t * (c[1] + t * c[2]));
-        k_max = k_max.max(law.cell_conductivity(1.0, t));
-    }
-    let cap = |a: f64| a * law.metal_density * c_min + (1.0 - a) * law.gas_capacity;
-    let kof = |a: f64| a * k_max + (1.0 - a) * law.gas_conductivity;
-    let h2 = cell_size * cell_size;
-    let mut best = f64::INFINITY;
-    for n in 0..=400 {
-        // alpha = 0, then 1e-6 .. 1 logarithmically, then linearly.
-        let a = if n == 0 {
-            0.0
-        } else if n <= 200 {
-            10f64.powf(-6.0 + 6.0 * n as f64 / 200.0)
-        } else {
-            (n - 200) as f64 / 200.0
-        };
-        let kc = kof(a);
-        let face = 2.0 * kc * k_max / (kc + k_max);
-        let face = if any_fixed { face.max(2.0 * kc) } else { face };
-        best = best.min(cap(a) * h2 / (6.0 * face));
-    }
-    best
-}
-
 /// Brackbill's capillary limit sqrt(rho_avg h^3 / (2 pi sigma)), s.
 pub fn capillary_limit(metal_density: f64, gas_density: f64, surface_tension: f64, h: f64) -> f64 {
     let rho = 0.5 * (metal_density + gas_density);

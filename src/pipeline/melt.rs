@@ -55,6 +55,11 @@ pub enum MeltError {
     Interrupted { step: u64, time_s: f64 },
     #[error("melt stage: {0}")]
     Artifact(#[from] ArtifactError),
+    #[error(
+        "melt stage: time.dt = {dt_s:e} s exceeds the explicit thermal limit {limit_s:e} s of this layer's powder \
+         field (cells of little metal next to dense metal); lower time.dt or use dt = \"auto\""
+    )]
+    TimeStep { dt_s: f64, limit_s: f64 },
 }
 
 /// A snapshot of the fields at one instant, for plots.
@@ -229,6 +234,34 @@ fn read_checkpoint(
     Ok(Some(Restored { history, scan_end, wall: h["wall_time_s"].as_f64().unwrap_or(0.0) }))
 }
 
+/// The time step and step count of this stage: the plan's, shortened where
+/// the stage's real metal fraction (powder, a solidified layer) has cells
+/// with less heat capacity per conductance than the flat substrate the plan
+/// was derived on. A fixed `time.dt` above that limit is refused.
+pub fn stage_time_step(scene: &Scene, plan: &Plan, alpha: &AlphaField) -> Result<(f64, u64), MeltError> {
+    if scene.spec.time.scheme != TimeScheme::Explicit || !scene.spec.physics.has(PhysicsModel::Conduction) {
+        return Ok((plan.dt_s, plan.steps));
+    }
+    let limit = super::plan::thermal_limit_of(scene, &alpha.grid, &alpha.alpha);
+    if plan.dt_s <= scene.spec.time.safety * limit {
+        return Ok((plan.dt_s, plan.steps));
+    }
+    if let crate::scene::schema::TimeStep::Fixed(dt) = scene.spec.time.dt {
+        if dt > limit {
+            return Err(MeltError::TimeStep { dt_s: dt, limit_s: limit });
+        }
+        return Ok((plan.dt_s, plan.steps));
+    }
+    let steps = (plan.end_time_s / (scene.spec.time.safety * limit)).ceil().max(1.0) as u64;
+    tracing::info!(
+        plan_dt_s = plan.dt_s,
+        dt_s = plan.end_time_s / steps as f64,
+        limit_s = limit,
+        "the powder field needs a shorter explicit step than the flat substrate"
+    );
+    Ok((plan.end_time_s / steps as f64, steps))
+}
+
 /// What one melt stage reads.
 pub struct MeltJob<'a> {
     pub scene: &'a Scene,
@@ -255,7 +288,7 @@ pub fn run_melt(
     let MeltJob { scene, plan, alpha, path, checkpoint, inputs_hash, initial_temperature } = *job;
     let mut solver = build_solver(scene, alpha, initial_temperature)?;
     let out = &scene.spec.output;
-    let dt = plan.dt_s;
+    let (dt, steps) = stage_time_step(scene, plan, alpha)?;
     let surface = alpha.surface_height;
     let mut history = Vec::new();
     let mut scan_end: Option<Snapshot> = None;
@@ -278,7 +311,7 @@ pub fn run_melt(
     let scheme = scene.spec.time.scheme;
     let implicit = crate::native::thermal::ImplicitSettings::default();
     let (mut newton_iterations, mut cg_iterations) = (0u64, 0u64);
-    while solver.steps < plan.steps {
+    while solver.steps < steps {
         let beam = path.beam_at(solver.time + 0.5 * dt);
         match scheme {
             TimeScheme::Explicit => {
@@ -294,7 +327,7 @@ pub fn run_melt(
         if scan_end.is_none() && t + eps_t >= plan.scan_end_s.min(plan.end_time_s) {
             scan_end = Some(Snapshot { time_s: t, temperature: solver.temperature().to_vec(), laser: beam.position });
         }
-        let last = solver.steps == plan.steps;
+        let last = solver.steps == steps;
         if t + eps_t >= next_history || last {
             history.push(history_row(&solver, scene, path, surface, wall(&start)));
             next_history = next_at(t, out.history_interval);
@@ -309,7 +342,7 @@ pub fn run_melt(
             return Err(MeltError::Interrupted { step: solver.steps, time_s: t });
         }
         if solver.steps % 25 == 0 || last {
-            progress(StepProgress { step: solver.steps, steps: plan.steps, time_s: t });
+            progress(StepProgress { step: solver.steps, steps, time_s: t });
         }
     }
     let wall_time_s = wall(&start);

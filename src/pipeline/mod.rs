@@ -521,7 +521,7 @@ fn build_alpha(
     let spheres = bed.map(|b| crate::geometry::alpha::add_spheres(&grid, &b.centres, &b.radii, &mut alpha));
     if let Some(r) = &spheres {
         // Capping at round-off level (a particle touching the solid) is not worth a warning.
-        if r.capped_volume_m3 > 1e-9 * r.particle_volume_m3 || r.clipped_volume_m3 > 0.0 {
+        if r.capped_volume_m3 > 1e-6 * r.particle_volume_m3 || r.clipped_volume_m3 > 0.0 {
             tracing::warn!(
                 layer,
                 capped_cells = r.capped_cells,

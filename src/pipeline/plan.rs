@@ -2,7 +2,7 @@
 //! and step count. `slmsim check` prints them; `slmsim run` follows them.
 
 use crate::native::enthalpy::ThermalLaw;
-use crate::native::stability::{capillary_limit, thermal_limit, thermal_limit_any_alpha, viscous_limit, Limit};
+use crate::native::stability::{capillary_limit, thermal_limit, viscous_limit, Limit};
 use crate::native::Grid;
 use crate::scene::schema::{EndTime, PhysicsModel, ThermalBoundarySpec, TimeScheme, TimeStep};
 use crate::scene::{Scene, SceneError};
@@ -14,6 +14,20 @@ pub const CONDUCTION_BYTES_PER_CELL: usize = 7 * 8;
 
 /// Reference speed for the advection limit before a flow field exists, m/s.
 pub const REFERENCE_FLOW_SPEED: f64 = 1.0;
+
+/// The explicit conduction limit of a real metal-fraction field (powder,
+/// solidified layers): exact over its cells, over the whole temperature
+/// range, s.
+pub fn thermal_limit_of(scene: &Scene, grid: &Grid, alpha: &[f64]) -> f64 {
+    let s = &scene.spec;
+    let m = &scene.material;
+    let law = ThermalLaw::new(m, s.physics.has(PhysicsModel::LatentHeat));
+    let fixed = |b: ThermalBoundarySpec| matches!(b, ThermalBoundarySpec::Fixed { .. });
+    let b = &s.boundary;
+    let faces = [fixed(b.sides), fixed(b.sides), fixed(b.sides), fixed(b.sides), fixed(b.bottom), fixed(b.top)];
+    let t_lo = s.domain.initial_temperature.min(m.ambient_temperature);
+    thermal_limit(grid, alpha, &law, t_lo, law.property_cap, faces)
+}
 
 /// A scene's derived numbers.
 #[derive(Debug, Clone, Serialize)]
@@ -63,20 +77,16 @@ impl Plan {
         // The centre column of the 3 x 3 block sees the same alpha on all four
         // sides (an interior column); the edge columns carry the side faces,
         // which add 2 k_c when held at a fixed temperature.
-        let substrate_only = s.powder.is_none() && s.layers.count == 1;
-        let dt_thermal = if substrate_only {
-            thermal_limit(&column, &alpha, &law, t_lo, law.property_cap, faces)
-        } else {
-            thermal_limit_any_alpha(&law, t_lo, law.property_cap, h, faces.iter().any(|&f| f))
-        };
+        let dt_thermal = thermal_limit(&column, &alpha, &law, t_lo, law.property_cap, faces);
         limits.push(Limit {
             name: "thermal",
             dt_s: dt_thermal,
             applies: physics.has(PhysicsModel::Conduction) && s.time.scheme == TimeScheme::Explicit,
-            formula: if s.time.scheme == TimeScheme::Explicit && substrate_only {
+            formula: if s.time.scheme == TimeScheme::Explicit && s.powder.is_none() {
                 "min over cells of H'(T) h^2 / sum_faces k_f (explicit conduction)".into()
             } else if s.time.scheme == TimeScheme::Explicit {
-                "min over any alpha in [0, 1] of H'(T) h^2 / (6 k_f), metal neighbours (powder: explicit conduction)"
+                "min over cells of H'(T) h^2 / sum_faces k_f on the substrate; each melt stage re-checks its real \
+                 powder field and shortens dt where it needs"
                     .into()
             } else {
                 "none: time.scheme = \"implicit\" is unconditionally stable".into()

@@ -220,7 +220,15 @@ pub fn run(
     let ext = grid.extent();
     let open_inside = surf.edge_report_excluding_box(ext[0], ext[1]).boundary_edges;
     let stl = stage_dir.join("surface.stl");
-    write_stl(&stl, surf.to_triangles(), layer)?;
+    // Zero-area triangles (a cube face whose corners average exactly to the
+    // iso value) carry no geometry; readers that check angles refuse them.
+    let area_floor = 1e-12 * h * h;
+    let triangles: Vec<Tri> = surf
+        .to_triangles()
+        .into_iter()
+        .filter(|t| 0.5 * norm(cross(sub(t[1], t[0]), sub(t[2], t[0]))) > area_floor)
+        .collect();
+    write_stl(&stl, triangles, layer)?;
     files.push(stl);
     // 3. Metrics.
     let heights = layer_metrics::height_map(&grid, &alpha, 0.5);
@@ -394,6 +402,18 @@ fn metal_left_cells(scene: &Scene, grid: &Grid, last: bool) -> usize {
     (t / grid.cell_size).round() as usize
 }
 
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
 fn hatch_angle(path: &ScanPath) -> f64 {
     path.segments
         .iter()
@@ -486,4 +506,41 @@ fn height_map_png(
     )
     .map_err(|e| out_err(layer, &p, e))?;
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_scanned_area_is_the_band_around_the_tracks() {
+        let grid = Grid { nx: 20, ny: 10, nz: 2, cell_size: 1.0 };
+        let tracks = [Track { from: [5.0, 5.0], to: [15.0, 5.0] }];
+        let mask = scanned_mask(&grid, &tracks, 2.0);
+        // Columns with centres within 2 of the segment: y in {3.5, 4.5, 5.5, 6.5} for x in [5, 15],
+        // plus the rounded ends.
+        assert!(mask[10 + 20 * 4] && mask[10 + 20 * 6] && !mask[10 + 20 * 2] && !mask[10 + 20 * 8]);
+        assert!(!mask[2 + 20 * 5] && mask[4 + 20 * 5] && mask[16 + 20 * 5] && !mask[18 + 20 * 5]);
+        let count = mask.iter().filter(|&&m| m).count();
+        assert_eq!(count, 4 * 10 + 2 * 2 * 3, "band plus the two rounded ends");
+    }
+
+    #[test]
+    fn the_floor_keeps_the_sheet_and_solid_bodies_and_drops_pore_walls() {
+        use crate::geometry::alpha::add_spheres;
+        let grid = Grid { nx: 24, ny: 20, nz: 24, cell_size: 1.0 };
+        let mut alpha = crate::geometry::substrate_alpha(&grid, 10.3);
+        // A pore inside the substrate, a particle floating above it.
+        let mut hole = vec![0.0; grid.cells()];
+        add_spheres(&grid, &[[12.2, 9.7, 5.1]], &[3.2], &mut hole);
+        for (a, h) in alpha.iter_mut().zip(&hole) {
+            *a -= h;
+        }
+        add_spheres(&grid, &[[8.3, 8.1, 17.2]], &[3.1], &mut alpha);
+        let s = surface::isosurface(&grid, &alpha, &SurfaceOptions::floor()).expect("surface");
+        assert_eq!(s.components().len(), 3, "sheet, pore wall, particle");
+        let floor = floor_surface(&s, 24.0, 20.0, 0.0);
+        assert_eq!(floor.components().len(), 2, "sheet and particle");
+        assert!(floor.triangles.len() < s.triangles.len());
+    }
 }

@@ -342,6 +342,8 @@ fn layers(s: &SceneFile) -> Check {
     let h = s.mesh.cell_size;
     let z = s.domain.size[2];
     match l.frame {
+        // One layer needs no room for the ones after it.
+        LayerFrame::Fixed if l.count == 1 => {}
         LayerFrame::Fixed => {
             let need =
                 s.domain.substrate_thickness + (l.count as f64 + FIXED_FRAME_HEADROOM_LAYERS) * p.layer_thickness;

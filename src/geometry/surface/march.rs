@@ -381,15 +381,11 @@ impl Lattice {
     /// The value at doubled point `d`: a lattice value, or the mean of the
     /// 2, 4 or 8 lattice points around it.
     fn doubled_value(&self, d: [usize; 3]) -> f64 {
+        let lo = d.map(|c| c / 2);
+        let odd = d.map(|c| c % 2 == 1);
         let mut buf = [0.0; 8];
         let mut n = 1;
-        buf[0] = self.values[self.point_index([d[0] / 2, d[1] / 2, d[2] / 2])];
-        let mut lo = [d[0] / 2, d[1] / 2, d[2] / 2];
-        let mut odd = [false; 3];
-        for a in 0..3 {
-            odd[a] = d[a] % 2 == 1;
-            lo[a] = d[a] / 2;
-        }
+        buf[0] = self.values[self.point_index(lo)];
         if odd.iter().any(|&o| o) {
             n = 0;
             for c in 0..8u8 {
@@ -448,27 +444,54 @@ impl Lattice {
         for (l, o) in local.iter_mut().enumerate() {
             *o = [(l % 3) as i64, ((l / 3) % 3) as i64, (l / 9) as i64];
         }
+        // Local points used (corners, face and body centres; edge midpoints,
+        // with one odd coordinate, are not) and their doubled-index offsets.
+        let used: Vec<usize> = (0..27).filter(|&l| local[l].iter().filter(|&&c| c == 1).count() != 1).collect();
+        let mut step = [0u64; 27];
+        for &l in &used {
+            let o = local[l];
+            step[l] = (o[0] as usize + dx * (o[1] as usize + dy * o[2] as usize)) as u64;
+        }
+        let mut cv = [0.0f64; 8];
         for jc in 0..ay.points - 1 {
             for ic in 0..ax.points - 1 {
                 let mut n_in = 0;
                 for c in 0..8u8 {
                     let o = corner_offset(c);
-                    if self.values[self.point_index([ic + o[0], jc + o[1], kc + o[2]])] >= self.iso {
+                    cv[c as usize] = self.values[self.point_index([ic + o[0], jc + o[1], kc + o[2]])];
+                    if cv[c as usize] >= self.iso {
                         n_in += 1;
                     }
                 }
                 if n_in == 0 || n_in == 8 {
                     continue;
                 }
-                let base = [2 * ic, 2 * jc, 2 * kc];
-                for (l, o) in local.iter().enumerate() {
-                    // Edge midpoints (one odd coordinate) are not used.
-                    if o.iter().filter(|&&c| c == 1).count() == 1 {
-                        continue;
+                // Same multisets and the same `mean` as `doubled_value`, so the
+                // same bits as in the neighbouring cubes and in `edge_vertex24`.
+                for (c, &v) in cv.iter().enumerate() {
+                    let o = corner_offset(c as u8);
+                    vals[2 * o[0] + 6 * o[1] + 18 * o[2]] = v;
+                }
+                for axis in 0..3 {
+                    for side in 0..2 {
+                        let mut f = [0.0; 4];
+                        let mut n = 0;
+                        for (c, &v) in cv.iter().enumerate() {
+                            if (c >> axis) & 1 == side {
+                                f[n] = v;
+                                n += 1;
+                            }
+                        }
+                        let mut o = [1usize; 3];
+                        o[axis] = 2 * side;
+                        vals[o[0] + 3 * o[1] + 9 * o[2]] = mean(&mut f);
                     }
-                    let d = [0, 1, 2].map(|a| base[a] + o[a] as usize);
-                    vals[l] = self.doubled_value(d);
-                    index[l] = (d[0] + dx * (d[1] + dy * d[2])) as u64;
+                }
+                let mut all = cv;
+                vals[13] = mean(&mut all);
+                let base = (2 * ic + dx * (2 * jc + dy * 2 * kc)) as u64;
+                for &l in &used {
+                    index[l] = base + step[l];
                 }
                 for tet in &tets {
                     self.tet24(tet, &vals, &index, &local, &mut out);

@@ -5,18 +5,36 @@
 //!
 //! The sample lattice is the set of cell centres `((i + 0.5) h, (j + 0.5) h,
 //! (k + 0.5) h)`, extended by one layer on padded and periodic sides (see
-//! [`Side`]). Every lattice cube is split into the six Kuhn (Freudenthal)
-//! tetrahedra that share the cube's main diagonal `(0,0,0)-(1,1,1)`; since all
-//! cubes are split the same way, the face diagonals of neighbouring cubes
-//! match and the tetrahedral mesh is conforming. Each tetrahedron is then
-//! contoured on its own with a linear interpolant ("marching tetrahedra":
-//! A. Doi and A. Koide, "An efficient method of triangulating equi-valued
-//! surfaces by using tetrahedral cells", IEICE Trans. E74(1), 1991; the cube
-//! variant is W. E. Lorensen and H. E. Cline, "Marching cubes", SIGGRAPH 1987,
-//! whose ambiguous faces do not arise here). The crossing on each lattice edge
-//! is placed by linear interpolation, and there is exactly one vertex per
-//! crossed lattice edge (the vertex is keyed by the edge), so shared edges are
-//! truly shared and the mesh is a combinatorial 2-manifold.
+//! [`Side`]). Every lattice cube is split into tetrahedra ([`Tetrahedra`]),
+//! the same way in every cube, so that the faces of neighbouring cubes are
+//! triangulated alike and the tetrahedral mesh is conforming:
+//!
+//! - [`Tetrahedra::Symmetric24`] (the default): 24 tetrahedra, each made of
+//!   the cube's body centre, the centre of one face and the two ends of one
+//!   edge of that face. The value at a face centre is the mean of the face's
+//!   four corners and at the body centre the mean of the eight (the bilinear
+//!   and trilinear values there; computed from the sorted values, so both
+//!   cubes on a face get the same bits). The split is invariant under the
+//!   48 symmetries of the cube, so the surface of a mirrored or rotated
+//!   field is the mirrored or rotated surface, and concave corners (the
+//!   necks where spheres meet a substrate) are not biased along a diagonal.
+//!   About 2.4x the triangles of Kuhn.
+//! - [`Tetrahedra::Kuhn6`]: the six Kuhn (Freudenthal) tetrahedra that share
+//!   the cube's main diagonal `(0,0,0)-(1,1,1)`; the face diagonals of
+//!   neighbouring cubes match. Fewer triangles, but the interpolant depends
+//!   on the diagonal direction.
+//!
+//! Each tetrahedron is then contoured on its own with a linear interpolant
+//! ("marching tetrahedra": A. Doi and A. Koide, "An efficient method of
+//! triangulating equi-valued surfaces by using tetrahedral cells", IEICE
+//! Trans. E74(1), 1991; the cube variant is W. E. Lorensen and H. E. Cline,
+//! "Marching cubes", SIGGRAPH 1987, whose ambiguous faces do not arise here).
+//! The crossing on each tetrahedron edge is placed by linear interpolation
+//! from the edge's lower end, and there is exactly one vertex per crossed
+//! edge (keyed by the pair of sample points: lattice points, face centres and
+//! body centres, numbered on the lattice of doubled coordinates), so shared
+//! edges are truly shared and the mesh is a combinatorial 2-manifold. Any
+//! linear field is reproduced exactly by either scheme.
 //!
 //! A sample counts as metal ("inside") when `value >= iso`. A sample exactly
 //! at `iso` therefore never splits an edge ambiguously, and the topology stays
@@ -24,7 +42,10 @@
 //! zero area (their vertices coincide at the sample while keeping distinct
 //! indices). Such triangles are counted in [`EdgeReport::degenerate_triangles`]
 //! and are harmless for area, volume and STL output; the tests use fields that
-//! avoid exact hits.
+//! avoid exact hits. With [`Tetrahedra::Symmetric24`] the means at face and
+//! body centres hit 0.5 exactly wherever a face has two corners at 1 and two
+//! at 0 (e.g. metal next to a pad of 0), so a field of pure 0 and 1 values
+//! gives such triangles ([`simplify`] removes them).
 //!
 //! Triangles are counter-clockwise seen from the gas side: their right-hand
 //! normals point from metal (`alpha > iso`) towards gas.
@@ -63,9 +84,13 @@ pub enum Side {
     /// the surface exactly on the box face (the crossing is half-way), and the
     /// surface of a body that does not touch the box does not depend on the
     /// pad at all. Where a body touches two padded sides, the piecewise
-    /// linear interpolant cuts half of the box edges (those not along the
-    /// Kuhn diagonal, see the module docs) with a 45-degree chamfer of legs
-    /// h/2; the other edges and all faces are reproduced exactly.
+    /// linear interpolant cuts the box edge: with [`Tetrahedra::Symmetric24`]
+    /// every edge, by a cross-section of h^2/12 (and the face and body
+    /// centres on the box faces sit exactly at 0.5 for a metal fraction of 1
+    /// next to a pad of 0, which gives zero-area triangles there); with
+    /// [`Tetrahedra::Kuhn6`] half of the edges (those not along the Kuhn
+    /// diagonal) by a 45-degree chamfer of legs h/2 (h^2/8). The faces are
+    /// reproduced exactly.
     Pad {
         /// Value of the layer below the first cell.
         low: f64,
@@ -119,7 +144,7 @@ pub enum Tetrahedra {
     /// face edge), with the value at a face centre the mean of its four
     /// corners and at the body centre the mean of the eight (the bilinear and
     /// trilinear values there). Invariant under the symmetries of the cube;
-    /// about three times the triangles of [`Tetrahedra::Kuhn6`].
+    /// about 2.4 times the triangles of [`Tetrahedra::Kuhn6`]. The default.
     #[default]
     Symmetric24,
 }

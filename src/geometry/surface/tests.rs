@@ -224,10 +224,12 @@ fn full_box_faces_lie_on_the_box() {
         let (lo, hi) = s.bounding_box().expect("vertices");
         assert_eq!(lo, [0.0; 3]);
         assert!((hi[0] - lx).abs() < 1e-18 && (hi[1] - ly).abs() < 1e-18 && (hi[2] - lz).abs() < 1e-18);
-        // Every vertex is on the box surface.
+        // Every vertex is on the box surface, except (symmetric scheme) on
+        // the chamfers of the box edges, within h/2 of two faces.
         for v in &s.vertices {
             let on = (0..3).any(|a| v[a] == lo[a] || (v[a] - [lx, ly, lz][a]).abs() < 1e-18);
-            assert!(on, "{v:?}");
+            let near = (0..3).filter(|&a| v[a] <= 0.5 * H || v[a] >= [lx, ly, lz][a] - 0.5 * H).count() >= 2;
+            assert!(on || (tetrahedra == Tetrahedra::Symmetric24 && near), "{v:?}");
         }
     }
 }
@@ -580,4 +582,43 @@ fn symmetric_scheme_commutes_with_mirror_symmetries() {
             Tetrahedra::Kuhn6 => assert!(ef > 1e-6, "reflection {ef}"),
         }
     }
+}
+
+/// Spheres sunk into a substrate (exact VOF fractions, concave necks) in
+/// floor mode: both schemes give a manifold sheet that is open only on the
+/// box sides, with the same enclosed metal to within the interpolation error.
+#[test]
+fn floor_mode_on_spheres_on_a_substrate() {
+    let grid = Grid { nx: 40, ny: 32, nz: 24, cell_size: H };
+    let mut alpha = vec![0.0; grid.cells()];
+    for k in 0..grid.nz {
+        for j in 0..grid.ny {
+            for i in 0..grid.nx {
+                alpha[grid.index(i, j, k)] = (7.3 - k as f64).clamp(0.0, 1.0);
+            }
+        }
+    }
+    let centres = [[10.2 * H, 9.7 * H, 10.1 * H], [22.5 * H, 12.3 * H, 9.4 * H], [15.1 * H, 22.8 * H, 11.6 * H]];
+    add_spheres(&grid, &centres, &[4.1 * H, 3.3 * H, 5.2 * H], &mut alpha);
+    let [lx, ly, _] = grid.extent();
+    let mut projected_volume = Vec::new();
+    for tetrahedra in [Tetrahedra::Kuhn6, Tetrahedra::Symmetric24] {
+        let s = isosurface(&grid, &alpha, &SurfaceOptions { tetrahedra, ..SurfaceOptions::floor() }).expect("surface");
+        let rep = s.edge_report_excluding_box(lx, ly);
+        eprintln!("spheres on substrate {tetrahedra:?}: {} triangles, {rep:?}", s.triangles.len());
+        assert_eq!(rep.boundary_edges + rep.non_manifold_edges + rep.inconsistent_orientation_edges, 0, "{rep:?}");
+        assert_eq!(s.components().len(), 1);
+        // Metal volume under the sheet: sum over triangles of the prism
+        // volume z * projected area.
+        let v: f64 = (0..s.triangles.len())
+            .map(|t| {
+                let [a, b, c] = s.triangle(t);
+                (a[2] + b[2] + c[2]) / 3.0 * 0.5 * s.area_vector(t)[2]
+            })
+            .sum();
+        projected_volume.push(v);
+    }
+    let rel = projected_volume[1] / projected_volume[0] - 1.0;
+    eprintln!("metal volume under the sheet: symmetric / Kuhn - 1 = {rel:.3e}");
+    assert!(rel.abs() < 2e-3, "{rel}");
 }
