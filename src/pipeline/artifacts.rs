@@ -211,3 +211,26 @@ impl MeltState {
         })
     }
 }
+
+#[cfg(test)]
+mod json_round_trip {
+    /// Checkpoints and stage headers carry times and heights as JSON
+    /// numbers; resume is bit for bit only if every f64 reads back exactly
+    /// (serde_json's `float_roundtrip`).
+    #[test]
+    fn every_f64_survives_json() {
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        for _ in 0..200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x);
+            if !v.is_finite() {
+                continue;
+            }
+            let text = serde_json::to_string(&v).expect("json");
+            let back: f64 = serde_json::from_str(&text).expect("parse");
+            assert_eq!(back.to_bits(), v.to_bits(), "{v:e} -> {text} -> {back:e}");
+        }
+    }
+}

@@ -336,6 +336,9 @@ pub fn run(
         floor: FloorGeometry::Mesh { path: stage_dir.join(FLOOR_FILE), scale: 1.0, triangles: floor },
     };
     files.extend(state.save(&stage_dir).map_err(art)?);
+    // Hand over what the files hold (the STL keeps 9 digits), exactly what a
+    // resumed run reads back, so both continue from the same floor.
+    let state = LayerState::load(&stage_dir).map_err(art)?;
     let ps = particles.unwrap_or_default();
     let summary = LayerSummary {
         layer,
