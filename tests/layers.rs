@@ -160,3 +160,46 @@ fn three_layers_run_end_to_end_and_resume_after_sigkill_bit_for_bit() {
     assert_eq!(std::fs::read(&melt_state).expect("state"), bytes, "the redone melt stage differs");
     assert_eq!(final_state(&killed), final_state(&reference));
 }
+
+/// The platform frame: the box moves with the recoater, so after layer 1 the
+/// fields shift down by one layer thickness (the bottom slab's metal is
+/// booked as leaving), the second layer's surface sits near the first
+/// one's instead of a layer higher, and the metal carried over is exactly
+/// the shifted solid.
+#[test]
+fn the_platform_frame_shifts_the_build_down_one_layer() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let text = std::fs::read_to_string(scene("three-layers.toml")).expect("scene");
+    let text = text.replace("count = 3", "count = 2\nframe = \"platform\"");
+    let path = tmp.path().join("platform.toml");
+    std::fs::write(&path, text).expect("scene");
+    let out = tmp.path().join("run");
+    let r = bin().args(["run", "--json", "--out"]).arg(&out).arg(&path).output().expect("runs");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&r.stdout).expect("json");
+    let l1 = &report["layers"][0];
+    let l2 = &report["layers"][1];
+    let h: f64 = 5.0e-6;
+    let (nx, ny, t) = (48.0, 32.0, 30.0e-6);
+    // Layer 1's bottom 6 planes were solid substrate: exactly that metal left.
+    let left = l1["metal_left_domain_m3"].as_f64().expect("left");
+    let slab = nx * ny * h * h * t;
+    assert!((left - slab).abs() < 1e-12 * slab, "metal left {left} vs the bottom slab {slab}");
+    assert_eq!(l2["metal_left_domain_m3"], 0.0, "the last layer is not shifted");
+    // The second layer was deposited on the shifted surface: it starts one
+    // layer thickness below where layer 1's surface ended.
+    let top1 = l1["roughness_box"]["mean_height_m"].as_f64().expect("h1");
+    let prev2 = l2["previous_surface_height_m"].as_f64().expect("h2");
+    assert!((top1 - t - prev2).abs() < 0.5 * h, "layer 2 starts at {prev2}, layer 1 ended at {top1}");
+    let top2 = l2["roughness_box"]["mean_height_m"].as_f64().expect("h2");
+    assert!((top2 - top1).abs() < t, "the surface stays in the box: {top1} -> {top2}");
+    // The alpha of layer 2 holds the shifted solid exactly.
+    let m = manifest(&out);
+    let a = &stage(&m, 2, "alpha")["summary"];
+    let (header, fields) = read_fields(&out.join("layer-01/surface/state.bin")).expect("state");
+    let alpha = &fields.iter().find(|(n, _)| n == "alpha").expect("alpha").1;
+    let cell = header["grid"]["cell_size"].as_f64().expect("h");
+    let carried: f64 = alpha.iter().sum::<f64>() * cell.powi(3);
+    let floor = a["floor_metal_volume_m3"].as_f64().expect("floor");
+    assert!((floor - carried).abs() < 1e-12 * carried);
+}
