@@ -304,19 +304,10 @@ fn alpha_stage(
             source: outputs::OutputError { path: foam.clone(), reason: e.to_string() },
         }
     })?;
-    dir.record(StageRecord {
-        layer,
-        stage: "alpha".into(),
-        backend: "analytic".into(),
-        inputs_hash: hash.to_string(),
-        outputs: vec![dir.relative(&alpha_file), dir.relative(&foam)],
-        output_hashes: Vec::new(),
-        wall_time_s: t0.elapsed().as_secs_f64(),
-        completed_at_unix_s: now(),
-        summary,
-    })?;
+    let outputs = vec![dir.relative(&alpha_file), dir.relative(&foam)];
+    let rec = StageRecord::finished(layer, "alpha", "analytic", hash, outputs, t0.elapsed().as_secs_f64(), summary);
+    let product = product_hash(dir.record(rec)?, "alpha.bin");
     report.stages_run.push(format!("layer-{layer:02}/alpha"));
-    let product = dir.completed(layer, "alpha", hash).map_or_else(String::new, |r| product_hash(r, "alpha.bin"));
     Ok((field, product))
 }
 
@@ -370,22 +361,20 @@ fn melt_stage(
         energy_balance_error = summary.energy_balance_error,
         "melt stage done"
     );
-    dir.record(StageRecord {
+    let rec = StageRecord::finished(
         layer,
-        stage: "melt".into(),
-        backend: "native".into(),
-        inputs_hash: hash.to_string(),
-        outputs: files.iter().map(|f| dir.relative(f)).collect(),
-        output_hashes: Vec::new(),
-        wall_time_s: t0.elapsed().as_secs_f64(),
-        completed_at_unix_s: now(),
-        summary: serde_json::to_value(&summary).unwrap_or_default(),
-    })?;
+        "melt",
+        "native",
+        hash,
+        files.iter().map(|f| dir.relative(f)).collect(),
+        t0.elapsed().as_secs_f64(),
+        serde_json::to_value(&summary).unwrap_or_default(),
+    );
+    let product = product_hash(dir.record(rec)?, "state.bin");
     // The checkpoint has served its purpose once the outputs are recorded.
     let _ = std::fs::remove_file(&checkpoint);
     report.melt.push(summary);
     report.stages_run.push(format!("layer-{layer:02}/melt"));
-    let product = dir.completed(layer, "melt", hash).map_or_else(String::new, |r| product_hash(r, "state.bin"));
     let r = run.result;
     Ok((
         artifacts::MeltState {
@@ -475,21 +464,18 @@ fn deposit_stage(
         mean_top_height_m = summary.mean_top_height_m,
         "deposit stage done"
     );
-    dir.record(StageRecord {
+    let rec = StageRecord::finished(
         layer,
-        stage: "deposit".into(),
-        backend: backend.into(),
-        inputs_hash: hash.to_string(),
-        outputs: files.iter().map(|f| dir.relative(f)).collect(),
-        output_hashes: Vec::new(),
-        wall_time_s: t0.elapsed().as_secs_f64(),
-        completed_at_unix_s: now(),
-        summary: serde_json::to_value(&summary).unwrap_or_default(),
-    })?;
+        "deposit",
+        backend,
+        hash,
+        files.iter().map(|f| dir.relative(f)).collect(),
+        t0.elapsed().as_secs_f64(),
+        serde_json::to_value(&summary).unwrap_or_default(),
+    );
+    let product = product_hash(dir.record(rec)?, deposit_outputs::BED_FILE);
     report.deposit.push(summary);
     report.stages_run.push(format!("layer-{layer:02}/deposit"));
-    let product =
-        dir.completed(layer, "deposit", hash).map_or_else(String::new, |r| product_hash(r, deposit_outputs::BED_FILE));
     Ok((bed, product))
 }
 
@@ -540,10 +526,6 @@ fn build_alpha(
         "particles": spheres,
     });
     Ok((AlphaField { grid, alpha, surface_height }, summary))
-}
-
-fn now() -> u64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs())
 }
 
 /// The run directory a scene gets by default: `runs/<scene file stem>`.

@@ -30,6 +30,34 @@ pub struct StageRecord {
     pub summary: serde_json::Value,
 }
 
+impl StageRecord {
+    /// The record of a stage that has just finished now; the output hashes
+    /// are taken by [`RunDir::record`].
+    pub fn finished(
+        layer: u32,
+        stage: &str,
+        backend: &str,
+        inputs_hash: &str,
+        outputs: Vec<String>,
+        wall_time_s: f64,
+        summary: serde_json::Value,
+    ) -> StageRecord {
+        let completed_at_unix_s =
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+        StageRecord {
+            layer,
+            stage: stage.to_string(),
+            backend: backend.to_string(),
+            inputs_hash: inputs_hash.to_string(),
+            outputs,
+            output_hashes: Vec::new(),
+            wall_time_s,
+            completed_at_unix_s,
+            summary,
+        }
+    }
+}
+
 /// `manifest.json`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
 pub struct Manifest {
@@ -151,8 +179,8 @@ impl RunDir {
     }
 
     /// Record a completed stage (replacing an older record of it) and save;
-    /// the outputs' content hashes are taken now.
-    pub fn record(&mut self, mut rec: StageRecord) -> Result<(), RunDirError> {
+    /// the outputs' content hashes are taken now. Returns the stored record.
+    pub fn record(&mut self, mut rec: StageRecord) -> Result<&StageRecord, RunDirError> {
         rec.output_hashes = rec
             .outputs
             .iter()
@@ -163,18 +191,8 @@ impl RunDir {
             .collect::<Result<_, _>>()?;
         self.manifest.stages.retain(|r| !(r.layer == rec.layer && r.stage == rec.stage));
         self.manifest.stages.push(rec);
-        self.save()
-    }
-
-    /// Forget the records of every stage after (`layer`, `stage`) in run
-    /// order, so that work built on a redone stage is redone too.
-    pub fn forget_after(&mut self, layer: u32, stage_rank: impl Fn(&str) -> u32, rank: u32) -> Result<(), RunDirError> {
-        let before = self.manifest.stages.len();
-        self.manifest.stages.retain(|r| (r.layer, stage_rank(&r.stage)) <= (layer, rank));
-        if self.manifest.stages.len() != before {
-            self.save()?;
-        }
-        Ok(())
+        self.save()?;
+        Ok(&self.manifest.stages[self.manifest.stages.len() - 1])
     }
 
     /// Path relative to the root, as stored in the manifest.

@@ -10,7 +10,7 @@ use super::layer_state::{self, LayerState, FLOOR_FILE, STATE_FILE};
 use super::outputs::OutputError;
 use super::plan::Plan;
 use super::rundir::{write_atomic, RunDir, StageRecord};
-use super::{now, product_hash, PipelineError, RunReport};
+use super::{product_hash, PipelineError, RunReport};
 use crate::geometry::heightfield::Tri;
 use crate::geometry::layer_metrics::{self, HeightMap, Roughness, Track, TrackMetrics};
 use crate::geometry::pores::{self, PoreReport};
@@ -185,7 +185,7 @@ pub fn run(
         if let Ok(s) = serde_json::from_value(rec.summary.clone()) {
             report.layers.push(s);
         }
-        let product = format!("{}{}", product_hash(rec, STATE_FILE), product_hash(rec, FLOOR_FILE));
+        let product = surface_product(rec);
         report.stages_skipped.push(format!("layer-{layer:02}/surface"));
         return Ok((LayerState::load(&stage_dir).map_err(art)?, product));
     }
@@ -223,10 +223,12 @@ pub fn run(
     // Zero-area triangles (a cube face whose corners average exactly to the
     // iso value) carry no geometry; readers that check angles refuse them.
     let area_floor = 1e-12 * h * h;
-    let triangles: Vec<Tri> = surf
-        .to_triangles()
-        .into_iter()
-        .filter(|t| 0.5 * norm(cross(sub(t[1], t[0]), sub(t[2], t[0]))) > area_floor)
+    let triangles: Vec<Tri> = (0..surf.triangles.len())
+        .filter(|&t| {
+            let [x, y, z] = surf.area_vector(t);
+            0.5 * (x * x + y * y + z * z).sqrt() > area_floor
+        })
+        .map(|t| surf.triangle(t))
         .collect();
     write_stl(&stl, triangles, layer)?;
     files.push(stl);
@@ -312,7 +314,7 @@ pub fn run(
         }
         FloorMesh::Isosurface => {
             let mesh = floor_surface(&surf, ext[0], ext[1], layers.floor_tolerance_cells * h).to_triangles();
-            let dz = metal_left_cells(scene, &grid, job.last) as f64 * h;
+            let dz = cells as f64 * h;
             if dz > 0.0 {
                 layer_state::shift_triangles(&mesh, dz)
             } else {
@@ -377,22 +379,18 @@ pub fn run(
         relative_density = summary.relative_density,
         "surface stage done"
     );
-    dir.record(StageRecord {
+    let rec = StageRecord::finished(
         layer,
-        stage: "surface".into(),
-        backend: "native".into(),
-        inputs_hash: hash.to_string(),
-        outputs: files.iter().map(|f| dir.relative(f)).collect(),
-        output_hashes: Vec::new(),
-        wall_time_s: summary.wall_time_s,
-        completed_at_unix_s: now(),
-        summary: serde_json::to_value(&summary).unwrap_or_default(),
-    })?;
+        "surface",
+        "native",
+        hash,
+        files.iter().map(|f| dir.relative(f)).collect(),
+        summary.wall_time_s,
+        serde_json::to_value(&summary).unwrap_or_default(),
+    );
+    let product = surface_product(dir.record(rec)?);
     report.layers.push(summary);
     report.stages_run.push(format!("layer-{layer:02}/surface"));
-    let product = dir
-        .completed(layer, "surface", hash)
-        .map_or_else(String::new, |rec| format!("{}{}", product_hash(rec, STATE_FILE), product_hash(rec, FLOOR_FILE)));
     Ok((state, product))
 }
 
@@ -405,16 +403,9 @@ fn metal_left_cells(scene: &Scene, grid: &Grid, last: bool) -> usize {
     (t / grid.cell_size).round() as usize
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+/// What the next layer builds on: the carried state and its floor.
+fn surface_product(rec: &StageRecord) -> String {
+    format!("{}{}", product_hash(rec, STATE_FILE), product_hash(rec, FLOOR_FILE))
 }
 
 fn hatch_angle(path: &ScanPath) -> f64 {

@@ -233,17 +233,7 @@ pub fn write_case(dir: &Path, setup: &AdvectSetup, steps: usize, dt: f64) -> Res
         ("@CX@", "0.5"),
         ("@CZ@", "0.75"),
     ];
-    for (rel, text) in TEMPLATES {
-        let mut out = text.to_string();
-        for (k, v) in subs {
-            out = out.replace(k, v);
-        }
-        let path = dir.join(rel);
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).map_err(|e| io(parent, e))?;
-        }
-        std::fs::write(&path, out).map_err(|e| io(&path, e))?;
-    }
+    crate::engines::openfoam::write_templates(dir, &TEMPLATES, &subs).map_err(|(path, e)| io(&path, e))?;
     // ParaView opens the case through an empty <case>.foam file.
     let foam = dir.join("case.foam");
     std::fs::write(&foam, "").map_err(|e| io(&foam, e))?;

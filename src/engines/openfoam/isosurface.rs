@@ -358,17 +358,7 @@ pub fn write_case(
         ("@INTERPOLATE@", if options.interpolate { "true" } else { "false" }),
         ("@REGULARISE@", options.regularise.foam_word()),
     ];
-    for (rel, text) in TEMPLATES {
-        let mut out = text.to_string();
-        for (k, v) in subs {
-            out = out.replace(k, v);
-        }
-        let path = dir.join(rel);
-        if let Some(parent) = path.parent() {
-            fs::create_dir_all(parent).map_err(io("cannot create", parent))?;
-        }
-        fs::write(&path, out).map_err(io("cannot write", &path))?;
-    }
+    super::write_templates(dir, &TEMPLATES, &subs).map_err(|(path, e)| io("cannot write", &path)(e))?;
     let constant = dir.join("constant");
     fs::create_dir_all(&constant).map_err(io("cannot create", &constant))?;
     let field = dir.join("0").join(FIELD);

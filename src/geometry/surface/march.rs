@@ -203,50 +203,13 @@ impl Lattice {
             let dir = ca ^ cb;
             base[lower as usize] as u64 * 7 + (dir - 1) as u64
         };
-        match mask.count_ones() {
-            1 => {
-                let a = mask.trailing_zeros() as usize;
-                let [a, b, c, d] = EVEN_START[a];
-                out.push([key(a, b), key(a, c), key(a, d)]);
-            }
-            3 => {
-                let o = (!mask & 0xf).trailing_zeros() as usize;
-                let [o, p, q, r] = EVEN_START[o];
-                out.push([key(o, p), key(o, r), key(o, q)]);
-            }
-            2 => {
-                let mut ids = [0usize; 4];
-                let mut n_in = 0;
-                let mut n_out = 2;
-                for p in 0..4 {
-                    if ins(p) {
-                        ids[n_in] = p;
-                        n_in += 1;
-                    } else {
-                        ids[n_out] = p;
-                        n_out += 1;
-                    }
-                }
-                if !even(ids) {
-                    ids.swap(2, 3);
-                }
-                let [a, b, c, d] = ids;
-                let (ac, ad, bd, bc) = (key(a, c), key(a, d), key(b, d), key(b, c));
-                // Split the quad (ac, ad, bd, bc) along its shorter diagonal.
-                let d2 = |k1: u64, k2: u64| {
-                    let (p, q) = (self.edge_vertex(k1), self.edge_vertex(k2));
-                    (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
-                };
-                if d2(ac, bd) <= d2(ad, bc) {
-                    out.push([ac, ad, bd]);
-                    out.push([ac, bd, bc]);
-                } else {
-                    out.push([ad, bd, bc]);
-                    out.push([ad, bc, ac]);
-                }
-            }
-            _ => {}
-        }
+        // Split a quad (ac, ad, bd, bc) along its shorter diagonal.
+        let d2 = |k1: u64, k2: u64| {
+            let (p, q) = (self.edge_vertex(k1), self.edge_vertex(k2));
+            (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
+        };
+        let ac_bd = |[a, b, c, d]: [usize; 4]| d2(key(a, c), key(b, d)) <= d2(key(a, d), key(b, c));
+        contour_tet(mask, &key, ac_bd, out);
     }
 
     /// The welded, oriented surface. Vertex ids are given in order of first
@@ -301,6 +264,58 @@ fn even(p: [usize; 4]) -> bool {
         }
     }
     inversions % 2 == 0
+}
+
+/// The triangles of one positively oriented tetrahedron whose metal corners
+/// are the bits of `mask` (bit p: corner p at or above the iso value), with
+/// vertex ids `key(p, q)` for the crossing on edge (p, q). A quad (two metal,
+/// two gas corners a, b | c, d) is split along (ac, bd) when `ac_bd` says
+/// so, else along (ad, bc). Normals point from metal to gas.
+fn contour_tet(
+    mask: u8,
+    key: &impl Fn(usize, usize) -> u64,
+    ac_bd: impl Fn([usize; 4]) -> bool,
+    out: &mut Vec<[u64; 3]>,
+) {
+    match mask.count_ones() {
+        1 => {
+            let a = mask.trailing_zeros() as usize;
+            let [a, b, c, d] = EVEN_START[a];
+            out.push([key(a, b), key(a, c), key(a, d)]);
+        }
+        3 => {
+            let o = (!mask & 0xf).trailing_zeros() as usize;
+            let [o, p, q, r] = EVEN_START[o];
+            out.push([key(o, p), key(o, r), key(o, q)]);
+        }
+        2 => {
+            let mut ids = [0usize; 4];
+            let mut n_in = 0;
+            let mut n_out = 2;
+            for p in 0..4 {
+                if mask & (1 << p) != 0 {
+                    ids[n_in] = p;
+                    n_in += 1;
+                } else {
+                    ids[n_out] = p;
+                    n_out += 1;
+                }
+            }
+            if !even(ids) {
+                ids.swap(2, 3);
+            }
+            let [a, b, c, d] = ids;
+            let (ac, ad, bd, bc) = (key(a, c), key(a, d), key(b, d), key(b, c));
+            if ac_bd(ids) {
+                out.push([ac, ad, bd]);
+                out.push([ac, bd, bc]);
+            } else {
+                out.push([ad, bd, bc]);
+                out.push([ad, bc, ac]);
+            }
+        }
+        _ => {}
+    }
 }
 
 /// The 24 tetrahedra of [`Tetrahedra::Symmetric24`] as indices `o0 + 3 o1 +
@@ -520,55 +535,16 @@ impl Lattice {
             let step = [0, 1, 2].map(|c| local[lb][c] - local[la][c]);
             index[la] * 125 + step_code(step)
         };
-        match mask.count_ones() {
-            1 => {
-                let a = mask.trailing_zeros() as usize;
-                let [a, b, c, d] = EVEN_START[a];
-                out.push([key(a, b), key(a, c), key(a, d)]);
-            }
-            3 => {
-                let o = (!mask & 0xf).trailing_zeros() as usize;
-                let [o, p, q, r] = EVEN_START[o];
-                out.push([key(o, p), key(o, r), key(o, q)]);
-            }
-            2 => {
-                let mut ids = [0usize; 4];
-                let mut n_in = 0;
-                let mut n_out = 2;
-                for p in 0..4 {
-                    if ins(p) {
-                        ids[n_in] = p;
-                        n_in += 1;
-                    } else {
-                        ids[n_out] = p;
-                        n_out += 1;
-                    }
-                }
-                if !even(ids) {
-                    ids.swap(2, 3);
-                }
-                let [a, b, c, d] = ids;
-                // Crossing points in local (half-cell) units, for the choice of
-                // the quad diagonal only (internal to the tetrahedron).
-                let cross_at = |p: usize, q: usize| {
-                    let (lp, lq) = (tet[p] as usize, tet[q] as usize);
-                    let (vp, vq) = (vals[lp], vals[lq]);
-                    let t = if vq != vp { ((self.iso - vp) / (vq - vp)).clamp(0.0, 1.0) } else { 0.5 };
-                    [0, 1, 2].map(|c| local[lp][c] as f64 + t * (local[lq][c] - local[lp][c]) as f64)
-                };
-                let d2 =
-                    |p: [f64; 3], q: [f64; 3]| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
-                let (xac, xad, xbd, xbc) = (cross_at(a, c), cross_at(a, d), cross_at(b, d), cross_at(b, c));
-                let (ac, ad, bd, bc) = (key(a, c), key(a, d), key(b, d), key(b, c));
-                if d2(xac, xbd) <= d2(xad, xbc) {
-                    out.push([ac, ad, bd]);
-                    out.push([ac, bd, bc]);
-                } else {
-                    out.push([ad, bd, bc]);
-                    out.push([ad, bc, ac]);
-                }
-            }
-            _ => {}
-        }
+        // Crossing points in local (half-cell) units, for the choice of the
+        // quad diagonal only (internal to the tetrahedron).
+        let cross_at = |p: usize, q: usize| {
+            let (lp, lq) = (tet[p] as usize, tet[q] as usize);
+            let (vp, vq) = (vals[lp], vals[lq]);
+            let t = if vq != vp { ((self.iso - vp) / (vq - vp)).clamp(0.0, 1.0) } else { 0.5 };
+            [0, 1, 2].map(|c| local[lp][c] as f64 + t * (local[lq][c] - local[lp][c]) as f64)
+        };
+        let d2 = |p: [f64; 3], q: [f64; 3]| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+        let ac_bd = |[a, b, c, d]: [usize; 4]| d2(cross_at(a, c), cross_at(b, d)) <= d2(cross_at(a, d), cross_at(b, c));
+        contour_tet(mask, &key, ac_bd, out);
     }
 }
