@@ -248,6 +248,12 @@ fn check(path: &Path, json: bool) -> ExitCode {
     );
     println!("memory (native)     {:.1} MiB", plan.memory_bytes as f64 / (1024.0 * 1024.0));
     println!("physics             {}", plan.physics.join(", "));
+    if let Some(v) = plan.vof_scheme {
+        println!(
+            "interface           {v} (max Courant {}, surface tolerance {:e})",
+            scene.spec.vof.max_courant, scene.spec.vof.surface_tolerance
+        );
+    }
     println!("scan path           {} segments, ends at {:e} s", scene.scan.segments.len(), plan.scan_end_s);
     println!("end time            {:e} s", plan.end_time_s);
     println!("stability limits:");

@@ -54,6 +54,9 @@ pub struct Plan {
     pub cell_updates: f64,
     /// Physics terms named, in scene order.
     pub physics: Vec<&'static str>,
+    /// The interface advection scheme (`vof.scheme`) when `flow` is on;
+    /// `None` for a conduction-only scene, which advects nothing.
+    pub vof_scheme: Option<&'static str>,
 }
 
 impl Plan {
@@ -115,10 +118,12 @@ impl Plan {
         });
         limits.push(Limit {
             name: "advection",
-            dt_s: 0.5 * h / REFERENCE_FLOW_SPEED,
+            dt_s: s.vof.max_courant * h / REFERENCE_FLOW_SPEED,
             applies: flow,
             formula: format!(
-                "0.5 h / |U| at |U| = {REFERENCE_FLOW_SPEED} m/s (checked against the real |U| each step)"
+                "vof.max_courant ({}) h / |U| at |U| = {REFERENCE_FLOW_SPEED} m/s (checked against the real |U| each \
+                 step)",
+                s.vof.max_courant
             ),
         });
         let tightest =
@@ -161,6 +166,7 @@ impl Plan {
             laser_travel_per_step_radii: speed * dt / s.laser.radius,
             cell_updates: cells as f64 * steps as f64,
             physics: physics.models.iter().map(|m| m.name()).collect(),
+            vof_scheme: flow.then(|| s.vof.scheme.name()),
         })
     }
 }

@@ -41,6 +41,8 @@ pub struct SceneFile {
     #[serde(default)]
     pub physics: Physics,
     #[serde(default)]
+    pub vof: Vof,
+    #[serde(default)]
     pub backend: Backend,
     #[serde(default)]
     pub boundary: BoundarySpec,
@@ -474,6 +476,88 @@ impl Physics {
     /// Whether a term is switched on.
     pub fn has(&self, model: PhysicsModel) -> bool {
         self.models.contains(&model)
+    }
+}
+
+/// Interface advection schemes of the native melt solver (`native::vof`).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum VofScheme {
+    /// isoAdvector (Roenby, Bredmose & Jasak 2016), the paper's choice:
+    /// unsplit, isosurface of the vertex-interpolated alpha.
+    #[default]
+    Isoadvector,
+    /// Split geometric PLIC in the conservative form of Weymouth & Yue
+    /// (2010), normals from `vof.normals`.
+    Plic,
+}
+
+/// Interface normals of the PLIC reconstruction.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum VofNormals {
+    /// ELVIRA (Pilliod & Puckett 2004) in 2-D; Youngs in 3-D.
+    #[default]
+    Elvira,
+    /// Youngs (1982) finite-difference gradient of alpha.
+    Youngs,
+}
+
+/// `[vof]`: how the metal fraction is advected when `flow` is on.
+///
+/// ```toml
+/// [vof]
+/// scheme = "isoadvector"     # or "plic"
+/// max_courant = 0.5          # face Courant number of the interface
+/// surface_tolerance = 1e-8   # surface cell: tol < alpha < 1 - tol
+/// normals = "elvira"         # PLIC only: "elvira" or "youngs"
+/// ```
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Vof {
+    /// `scheme = "isoadvector"` (default) or `"plic"`.
+    #[serde(default)]
+    pub scheme: VofScheme,
+    /// Largest face Courant number of the interface advection; 0.5 keeps
+    /// both schemes bounded in 2-D (Weymouth & Yue 2010; isoAdvector's
+    /// flux-form bounding), the default. `max_courant = 0.5`
+    #[serde(default = "default_vof_courant")]
+    pub max_courant: f64,
+    /// Cells with `tol < alpha < 1 - tol` carry an interface (isoAdvector's
+    /// `surfCellTol`). `surface_tolerance = 1e-8`
+    #[serde(default = "default_surface_tolerance")]
+    pub surface_tolerance: f64,
+    /// PLIC normals. `normals = "elvira"`
+    #[serde(default)]
+    pub normals: VofNormals,
+}
+
+fn default_vof_courant() -> f64 {
+    0.5
+}
+
+fn default_surface_tolerance() -> f64 {
+    1e-8
+}
+
+impl Default for Vof {
+    fn default() -> Self {
+        Vof {
+            scheme: VofScheme::Isoadvector,
+            max_courant: default_vof_courant(),
+            surface_tolerance: default_surface_tolerance(),
+            normals: VofNormals::Elvira,
+        }
+    }
+}
+
+impl VofScheme {
+    /// The scene keyword.
+    pub fn name(self) -> &'static str {
+        match self {
+            VofScheme::Isoadvector => "isoadvector",
+            VofScheme::Plic => "plic",
+        }
     }
 }
 

@@ -69,6 +69,7 @@ pub fn validate(s: &SceneFile, m: &Material, base: &Path) -> Result<ScanPath, Bo
     deposit(&s.deposit)?;
     layers(s)?;
     physics(&s.physics)?;
+    vof(&s.vof)?;
     boundary(&s.boundary)?;
     output(&s.output)?;
     let path = scan(&s.scan, &s.laser, &s.domain, base)?;
@@ -434,6 +435,11 @@ fn physics(p: &Physics) -> Check {
         }
     }
     Ok(())
+}
+
+fn vof(v: &Vof) -> Check {
+    open_closed("vof.max_courant", v.max_courant, 0.0, 1.0, "")?;
+    open_closed("vof.surface_tolerance", v.surface_tolerance, 0.0, 1.0e-3, "")
 }
 
 fn boundary(b: &BoundarySpec) -> Check {
