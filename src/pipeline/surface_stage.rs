@@ -294,6 +294,7 @@ pub fn run(
             radiated_j: l.radiated_j - before.radiated_j,
             convected_j: l.convected_j - before.convected_j,
             boundary_in_j: l.boundary_in_j - before.boundary_in_j,
+            advected_in_j: l.advected_in_j - before.advected_in_j,
         };
         dwell_out = -spent.net_in_j();
         temperature = solver.temperature().to_vec();

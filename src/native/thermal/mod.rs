@@ -14,7 +14,10 @@
 //! The explicit step is stable for `dt < min(H'(T) h^2 / (6 k))`; see
 //! [`super::stability`]. No I/O happens here.
 
+mod advection;
 mod implicit;
+
+pub use advection::AdvectionFluxes;
 
 pub use implicit::{ImplicitSettings, ImplicitStats};
 
@@ -101,6 +104,9 @@ pub struct Ledger {
     pub convected_j: f64,
     /// Entered through fixed-temperature box faces.
     pub boundary_in_j: f64,
+    /// Carried in by the flow through open box sides (negative: out).
+    #[serde(default)]
+    pub advected_in_j: f64,
 }
 
 impl Ledger {
@@ -110,12 +116,13 @@ impl Ledger {
             radiated_j: self.radiated_j + o.radiated_j,
             convected_j: self.convected_j + o.convected_j,
             boundary_in_j: self.boundary_in_j + o.boundary_in_j,
+            advected_in_j: self.advected_in_j + o.advected_in_j,
         }
     }
 
     /// Net energy that should now be stored above the initial state, J.
     pub fn net_in_j(&self) -> f64 {
-        self.absorbed_j - self.radiated_j - self.convected_j + self.boundary_in_j
+        self.absorbed_j - self.radiated_j - self.convected_j + self.boundary_in_j + self.advected_in_j
     }
 }
 

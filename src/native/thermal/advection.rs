@@ -1,0 +1,138 @@
+//! Advection of enthalpy with the flow (the `div(rho C U T)` and latent
+//! `div(rho U alpha_m)` terms of Eq. 10, Wang et al. 2018), consistent with
+//! the interface step: each face carries the metal volume `F_f` the VOF
+//! scheme moved through it at the metal's volumetric enthalpy
+//! `rho_1 (h_1(T) + L f_l(T))` and the rest of its volume flux `phi_f - F_f`
+//! at the gas's `rho_2 C_2 T`, both at the upwind (donor) cell's
+//! temperature. Sensible and latent heat travel with the metal that holds
+//! them, so a moving melt pool carries its latent heat, and the cell
+//! enthalpies change by face fluxes only: energy is conserved to round-off,
+//! apart from what crosses an open box side (booked in
+//! [`super::Ledger::advected_in_j`]). After the update the temperature is
+//! recovered from the enthalpy with the new metal fraction.
+
+use super::{ThermalError, ThermalSolver};
+use crate::native::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
+
+/// Face flux arrays (cell volumes per step) in the layout of
+/// [`crate::native::vof::FaceVelocity`].
+pub struct AdvectionFluxes<'a> {
+    /// Volume flux `U_f dt / h` through each face, cell volumes.
+    pub volume: [&'a [f64]; 3],
+    /// Metal volume moved through each face, cell volumes.
+    pub metal: [&'a [f64]; 3],
+}
+
+impl ThermalSolver {
+    /// Carry the enthalpy along with the flow for one step, then take the
+    /// new metal fraction `alpha_new` (the VOF result of the same fluxes).
+    /// Returns the energy that entered through the box sides, J.
+    pub fn advect(&mut self, alpha_new: &[f64], fluxes: &AdvectionFluxes<'_>) -> Result<f64, ThermalError> {
+        let g = self.grid;
+        let n = g.cells();
+        let (nx, ny, nz) = (g.nx, g.ny, g.nz);
+        let dims = if nz == 1 { 2 } else { 3 };
+        let face_len = [(nx + 1) * ny * nz, nx * (ny + 1) * nz, nx * ny * (nz + 1)];
+        if alpha_new.len() != n {
+            return Err(ThermalError::Setup(format!("alpha_new has {} values for {n} cells", alpha_new.len())));
+        }
+        for d in 0..dims {
+            if fluxes.volume[d].len() != face_len[d] || fluxes.metal[d].len() != face_len[d] {
+                return Err(ThermalError::Setup(format!("advection fluxes along axis {d} do not match the grid")));
+            }
+        }
+        let law = self.law;
+        let mut h: Vec<f64> = self.alpha.iter().zip(&self.temperature).map(|(&a, &t)| law.enthalpy(a, t)).collect();
+        let mut boundary_in = 0.0;
+        let n3 = [nx, ny, nz];
+        for d in 0..dims {
+            let mut fd = n3;
+            fd[d] += 1;
+            for k in 0..fd[2] {
+                for j in 0..fd[1] {
+                    for i in 0..fd[0] {
+                        let f = i + fd[0] * (j + fd[1] * k);
+                        let phi = fluxes.volume[d][f];
+                        if phi == 0.0 {
+                            continue;
+                        }
+                        let q = [i, j, k];
+                        let pos = q[d];
+                        let lower = (pos > 0).then(|| {
+                            let mut c = q;
+                            c[d] -= 1;
+                            c[0] + nx * (c[1] + ny * c[2])
+                        });
+                        let upper = (pos < n3[d]).then(|| q[0] + nx * (q[1] + ny * q[2]));
+                        // The donor; across a box side the inflow comes at the
+                        // inner cell's temperature (zero gradient).
+                        let donor = if phi > 0.0 { lower.or(upper) } else { upper.or(lower) };
+                        let Some(donor) = donor else { continue };
+                        let t = self.temperature[donor];
+                        let metal = fluxes.metal[d][f];
+                        let flux = metal * law.enthalpy(1.0, t) + (phi - metal) * law.enthalpy(0.0, t);
+                        match (lower, upper) {
+                            (Some(a), Some(b)) => {
+                                h[a] -= flux;
+                                h[b] += flux;
+                            }
+                            (Some(a), None) => {
+                                h[a] -= flux;
+                                boundary_in -= flux;
+                            }
+                            (None, Some(b)) => {
+                                h[b] += flux;
+                                boundary_in += flux;
+                            }
+                            (None, None) => {}
+                        }
+                    }
+                }
+            }
+        }
+        for c in 0..n {
+            let a = alpha_new[c];
+            let t_old = self.temperature[c];
+            let delta = h[c] - law.enthalpy(a, t_old);
+            match law.solve(a, t_old, delta, 0.0) {
+                Some(t) => self.temperature[c] = t,
+                None => {
+                    return Err(ThermalError::Unstable {
+                        step: self.steps + 1,
+                        time_s: self.time,
+                        i: c % nx,
+                        j: (c / nx) % ny,
+                        k: c / (nx * ny),
+                        temperature_k: t_old,
+                    })
+                }
+            }
+            self.peak[c] = self.peak[c].max(self.temperature[c]);
+        }
+        self.alpha.copy_from_slice(alpha_new);
+        self.refresh_interface();
+        let boundary_j = boundary_in * g.cell_volume();
+        self.ledger.advected_in_j += boundary_j;
+        Ok(boundary_j)
+    }
+
+    /// Rebuild everything derived from alpha: the surface density, the
+    /// beam's first-hit cells and column interfaces, conductances and
+    /// capacities.
+    pub(super) fn refresh_interface(&mut self) {
+        let g = self.grid;
+        self.surface = surface_density(&g, &self.alpha);
+        self.columns = ColumnSurfaces::new(&g, &self.surface);
+        self.first_hit = first_metal_from_top(&g, &self.alpha);
+        self.update_conductivity();
+        if self.inverse_capacity.is_some() {
+            let law = self.law;
+            self.inverse_capacity = Some(
+                self.alpha
+                    .iter()
+                    .map(|&a| 1.0 / (a * law.metal_density * law.specific_heat[0] + (1.0 - a) * law.gas_capacity))
+                    .collect(),
+            );
+        }
+    }
+}
