@@ -78,7 +78,8 @@ enum Compare {
 
 #[derive(Subcommand)]
 enum Bench {
-    /// Appendix B interface advection (Zalesak, shear) on OpenFOAM's schemes.
+    /// Appendix B interface advection (Zalesak, shear) and the periodic disc
+    /// translation, on OpenFOAM's schemes and the native ones.
     Advect {
         #[arg(long, value_enum)]
         case: slmsim::studies::advect::AdvectCase,
@@ -602,6 +603,7 @@ fn bench_advect(
                 AdvectError::NativeNotYet(_)
                 | AdvectError::Grid(_)
                 | AdvectError::Ranks(_)
+                | AdvectError::PeriodicRanks(_)
                 | AdvectError::NotInstalled => ExitCode::from(EXIT_BAD_INPUT),
                 _ => ExitCode::from(EXIT_FAILURE),
             }

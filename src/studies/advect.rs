@@ -6,6 +6,16 @@
 //! interFoam (MULES) under the same frozen, prescribed velocity
 //! (`frozenFlow yes` and a `setFlow` function object).
 //!
+//! The third case, `translation`, is OpenFOAM's `discInConstantFlow` idea
+//! (tutorials/multiphase/interIsoFoam/discInConstantFlow: a disc carried by a
+//! uniform velocity, `frozenFlow`) in the periodic unit box of the native
+//! [`Benchmark::Translation`]: disc r 0.15 at (0.5, 0.5), u = (1, 1), one
+//! period t = 1, so the exact solution at the end is the start. The box is
+//! periodic through `cyclic` patch pairs (case from
+//! `case-templates/advect-periodic/`), the velocity is the uniform `0/U`, and
+//! `0/alpha.water` holds the native exact cut-cell fractions, so both sides
+//! start from the identical field with the identical grid, steps and dt.
+//!
 //! Metrics, the same for every scheme: shape error
 //! `E = sum |alpha_end - alpha_0| V / sum alpha_0 V`, relative mass change,
 //! alpha bounds, solver wall time, cell-steps per second.
@@ -14,10 +24,11 @@ use crate::engines::openfoam::env::{foam_command, openfoam_installed};
 use crate::engines::openfoam::parallel::{run_solver, Reconstruct, SolverRun};
 use crate::engines::runner::{EngineError, RunControl};
 use crate::formats::foam::{read_vol_field, FieldData};
+use crate::native::vof::Benchmark;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
-/// The two benchmarks of Appendix B.
+/// The two benchmarks of Appendix B and the periodic translation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum AdvectCase {
@@ -25,6 +36,8 @@ pub enum AdvectCase {
     Zalesak,
     /// Disc (r 0.15 at (0.5, 0.75)) in the reversed single vortex, T = 8.
     Shear,
+    /// Disc (r 0.15 at (0.5, 0.5)) carried by u = (1, 1) once through the periodic box, t = 1.
+    Translation,
 }
 
 /// Interface schemes.
@@ -65,7 +78,22 @@ impl AdvectCase {
         match self {
             AdvectCase::Zalesak => "zalesak",
             AdvectCase::Shear => "shear",
+            AdvectCase::Translation => "translation",
         }
+    }
+
+    /// The native benchmark with the same set-up.
+    pub fn benchmark(self) -> Benchmark {
+        match self {
+            AdvectCase::Zalesak => Benchmark::Zalesak,
+            AdvectCase::Shear => Benchmark::ReversedVortex { period: 8.0 },
+            AdvectCase::Translation => Benchmark::Translation,
+        }
+    }
+
+    /// Whether the box is periodic (cyclic patches) rather than closed.
+    pub fn periodic(self) -> bool {
+        matches!(self, AdvectCase::Translation)
     }
 
     /// Duration of the benchmark, s.
@@ -73,6 +101,7 @@ impl AdvectCase {
         match self {
             AdvectCase::Zalesak => 1.0,
             AdvectCase::Shear => 8.0,
+            AdvectCase::Translation => 1.0,
         }
     }
 
@@ -82,7 +111,18 @@ impl AdvectCase {
             // omega = 2 pi about the centre: the corners move at 2 pi sqrt(0.5).
             AdvectCase::Zalesak => 2.0 * std::f64::consts::PI * 0.5f64.sqrt(),
             AdvectCase::Shear => 1.0,
+            // |(1, 1)|.
+            AdvectCase::Translation => std::f64::consts::SQRT_2,
         }
+    }
+
+    /// Fixed steps to `end_time` at Courant number `courant` on an `n x n`
+    /// grid of the unit box: the native benchmark's rule
+    /// (`native::vof::bench::run_benchmark`), so OpenFOAM and the native
+    /// schemes take the identical step count and `dt = end_time / steps`.
+    pub fn steps(self, n: usize, courant: f64) -> usize {
+        let h = 1.0 / n as f64;
+        (self.end_time() * self.max_speed() / (courant * h) - 1e-9).ceil().max(1.0) as usize
     }
 }
 
@@ -130,6 +170,12 @@ pub enum AdvectError {
     Grid(usize),
     #[error("bench advect: --np {0} must be between 1 and 64")]
     Ranks(usize),
+    #[error(
+        "bench advect: translation with interIsoFoam needs --np 1 (run as 2 x 2 ranks) or an even --np >= 4, not {0}: \
+         OpenFOAM v1912's isoAdvector conserves mass across a periodic patch pair only when the pair is split \
+         between ranks"
+    )]
+    PeriodicRanks(usize),
     #[error("bench advect, {case} with {scheme}: {source}")]
     Engine {
         case: &'static str,
@@ -156,6 +202,22 @@ const TEMPLATES: [(&str, &str); 12] = [
     ("0/alpha.water", include_str!("../../case-templates/advect/0/alpha.water")),
 ];
 
+/// The periodic box (`translation`): its own mesh, controlDict (no setFlow)
+/// and fields (cyclic patches); schemes, solution and properties shared with
+/// the closed box.
+const PERIODIC_TEMPLATES: [(&str, &str); 10] = [
+    ("system/controlDict", include_str!("../../case-templates/advect-periodic/system/controlDict")),
+    ("system/fvSchemes", include_str!("../../case-templates/advect/system/fvSchemes")),
+    ("system/fvSolution", include_str!("../../case-templates/advect/system/fvSolution")),
+    ("system/blockMeshDict", include_str!("../../case-templates/advect-periodic/system/blockMeshDict")),
+    ("constant/transportProperties", include_str!("../../case-templates/advect/constant/transportProperties")),
+    ("constant/g", include_str!("../../case-templates/advect/constant/g")),
+    ("constant/turbulenceProperties", include_str!("../../case-templates/advect/constant/turbulenceProperties")),
+    ("0/U", include_str!("../../case-templates/advect-periodic/0/U")),
+    ("0/p_rgh", include_str!("../../case-templates/advect-periodic/0/p_rgh")),
+    ("0/alpha.water", include_str!("../../case-templates/advect-periodic/0/alpha.water")),
+];
+
 /// isoAdvector's settings (`alpha.water` solver dictionary): tolerances
 /// named as interIsoFoam reads them.
 const ISOADVECTOR_SETTINGS: &str = "        isoFaceTol      1e-8;
@@ -179,6 +241,8 @@ const MULES_SETTINGS: &str = "        nAlphaCorr      2;
 
 fn flow_block(case: AdvectCase) -> &'static str {
     match case {
+        // Uniform 0/U and frozenFlow: no function object.
+        AdvectCase::Translation => "",
         AdvectCase::Zalesak => {
             "        mode            rotation;
         scale           1;
@@ -210,7 +274,7 @@ pub fn write_case(dir: &Path, setup: &AdvectSetup, steps: usize, dt: f64) -> Res
         AdvectCase::Zalesak => {
             "    boxToCell { box (0.47 -1 0) (0.53 1 0.85); fieldValues ( volScalarFieldValue alpha.water 0 ); }"
         }
-        AdvectCase::Shear => "",
+        AdvectCase::Shear | AdvectCase::Translation => "",
     };
     let alpha = match setup.scheme {
         AdvectScheme::Isoadvector => ISOADVECTOR_SETTINGS,
@@ -220,7 +284,8 @@ pub fn write_case(dir: &Path, setup: &AdvectSetup, steps: usize, dt: f64) -> Res
     let steps_s = steps.to_string();
     let end = format!("{}", setup.case.end_time());
     let dt_s = format!("{dt:.17e}");
-    let subs: [(&str, &str); 11] = [
+    let (velocity, alpha_internal) = if setup.case.periodic() { periodic_fields(setup)? } else { Default::default() };
+    let subs: [(&str, &str); 13] = [
         ("@APPLICATION@", solver),
         ("@END_TIME@", &end),
         ("@DELTA_T@", &dt_s),
@@ -232,12 +297,43 @@ pub fn write_case(dir: &Path, setup: &AdvectSetup, steps: usize, dt: f64) -> Res
         ("@RADIUS@", "0.15"),
         ("@CX@", "0.5"),
         ("@CZ@", "0.75"),
+        ("@VELOCITY@", &velocity),
+        ("@ALPHA_INTERNAL@", &alpha_internal),
     ];
-    crate::engines::openfoam::write_templates(dir, &TEMPLATES, &subs).map_err(|(path, e)| io(&path, e))?;
+    let templates: &[(&str, &str)] = if setup.case.periodic() { &PERIODIC_TEMPLATES } else { &TEMPLATES };
+    crate::engines::openfoam::write_templates(dir, templates, &subs).map_err(|(path, e)| io(&path, e))?;
     // ParaView opens the case through an empty <case>.foam file.
     let foam = dir.join("case.foam");
     std::fs::write(&foam, "").map_err(|e| io(&foam, e))?;
     Ok(())
+}
+
+/// The uniform velocity and the initial alpha of the periodic case, as
+/// OpenFOAM entries, from the native benchmark's own set-up
+/// ([`Benchmark::setup`]): its (x, y) is OpenFOAM's (x, z), and its cell
+/// order (x fastest, then y) is blockMesh's for the `(N 1 N)` block. The
+/// fractions are written with Rust's shortest round-trip formatting, so
+/// OpenFOAM reads back the very same doubles.
+fn periodic_fields(setup: &AdvectSetup) -> Result<(String, String), AdvectError> {
+    use crate::native::vof::Flow;
+    use std::fmt::Write;
+    let (flow, _, shape, _) = setup.case.benchmark().setup();
+    let Flow::Translation { velocity: [u, v] } = flow else {
+        return Err(AdvectError::Io {
+            path: PathBuf::from("case-templates/advect-periodic"),
+            reason: format!("{} has no uniform velocity", setup.case.name()),
+        });
+    };
+    let n = setup.grid;
+    let grid = crate::native::Grid { nx: n, ny: n, nz: 1, cell_size: 1.0 / n as f64 };
+    let alpha = shape.fractions(&grid);
+    let mut text = format!("nonuniform List<scalar>\n{}\n(\n", alpha.len());
+    for a in &alpha {
+        // Writing into a String cannot fail.
+        let _ = writeln!(text, "{a:e}");
+    }
+    text.push(')');
+    Ok((format!("({u:e} 0 {v:e})"), text))
 }
 
 fn read_alpha(path: &Path) -> Result<Vec<f64>, AdvectError> {
@@ -272,7 +368,7 @@ pub fn run(setup: &AdvectSetup, work_dir: &Path, control: &RunControl<'_>) -> Re
 
 /// The native schemes on the same case, grid and Courant number.
 pub fn run_native(setup: &AdvectSetup, work_dir: &Path) -> Result<AdvectResult, AdvectError> {
-    use crate::native::vof::{run_benchmark, Benchmark, Scheme, Settings};
+    use crate::native::vof::{run_benchmark, Scheme, Settings};
     if !(8..=4096).contains(&setup.grid) {
         return Err(AdvectError::Grid(setup.grid));
     }
@@ -280,12 +376,16 @@ pub fn run_native(setup: &AdvectSetup, work_dir: &Path) -> Result<AdvectResult, 
         AdvectScheme::NativePlic => Scheme::Plic,
         _ => Scheme::IsoAdvector,
     };
-    let bench = match setup.case {
-        AdvectCase::Zalesak => Benchmark::Zalesak,
-        AdvectCase::Shear => Benchmark::ReversedVortex { period: 8.0 },
-    };
-    let r = run_benchmark(scheme, bench, setup.grid, setup.courant, &Settings::default())
+    let r = run_benchmark(scheme, setup.case.benchmark(), setup.grid, setup.courant, &Settings::default())
         .map_err(|e| AdvectError::Io { path: work_dir.to_path_buf(), reason: e.to_string() })?;
+    // The OpenFOAM case takes `AdvectCase::steps`: refuse to compare otherwise.
+    let steps = setup.case.steps(setup.grid, setup.courant);
+    if r.steps as usize != steps {
+        return Err(AdvectError::Io {
+            path: work_dir.to_path_buf(),
+            reason: format!("native run took {} steps, the OpenFOAM case {steps}", r.steps),
+        });
+    }
     let dir = work_dir.join(format!("{}-{}-{}", setup.case.name(), setup.scheme.name(), setup.grid));
     std::fs::create_dir_all(&dir).map_err(|e| AdvectError::Io { path: dir.clone(), reason: e.to_string() })?;
     let png = dir.join("contours.png");
@@ -308,6 +408,35 @@ pub fn run_native(setup: &AdvectSetup, work_dir: &Path) -> Result<AdvectResult, 
     })
 }
 
+/// The MPI ranks and the simple decomposition's split `(x y z)` of the
+/// OpenFOAM run of `setup`.
+///
+/// interIsoFoam in the periodic box is the exception. Measured here (v1912,
+/// 64 x 64, translation): run serially, the disc gains up to 4 % of its
+/// volume while it crosses the `cyclic` pairs and ends 3.5e-4 short, with
+/// alpha down to -0.18 before the bounding step; decomposed 2 x 2, so that
+/// every periodic pair becomes a `processorCyclic` patch between two ranks,
+/// the volume holds to 3e-15. v1912's `isoAdvection::timeIntegratedFlux`
+/// computes the geometric flux of a boundary face on its outflow side only,
+/// and `syncProcPatches` hands it to the partner face across processor
+/// patches only (`Pstream::parRun()`, `processorPolyPatch`): the partner face
+/// of a serial `cyclic` pair never gets it. So that case
+/// always runs with each periodic direction split: `--np 1` becomes 2 x 2,
+/// an even `np >= 4` runs as `2 x 1 x np/2`.
+pub fn decomposition(setup: &AdvectSetup) -> Result<(usize, [usize; 3]), AdvectError> {
+    if !(1..=64).contains(&setup.np) {
+        return Err(AdvectError::Ranks(setup.np));
+    }
+    if !(setup.case.periodic() && setup.scheme == AdvectScheme::Isoadvector) {
+        return Ok((setup.np, [setup.np, 1, 1]));
+    }
+    match setup.np {
+        1 => Ok((4, [2, 1, 2])),
+        np if np >= 4 && np % 2 == 0 => Ok((np, [2, 1, np / 2])),
+        np => Err(AdvectError::PeriodicRanks(np)),
+    }
+}
+
 /// Write, run and measure one OpenFOAM benchmark in `work_dir/<case>-<scheme>-<grid>`.
 pub fn run_openfoam(
     setup: &AdvectSetup,
@@ -320,36 +449,34 @@ pub fn run_openfoam(
     if !(8..=4096).contains(&setup.grid) {
         return Err(AdvectError::Grid(setup.grid));
     }
-    if !(1..=64).contains(&setup.np) {
-        return Err(AdvectError::Ranks(setup.np));
-    }
+    let (np, split) = decomposition(setup)?;
     if !openfoam_installed() {
         return Err(AdvectError::NotInstalled);
     }
     let (case_name, scheme_name) = (setup.case.name(), setup.scheme.name());
     let engine = |source| AdvectError::Engine { case: case_name, scheme: scheme_name, source };
-    let h = 1.0 / setup.grid as f64;
     let end = setup.case.end_time();
-    let steps = (end * setup.case.max_speed() / (setup.courant * h)).ceil() as usize;
+    let steps = setup.case.steps(setup.grid, setup.courant);
     let dt = end / steps as f64;
-    let dir = work_dir.join(format!("{case_name}-{scheme_name}-{}-np{}", setup.grid, setup.np));
+    let dir = work_dir.join(format!("{case_name}-{scheme_name}-{}-np{np}", setup.grid));
     write_case(&dir, setup, steps, dt)?;
     let stage = format!("bench advect {case_name} {scheme_name}");
     let tool = |program: &str, args: &[&str], log: &str| {
         foam_command(program, &dir).args(args.iter().map(|a| a.to_string())).log_name(log).stage(stage.clone())
     };
-    // Mesh, prescribed flow at t = 0, the disc, the slot.
+    // Mesh, prescribed flow at t = 0, the disc, the slot (the periodic case
+    // has its velocity and exact fractions in 0/ already: mesh only).
     let quiet = control.without_hook();
-    for cmd in [
-        tool("blockMesh", &[], "log.blockMesh"),
-        tool(solver, &["-postProcess", "-time", "0"], "log.setFlow"),
-        tool("setAlphaField", &[], "log.setAlphaField"),
-        tool("setFields", &[], "log.setFields"),
-    ] {
+    let mut prepare = vec![tool("blockMesh", &[], "log.blockMesh")];
+    if !setup.case.periodic() {
+        prepare.push(tool(solver, &["-postProcess", "-time", "0"], "log.setFlow"));
+        prepare.push(tool("setAlphaField", &[], "log.setAlphaField"));
+        prepare.push(tool("setFields", &[], "log.setFields"));
+    }
+    for cmd in prepare {
         crate::engines::runner::run_blocking(&cmd, &quiet).map_err(engine)?;
     }
-    let run =
-        SolverRun::new(solver, &dir).np(setup.np).split([setup.np, 1, 1]).reconstruct(Reconstruct::All).stage(stage);
+    let run = SolverRun::new(solver, &dir).np(np).split(split).reconstruct(Reconstruct::All).stage(stage);
     let outcome = run_solver(&run, control).map_err(engine)?;
     let wall = outcome.solver.wall_time.as_secs_f64();
     let a0 = read_alpha(&dir.join("0/alpha.water"))?;
@@ -373,7 +500,7 @@ pub fn run_openfoam(
         case: case_name.into(),
         scheme: scheme_name.into(),
         grid: setup.grid,
-        np: setup.np,
+        np,
         steps,
         dt_s: dt,
         shape_error,
