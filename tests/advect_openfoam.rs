@@ -81,7 +81,13 @@ fn openfoam_or_skip() -> bool {
 /// E 0.02449, native isoAdvector E 0.02485 (ratio 1.015), interFoam (MULES)
 /// E 0.361. The native scheme is not below interIsoFoam at this Courant number
 /// (32: 0.0366 against 0.0324; 128: 0.0172 against 0.0167), while at Courant
-/// 0.25 and 0.1 the two agree within 1.3 %; so the check here is the issue-10
+/// 0.25 and 0.1 the two agree within 1.3 %. Step by step at 32 x 32 the two
+/// fields agree to 1e-9 after the first step (no bounding needed) and part
+/// after the second, the first where both bound (interIsoFoam's unbounded
+/// alpha reaches -0.017; native limits 6 cells): the gap comes from how the
+/// bounding hands the excess on (`isoAdvection::limitFluxes` against the native
+/// flux-form bounding), not from the geometric fluxes; neither side's E moves
+/// with its number of bounding passes. So the check here is the issue-10
 /// criterion the closed-box cases above use (within 1.1 x interIsoFoam), with
 /// the ratio printed. The falling native E on 32, 64, 128 is asserted in
 /// `tests/vof_native.rs` (`translated_disc_returns_with_error_falling_with_the_grid`).
