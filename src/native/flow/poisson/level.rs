@@ -1,0 +1,437 @@
+//! One level of the multigrid hierarchy: the 7-point (5-point in 2-D)
+//! operator `M = -div(beta grad)` stored as face coefficients, its smoother,
+//! residual, and the transfer to and from the next coarser level.
+//!
+//! `M` is the positive (semi-)definite form: `(M p)_c = D_c p_c - sum_f c_f p_nb(f)`
+//! with `D_c` the sum of the six face coefficients of cell `c`. Face
+//! coefficients already hold the `1/h^2` scaling; a Dirichlet box face carries
+//! `2 beta / h^2` (ghost mirrored at the face) and no neighbour, a wall face
+//! carries 0, a periodic face couples the first and last cells of a row.
+
+use rayon::prelude::*;
+
+/// Cells per level above which the sweeps run on the rayon pool (below it the
+/// fork-join overhead exceeds the work; measured on 2 cores).
+const PARALLEL_CELLS: usize = 16 * 1024;
+
+/// A raw pointer handed to the red-black sweep workers.
+#[derive(Clone, Copy)]
+struct SharedMut(*mut f64);
+// SAFETY: the pointer is only used by `Level::sweep_colour`, whose workers
+// write disjoint cells of one colour and read only cells of the other colour
+// (a proper 2-colouring is checked in `Level::new`), so no location is
+// written by one thread while another accesses it.
+unsafe impl Send for SharedMut {}
+unsafe impl Sync for SharedMut {}
+
+impl SharedMut {
+    #[inline]
+    fn ptr(self) -> *mut f64 {
+        self.0
+    }
+}
+
+/// One grid level.
+#[derive(Debug, Clone)]
+pub(super) struct Level {
+    /// Cells per direction.
+    pub n: [usize; 3],
+    /// Periodic directions.
+    pub periodic: [bool; 3],
+    /// Coarsening ratio from the next finer level (1 or 2 per direction;
+    /// `[1, 1, 1]` on the finest level).
+    pub ratio: [usize; 3],
+    /// x-face coefficients, `i + (nx + 1) * (j + ny * k)`.
+    pub cx: Vec<f64>,
+    /// y-face coefficients, `i + nx * (j + (ny + 1) * k)`.
+    pub cy: Vec<f64>,
+    /// z-face coefficients, `i + nx * (j + ny * k)`, `k in 0..=nz`.
+    pub cz: Vec<f64>,
+    /// `1 / D_c`, 0 where a cell has no coupling at all.
+    pub inv_diag: Vec<f64>,
+    /// Right-hand side buffer (coarse levels).
+    pub b: Vec<f64>,
+    /// Solution buffer (coarse levels).
+    pub x: Vec<f64>,
+    /// Residual buffer.
+    pub r: Vec<f64>,
+    /// Whether the parity colouring `(i + j + k) % 2` is a proper 2-colouring
+    /// (false when a periodic direction has an odd count); if not, the
+    /// smoother is lexicographic Gauss-Seidel, forward before and backward
+    /// after the coarse correction.
+    pub red_black: bool,
+}
+
+impl Level {
+    /// A level of `n` cells with zero coefficients.
+    pub fn new(n: [usize; 3], periodic: [bool; 3], ratio: [usize; 3]) -> Level {
+        let cells = n[0] * n[1] * n[2];
+        let red_black = (0..3).all(|d| !periodic[d] || n[d] % 2 == 0 || n[d] == 1);
+        Level {
+            n,
+            periodic,
+            ratio,
+            cx: vec![0.0; (n[0] + 1) * n[1] * n[2]],
+            cy: vec![0.0; n[0] * (n[1] + 1) * n[2]],
+            cz: vec![0.0; n[0] * n[1] * (n[2] + 1)],
+            inv_diag: vec![0.0; cells],
+            b: vec![0.0; cells],
+            x: vec![0.0; cells],
+            r: vec![0.0; cells],
+            red_black,
+        }
+    }
+
+    /// Number of cells.
+    pub fn cells(&self) -> usize {
+        self.n[0] * self.n[1] * self.n[2]
+    }
+
+    fn parallel(&self) -> bool {
+        self.cells() >= PARALLEL_CELLS && rayon::current_num_threads() > 1
+    }
+
+    /// Make the periodic wrap faces consistent (last face = first face), zero
+    /// the wrap of one-cell periodic rows (a cell coupled to itself), and
+    /// compute the inverse diagonal.
+    pub fn finish(&mut self) {
+        let [nx, ny, nz] = self.n;
+        for k in 0..nz {
+            for j in 0..ny {
+                let a = (nx + 1) * (j + ny * k);
+                if self.periodic[0] {
+                    let v = if nx == 1 { 0.0 } else { self.cx[a] };
+                    self.cx[a] = v;
+                    self.cx[a + nx] = v;
+                }
+            }
+            for i in 0..nx {
+                let a = i + nx * (ny + 1) * k;
+                if self.periodic[1] {
+                    let v = if ny == 1 { 0.0 } else { self.cy[a] };
+                    self.cy[a] = v;
+                    self.cy[a + nx * ny] = v;
+                }
+            }
+        }
+        if self.periodic[2] {
+            for q in 0..nx * ny {
+                let v = if nz == 1 { 0.0 } else { self.cz[q] };
+                self.cz[q] = v;
+                self.cz[q + nx * ny * nz] = v;
+            }
+        }
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let fx = i + (nx + 1) * (j + ny * k);
+                    let fy = i + nx * (j + (ny + 1) * k);
+                    let fz = i + nx * (j + ny * k);
+                    let d = self.cx[fx]
+                        + self.cx[fx + 1]
+                        + self.cy[fy]
+                        + self.cy[fy + nx]
+                        + self.cz[fz]
+                        + self.cz[fz + nx * ny];
+                    self.inv_diag[fz] = if d > 0.0 { 1.0 / d } else { 0.0 };
+                }
+            }
+        }
+    }
+
+    /// `sum_f c_f p_nb(f)` of cell (i, j, k), reading `p` through `get`.
+    #[inline(always)]
+    fn off_sum(&self, get: impl Fn(usize) -> f64, i: usize, j: usize, k: usize) -> f64 {
+        let [nx, ny, nz] = self.n;
+        let c = i + nx * (j + ny * k);
+        let fx = i + (nx + 1) * (j + ny * k);
+        let fy = i + nx * (j + (ny + 1) * k);
+        let mut s = 0.0;
+        // x-
+        if i > 0 {
+            s += self.cx[fx] * get(c - 1);
+        } else if self.periodic[0] {
+            s += self.cx[fx] * get(c + nx - 1);
+        }
+        // x+
+        if i + 1 < nx {
+            s += self.cx[fx + 1] * get(c + 1);
+        } else if self.periodic[0] {
+            s += self.cx[fx + 1] * get(c + 1 - nx);
+        }
+        // y-
+        if j > 0 {
+            s += self.cy[fy] * get(c - nx);
+        } else if self.periodic[1] {
+            s += self.cy[fy] * get(c + nx * (ny - 1));
+        }
+        // y+
+        if j + 1 < ny {
+            s += self.cy[fy + nx] * get(c + nx);
+        } else if self.periodic[1] {
+            s += self.cy[fy + nx] * get(c - nx * (ny - 1));
+        }
+        let plane = nx * ny;
+        // z-
+        if k > 0 {
+            s += self.cz[c] * get(c - plane);
+        } else if self.periodic[2] {
+            s += self.cz[c] * get(c + plane * (nz - 1));
+        }
+        // z+
+        if k + 1 < nz {
+            s += self.cz[c + plane] * get(c + plane);
+        } else if self.periodic[2] {
+            s += self.cz[c + plane] * get(c - plane * (nz - 1));
+        }
+        s
+    }
+
+    /// Diagonal `D_c` of cell `c` (0 for an uncoupled cell).
+    #[inline(always)]
+    fn diag(&self, c: usize) -> f64 {
+        let d = self.inv_diag[c];
+        if d > 0.0 {
+            1.0 / d
+        } else {
+            0.0
+        }
+    }
+
+    /// `out = M p`.
+    pub fn apply(&self, p: &[f64], out: &mut [f64]) {
+        let [nx, ny, _] = self.n;
+        let row = |(q, o): (usize, &mut [f64])| {
+            let (j, k) = (q % ny, q / ny);
+            for (i, v) in o.iter_mut().enumerate() {
+                let c = i + nx * q;
+                *v = self.diag(c) * p[c] - self.off_sum(|m| p[m], i, j, k);
+            }
+        };
+        if self.parallel() {
+            out.par_chunks_mut(nx).enumerate().with_min_len(4).for_each(row);
+        } else {
+            out.chunks_mut(nx).enumerate().for_each(row);
+        }
+    }
+
+    /// `r = b - M x`.
+    pub fn residual(&self, x: &[f64], b: &[f64], r: &mut [f64]) {
+        let [nx, ny, _] = self.n;
+        let row = |(q, o): (usize, &mut [f64])| {
+            let (j, k) = (q % ny, q / ny);
+            for (i, v) in o.iter_mut().enumerate() {
+                let c = i + nx * q;
+                *v = b[c] - self.diag(c) * x[c] + self.off_sum(|m| x[m], i, j, k);
+            }
+        };
+        if self.parallel() {
+            r.par_chunks_mut(nx).enumerate().with_min_len(4).for_each(row);
+        } else {
+            r.chunks_mut(nx).enumerate().for_each(row);
+        }
+    }
+
+    /// One Gauss-Seidel sweep for `M x = b`: red then black (`forward`) or
+    /// black then red (backward, the adjoint), or lexicographic in the
+    /// matching order when the parity colouring is not proper.
+    pub fn sweep(&self, x: &mut [f64], b: &[f64], forward: bool) {
+        if self.red_black {
+            let order = if forward { [0, 1] } else { [1, 0] };
+            for colour in order {
+                self.sweep_colour(x, b, colour);
+            }
+        } else {
+            let [nx, ny, nz] = self.n;
+            let mut update = |c: usize| {
+                let (i, j, k) = (c % nx, (c / nx) % ny, c / (nx * ny));
+                let s = self.off_sum(|m| x[m], i, j, k);
+                x[c] = (b[c] + s) * self.inv_diag[c];
+            };
+            if forward {
+                (0..nx * ny * nz).for_each(&mut update);
+            } else {
+                (0..nx * ny * nz).rev().for_each(&mut update);
+            }
+        }
+    }
+
+    /// Update every cell with `(i + j + k) % 2 == colour`.
+    fn sweep_colour(&self, x: &mut [f64], b: &[f64], colour: usize) {
+        let [nx, ny, nz] = self.n;
+        assert!(x.len() == nx * ny * nz && b.len() == x.len());
+        let shared = SharedMut(x.as_mut_ptr());
+        let row = |q: usize| {
+            let p = shared.ptr();
+            let (j, k) = (q % ny, q / ny);
+            let start = (colour + j + k) % 2;
+            for i in (start..nx).step_by(2) {
+                let c = i + nx * q;
+                // SAFETY: `c` and every neighbour index produced by
+                // `off_sum` lie in `0..nx*ny*nz` (checked length above).
+                // Cells of this colour are written only by the worker that
+                // owns their row; neighbours read here have the other colour
+                // (proper colouring, `red_black`) and are not written during
+                // this colour's sweep.
+                let s = self.off_sum(|m| unsafe { *p.add(m) }, i, j, k);
+                unsafe { *p.add(c) = (b[c] + s) * self.inv_diag[c] };
+            }
+        };
+        if self.parallel() {
+            (0..ny * nz).into_par_iter().with_min_len(4).for_each(row);
+        } else {
+            (0..ny * nz).for_each(row);
+        }
+    }
+
+    /// Children range of coarse index `ic` along direction `d` of this
+    /// (finer) level for coarsening ratio `ratio`.
+    #[inline]
+    fn children(&self, d: usize, ratio: usize, ic: usize) -> std::ops::Range<usize> {
+        ratio * ic..(ratio * ic + ratio).min(self.n[d])
+    }
+
+    /// `out` (coarse) = sum over children of `r` (this level): the transpose
+    /// of piecewise-constant prolongation.
+    pub fn restrict(&self, r: &[f64], coarse_n: [usize; 3], ratio: [usize; 3], out: &mut [f64]) {
+        let [nx, ny, _] = self.n;
+        let [cnx, cny, _] = coarse_n;
+        let row = |(q, o): (usize, &mut [f64])| {
+            let (jc, kc) = (q % cny, q / cny);
+            for (ic, v) in o.iter_mut().enumerate() {
+                let mut s = 0.0;
+                for k in self.children(2, ratio[2], kc) {
+                    for j in self.children(1, ratio[1], jc) {
+                        let base = nx * (j + ny * k);
+                        for i in self.children(0, ratio[0], ic) {
+                            s += r[base + i];
+                        }
+                    }
+                }
+                *v = s;
+            }
+        };
+        if self.parallel() {
+            out.par_chunks_mut(cnx).enumerate().with_min_len(2).for_each(row);
+        } else {
+            out.chunks_mut(cnx).enumerate().for_each(row);
+        }
+    }
+
+    /// `x += P xc`: piecewise-constant prolongation of the coarse correction.
+    pub fn prolong_add(&self, xc: &[f64], coarse_n: [usize; 3], ratio: [usize; 3], x: &mut [f64]) {
+        let [nx, ny, _] = self.n;
+        let [cnx, cny, _] = coarse_n;
+        let row = |(q, o): (usize, &mut [f64])| {
+            let (j, k) = (q % ny, q / ny);
+            let base = cnx * (j / ratio[1] + cny * (k / ratio[2]));
+            for (i, v) in o.iter_mut().enumerate() {
+                *v += xc[base + i / ratio[0]];
+            }
+        };
+        if self.parallel() {
+            x.par_chunks_mut(nx).enumerate().with_min_len(4).for_each(row);
+        } else {
+            x.chunks_mut(nx).enumerate().for_each(row);
+        }
+    }
+
+    /// The (empty) coarse level: ratio 2 in every direction with at least 3
+    /// cells, `ceil(n / 2)` cells (an odd count ends with a one-cell aggregate).
+    pub fn coarse_shape(&self) -> Level {
+        let ratio: [usize; 3] = std::array::from_fn(|d| if self.n[d] >= 3 { 2 } else { 1 });
+        let n: [usize; 3] = std::array::from_fn(|d| self.n[d].div_ceil(ratio[d]));
+        Level::new(n, self.periodic, ratio)
+    }
+
+    /// Fill the coarse level `c` (from [`Level::coarse_shape`]) with face
+    /// coefficients averaged from this level's by `avg`.
+    pub fn coarsen_into(&self, c: &mut Level, avg: super::CoarseAveraging) {
+        self.coarse_faces(c, avg);
+        c.finish();
+    }
+
+    /// Fill the coarse level's face coefficients.
+    fn coarse_faces(&self, c: &mut Level, avg: super::CoarseAveraging) {
+        let f = self;
+        let [nx, ny, _] = f.n;
+        let [cnx, cny, _] = c.n;
+        let r = c.ratio;
+        // Fine coefficient of the face of direction d at fine indices (a, b, e)
+        // where a is along d and (b, e) are the transverse indices.
+        let fine = |d: usize, a: usize, t1: usize, t2: usize| -> f64 {
+            match d {
+                0 => f.cx[a + (nx + 1) * (t1 + ny * t2)],
+                1 => f.cy[t1 + nx * (a + (ny + 1) * t2)],
+                _ => f.cz[t1 + nx * (t2 + ny * a)],
+            }
+        };
+        // The two transverse directions of d, in the order (t1, t2) used by `fine`.
+        let trans = |d: usize| -> [usize; 2] {
+            match d {
+                0 => [1, 2],
+                1 => [0, 2],
+                _ => [0, 1],
+            }
+        };
+        for d in 0..3 {
+            let [d1, d2] = trans(d);
+            let nd = f.n[d];
+            let cnd = c.n[d];
+            for a_c in 0..=cnd {
+                let a = (r[d] * a_c).min(nd);
+                // Whether the coarse face is interior with two-cell aggregates on both sides.
+                let series_ok = r[d] == 2 && a >= 2 && a + 2 <= nd;
+                for t2c in 0..c.n[d2] {
+                    for t1c in 0..c.n[d1] {
+                        let mut sum = 0.0;
+                        let mut inv_sum = 0.0;
+                        let mut count = 0usize;
+                        let mut zero = false;
+                        for t2 in f.children(d2, r[d2], t2c) {
+                            for t1 in f.children(d1, r[d1], t1c) {
+                                let v = fine(d, a, t1, t2);
+                                let v = match avg {
+                                    super::CoarseAveraging::SeriesNormal if series_ok => {
+                                        let lo = fine(d, a - 1, t1, t2);
+                                        let hi = fine(d, a + 1, t1, t2);
+                                        if lo > 0.0 && v > 0.0 && hi > 0.0 {
+                                            2.0 / (0.5 / lo + 1.0 / v + 0.5 / hi)
+                                        } else {
+                                            0.0
+                                        }
+                                    }
+                                    _ => v,
+                                };
+                                sum += v;
+                                count += 1;
+                                if v > 0.0 {
+                                    inv_sum += 1.0 / v;
+                                } else {
+                                    zero = true;
+                                }
+                            }
+                        }
+                        let agg = match avg {
+                            super::CoarseAveraging::Harmonic => {
+                                if zero || count == 0 {
+                                    0.0
+                                } else {
+                                    (count * count) as f64 / inv_sum
+                                }
+                            }
+                            _ => sum,
+                        };
+                        let scale = if r[d] == 2 { 0.5 } else { 1.0 };
+                        let v = agg * scale;
+                        match d {
+                            0 => c.cx[a_c + (cnx + 1) * (t1c + cny * t2c)] = v,
+                            1 => c.cy[t1c + cnx * (a_c + (cny + 1) * t2c)] = v,
+                            _ => c.cz[t1c + cnx * (t2c + cny * a_c)] = v,
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

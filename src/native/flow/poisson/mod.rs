@@ -1,0 +1,593 @@
+//! Variable-coefficient pressure Poisson solver for the projection step:
+//! `div(beta_f grad p) = rhs` on a box of cubic cells, `beta_f = 1 / rho_f` on
+//! the faces of the MAC grid, solved by conjugate gradients preconditioned
+//! with one geometric multigrid V-cycle (MGPCG; Tatebe 1993, "The multigrid
+//! preconditioned conjugate gradient method", Proc. 6th Copper Mountain Conf.
+//! on Multigrid Methods, NASA CP 3224, 621-634).
+//!
+//! Discretisation: the cell-centred 7-point (5-point in 2-D) flux form
+//! `(1/h) sum_f beta_f (p_nb - p_c) / h`, the same stencil whose face
+//! gradients [`PoissonSolver::grad_face`] returns, so a velocity corrected
+//! with `u_f -= dt beta_f (grad p)_f` is discretely divergence-free to the
+//! solver tolerance. Box sides are [`Side::Wall`] (zero flux),
+//! [`Side::FixedPressure`] (Dirichlet on the box face: ghost mirrored at the
+//! face, flux `beta_f (p_b - p_c) / (h/2)`) or [`Side::Periodic`] (face `n` of
+//! a row is face 0; its coefficient is taken from face 0). With no Dirichlet
+//! side the operator is singular (constants span its null space): the solver
+//! removes the mean of the right-hand side (the compatibility condition) and
+//! returns the mean-zero solution.
+//!
+//! Multigrid (Briggs, Henson & McCormick 2000, "A Multigrid Tutorial", 2nd
+//! ed., SIAM, ch. 3-4 and 8 for the cell-centred variant):
+//! - coarsening by 2 in every direction with at least 3 cells; an odd count
+//!   `n` gives `ceil(n / 2)` coarse cells, the last one a one-cell aggregate,
+//!   so 33 or 105 coarsen like even counts (no padding, no stall);
+//! - transfers: piecewise-constant prolongation `P`, restriction `R = P^T`
+//!   (sum over the children), so the V-cycle is a symmetric operator;
+//! - coarse operator: rediscretisation by face-coefficient averaging, which
+//!   for constant prolongation equals the Galerkin product `P^T A P` with the
+//!   coefficients of each coarsened direction halved (the classical factor-2
+//!   energy correction of constant interpolation, e.g. Braess 1995, Numer.
+//!   Linear Algebra Appl. 2:407); the averaging of the fine faces that make a
+//!   coarse face is [`CoarseAveraging`] (arithmetic by default: parallel
+//!   conductances add, as in Alcouffe, Brandt, Dendy & Painter 1981, SIAM J.
+//!   Sci. Stat. Comput. 2:430, for the flux across a coarse face);
+//! - smoother: red-black Gauss-Seidel, red then black before the coarse
+//!   correction and black then red after it (the adjoint), lexicographic
+//!   forward / backward where a periodic direction has an odd count;
+//! - coarsest level (at most [`COARSEST_CELLS`] cells): dense Cholesky.
+
+mod dense;
+mod level;
+#[cfg(test)]
+mod tests;
+
+use super::FlowError;
+use dense::Dense;
+use level::Level;
+use rayon::prelude::*;
+
+/// Largest coarsest level, cells (dense Cholesky: `n^3 / 3` flops per
+/// coefficient update, 5.6 Mflop at 256).
+pub const COARSEST_CELLS: usize = 256;
+
+/// Vector length per partial sum of the deterministic dot products.
+const CHUNK: usize = 4096;
+
+/// What lies beyond one side of the box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Side {
+    /// Zero normal flux (homogeneous Neumann).
+    Wall,
+    /// Fixed pressure on the box face, Pa.
+    FixedPressure(f64),
+    /// Wraps to the opposite side (both sides of a pair must say so).
+    Periodic,
+}
+
+/// How the fine face coefficients under one coarse face are combined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CoarseAveraging {
+    /// Arithmetic mean of the coincident fine faces (sum of parallel
+    /// conductances).
+    #[default]
+    Arithmetic,
+    /// Harmonic mean of the coincident fine faces (series view across the
+    /// face; one small coefficient throttles the whole coarse face).
+    Harmonic,
+    /// Arithmetic over the coincident faces of the per-column series
+    /// (harmonic) conductance of the three fine faces between the two
+    /// coarse cell centres along the normal.
+    SeriesNormal,
+}
+
+/// Outcome of a solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveStats {
+    /// CG iterations (each one V-cycle and one operator application).
+    pub iterations: usize,
+    /// Relative residual `|b - A p|_2 / |b|_2` of the returned pressure,
+    /// recomputed from the operator (not the CG recurrence).
+    pub residual_rel: f64,
+    /// Relative residual of the initial guess.
+    pub initial_residual_rel: f64,
+    /// Multigrid levels (1 = the fine grid is solved directly).
+    pub levels: usize,
+}
+
+/// MGPCG solver for `div(beta grad p) = rhs` on a box of `dims` cubic cells.
+#[derive(Debug, Clone)]
+pub struct PoissonSolver {
+    n: [usize; 3],
+    h: f64,
+    sides: [Side; 6],
+    singular: bool,
+    averaging: CoarseAveraging,
+    smoothing: usize,
+    levels: Vec<Level>,
+    coarse: Dense,
+    /// Dirichlet source `sum_b c_b p_b` per cell, so `div(beta grad p) = -(M p) + source`.
+    source: Vec<f64>,
+    ready: bool,
+    b: Vec<f64>,
+    r: Vec<f64>,
+    z: Vec<f64>,
+    d: Vec<f64>,
+    q: Vec<f64>,
+    partial: Vec<f64>,
+}
+
+impl PoissonSolver {
+    /// A solver for `dims = [nx, ny, nz]` cells of edge `cell_size` (m) with
+    /// the box sides `[x-, x+, y-, y+, z-, z+]`. `nz = 1` is a 2-D problem:
+    /// there are no z-faces and the z sides are ignored. The dimensions are
+    /// the solver's own (a sub-box of the flow grid works the same way).
+    pub fn new(dims: [usize; 3], cell_size: f64, sides: [Side; 6]) -> Result<PoissonSolver, FlowError> {
+        let (periodic, singular) = validate(dims, cell_size, &sides)?;
+        let mut levels = vec![Level::new(dims, periodic, [1, 1, 1])];
+        loop {
+            let last = &levels[levels.len() - 1];
+            if last.cells() <= COARSEST_CELLS || last.n.iter().all(|&m| m < 3) {
+                break;
+            }
+            let next = last.coarse_shape();
+            levels.push(next);
+        }
+        let cells = dims[0] * dims[1] * dims[2];
+        let coarse = Dense::new(levels[levels.len() - 1].cells());
+        Ok(PoissonSolver {
+            n: dims,
+            h: cell_size,
+            sides,
+            singular,
+            averaging: CoarseAveraging::default(),
+            smoothing: 2,
+            levels,
+            coarse,
+            source: vec![0.0; cells],
+            ready: false,
+            b: vec![0.0; cells],
+            r: vec![0.0; cells],
+            z: vec![0.0; cells],
+            d: vec![0.0; cells],
+            q: vec![0.0; cells],
+            partial: vec![0.0; cells.div_ceil(CHUNK)],
+        })
+    }
+
+    /// Choose the coarse-coefficient averaging (takes effect at the next
+    /// [`PoissonSolver::set_coefficients`]).
+    pub fn with_averaging(mut self, averaging: CoarseAveraging) -> PoissonSolver {
+        self.averaging = averaging;
+        self.ready = false;
+        self
+    }
+
+    /// Gauss-Seidel sweeps before and after each coarse correction (default 2).
+    pub fn with_smoothing(mut self, sweeps: usize) -> PoissonSolver {
+        self.smoothing = sweeps.max(1);
+        self
+    }
+
+    /// Cells per direction.
+    pub fn dims(&self) -> [usize; 3] {
+        self.n
+    }
+
+    /// Multigrid levels, finest first, as cell counts per direction.
+    pub fn level_dims(&self) -> Vec<[usize; 3]> {
+        self.levels.iter().map(|l| l.n).collect()
+    }
+
+    /// Whether no side is Dirichlet (solutions are returned with zero mean).
+    pub fn is_singular(&self) -> bool {
+        self.singular
+    }
+
+    fn is_2d(&self) -> bool {
+        self.n[2] == 1
+    }
+
+    /// Install the face coefficients `beta = 1 / rho_f` (m3/kg) and rebuild
+    /// the hierarchy (linear in the cell count plus a dense factorisation of
+    /// at most [`COARSEST_CELLS`] cells). Layouts as
+    /// [`crate::native::vof::FaceVelocity`]; in 2-D `beta_z` may be empty.
+    /// Values on wall faces are ignored; on periodic sides face 0 is used.
+    pub fn set_coefficients(&mut self, beta_x: &[f64], beta_y: &[f64], beta_z: &[f64]) -> Result<(), FlowError> {
+        self.ready = false;
+        let sides = self.sides;
+        let (n, h) = (self.n, self.h);
+        let fine = &mut self.levels[0];
+        fill_fine(fine, &mut self.source, n, h, &sides, beta_x, beta_y, beta_z)?;
+        for l in 1..self.levels.len() {
+            let (head, tail) = self.levels.split_at_mut(l);
+            head[l - 1].coarsen_into(&mut tail[0], self.averaging);
+        }
+        let last = self.levels.len() - 1;
+        self.coarse.factor(&self.levels[last], self.singular);
+        self.ready = true;
+        Ok(())
+    }
+
+    /// `out = div(beta grad p)` (1/m2 times Pa m3/kg), Dirichlet values
+    /// included, with the installed coefficients: `rhs - out` is the residual
+    /// of the equation the solver solves.
+    pub fn apply(&self, p: &[f64], out: &mut [f64]) -> Result<(), FlowError> {
+        self.check_ready()?;
+        let cells = self.source.len();
+        check_len("pressure", p.len(), cells)?;
+        check_len("output", out.len(), cells)?;
+        self.levels[0].apply(p, out);
+        out.par_iter_mut().zip(&self.source).for_each(|(o, s)| *o = s - *o);
+        Ok(())
+    }
+
+    fn check_ready(&self) -> Result<(), FlowError> {
+        if self.ready {
+            Ok(())
+        } else {
+            Err(FlowError::InvalidSetup("set_coefficients has not been called".into()))
+        }
+    }
+
+    /// Solve `div(beta grad p) = rhs` (rhs per cell, e.g. `div(u*) / dt`, 1/s2),
+    /// starting from the `p` passed in (Pa), to `|b - A p|_2 <= tol_rel |b|_2`
+    /// (with `b` the right-hand side including the Dirichlet terms; if `b = 0`
+    /// the initial residual is the reference). On `NotConverged`, `p` holds
+    /// the last iterate. No allocation.
+    pub fn solve(
+        &mut self,
+        rhs: &[f64],
+        p: &mut [f64],
+        tol_rel: f64,
+        max_iter: usize,
+    ) -> Result<SolveStats, FlowError> {
+        self.check_ready()?;
+        let cells = self.source.len();
+        check_len("right-hand side", rhs.len(), cells)?;
+        check_len("pressure", p.len(), cells)?;
+        check_finite("right-hand side", rhs)?;
+        check_finite("pressure", p)?;
+        if !(tol_rel.is_finite() && tol_rel > 0.0) {
+            return Err(FlowError::InvalidSetup(format!("tolerance {tol_rel}")));
+        }
+        let nlev = self.levels.len();
+        // b = -rhs + source: the right-hand side of M p = b.
+        self.b.par_iter_mut().zip(rhs.par_iter().zip(&self.source)).for_each(|(b, (f, s))| *b = s - f);
+        if self.singular {
+            let mean = sum(&self.b, &mut self.partial) / cells as f64;
+            self.b.par_iter_mut().for_each(|b| *b -= mean);
+            let mean = sum(p, &mut self.partial) / cells as f64;
+            p.par_iter_mut().for_each(|v| *v -= mean);
+        }
+        let bnorm = dot(&self.b, &self.b, &mut self.partial).sqrt();
+        self.levels[0].residual(p, &self.b, &mut self.r);
+        let r0 = dot(&self.r, &self.r, &mut self.partial).sqrt();
+        let reference = if bnorm > 0.0 { bnorm } else { r0 };
+        if reference == 0.0 {
+            return Ok(SolveStats { iterations: 0, residual_rel: 0.0, initial_residual_rel: 0.0, levels: nlev });
+        }
+        let initial = r0 / reference;
+        let target = tol_rel * reference;
+        let mut rnorm = r0;
+        let mut iterations = 0;
+        // Outer loop: restart from the true residual if the recurrence drifted.
+        while rnorm > target && iterations < max_iter {
+            self.precondition();
+            let mut rz = dot(&self.r, &self.z, &mut self.partial);
+            self.d.copy_from_slice(&self.z);
+            while iterations < max_iter {
+                iterations += 1;
+                self.levels[0].apply(&self.d, &mut self.q);
+                let dq = dot(&self.d, &self.q, &mut self.partial);
+                if dq.is_nan() || dq <= 0.0 {
+                    break;
+                }
+                let alpha = rz / dq;
+                p.par_iter_mut().zip(&self.d).for_each(|(x, d)| *x += alpha * d);
+                self.r.par_iter_mut().zip(&self.q).for_each(|(r, q)| *r -= alpha * q);
+                let rn = dot(&self.r, &self.r, &mut self.partial).sqrt();
+                if rn <= target {
+                    break;
+                }
+                self.precondition();
+                let rz_new = dot(&self.r, &self.z, &mut self.partial);
+                let beta = rz_new / rz;
+                rz = rz_new;
+                self.d.par_iter_mut().zip(&self.z).for_each(|(d, z)| *d = z + beta * *d);
+            }
+            self.levels[0].residual(p, &self.b, &mut self.r);
+            rnorm = dot(&self.r, &self.r, &mut self.partial).sqrt();
+            if !rnorm.is_finite() {
+                break;
+            }
+        }
+        if self.singular {
+            let mean = sum(p, &mut self.partial) / cells as f64;
+            p.par_iter_mut().for_each(|v| *v -= mean);
+        }
+        let residual_rel = rnorm / reference;
+        if rnorm <= target {
+            Ok(SolveStats { iterations, residual_rel, initial_residual_rel: initial, levels: nlev })
+        } else {
+            Err(FlowError::NotConverged { iterations, residual_rel, tol_rel })
+        }
+    }
+
+    /// `z = B r`: one V-cycle (mean removed when singular).
+    fn precondition(&mut self) {
+        let nu = self.smoothing;
+        vcycle(&mut self.levels, &mut self.coarse, nu, &self.r, &mut self.z);
+        if self.singular {
+            let mean = sum(&self.z, &mut self.partial) / self.z.len() as f64;
+            self.z.par_iter_mut().for_each(|v| *v -= mean);
+        }
+    }
+
+    /// Face gradients of `p` (Pa/m) consistent with the operator:
+    /// `div(beta grad p)` of [`PoissonSolver::apply`] is
+    /// `sum_d (beta g_{d,+} - beta g_{d,-}) / h`. Interior faces
+    /// `(p_c - p_{c-1}) / h`; wall faces 0; Dirichlet faces
+    /// `(p_c - p_b) / (h/2)` (sign along +axis); periodic faces across the
+    /// wrap (face n equal to face 0). Layouts as
+    /// [`crate::native::vof::FaceVelocity`]; in 2-D `gz` may be empty.
+    pub fn grad_face(&self, p: &[f64], gx: &mut [f64], gy: &mut [f64], gz: &mut [f64]) -> Result<(), FlowError> {
+        let [nx, ny, nz] = self.n;
+        check_len("pressure", p.len(), nx * ny * nz)?;
+        check_len("x-face gradient", gx.len(), (nx + 1) * ny * nz)?;
+        check_len("y-face gradient", gy.len(), nx * (ny + 1) * nz)?;
+        let zlen = nx * ny * (nz + 1);
+        if !(gz.len() == zlen || (self.is_2d() && gz.is_empty())) {
+            return Err(FlowError::SizeMismatch { what: "z-face gradient", expected: zlen, got: gz.len() });
+        }
+        let h = self.h;
+        let s = &self.sides;
+        let lo = |side: Side, pc: f64, wrap: f64| match side {
+            Side::Wall => 0.0,
+            Side::FixedPressure(pb) => (pc - pb) / (0.5 * h),
+            Side::Periodic => (pc - wrap) / h,
+        };
+        let hi = |side: Side, pc: f64, wrap: f64| match side {
+            Side::Wall => 0.0,
+            Side::FixedPressure(pb) => (pb - pc) / (0.5 * h),
+            Side::Periodic => (wrap - pc) / h,
+        };
+        let cell = |i: usize, j: usize, k: usize| p[i + nx * (j + ny * k)];
+        gx.par_chunks_mut(nx + 1).enumerate().for_each(|(q, g)| {
+            let (j, k) = (q % ny, q / ny);
+            for i in 1..nx {
+                g[i] = (cell(i, j, k) - cell(i - 1, j, k)) / h;
+            }
+            g[0] = lo(s[0], cell(0, j, k), cell(nx - 1, j, k));
+            g[nx] = hi(s[1], cell(nx - 1, j, k), cell(0, j, k));
+        });
+        gy.par_chunks_mut(nx * (ny + 1)).enumerate().for_each(|(k, g)| {
+            for i in 0..nx {
+                for j in 1..ny {
+                    g[i + nx * j] = (cell(i, j, k) - cell(i, j - 1, k)) / h;
+                }
+                g[i] = lo(s[2], cell(i, 0, k), cell(i, ny - 1, k));
+                g[i + nx * ny] = hi(s[3], cell(i, ny - 1, k), cell(i, 0, k));
+            }
+        });
+        if gz.is_empty() {
+            return Ok(());
+        }
+        if self.is_2d() {
+            gz.fill(0.0);
+            return Ok(());
+        }
+        let plane = nx * ny;
+        gz.par_chunks_mut(plane).enumerate().for_each(|(k, g)| {
+            for (c, v) in g.iter_mut().enumerate() {
+                *v = if k == 0 {
+                    lo(s[4], p[c], p[c + plane * (nz - 1)])
+                } else if k == nz {
+                    hi(s[5], p[c + plane * (nz - 1)], p[c])
+                } else {
+                    (p[c + plane * k] - p[c + plane * (k - 1)]) / h
+                };
+            }
+        });
+        Ok(())
+    }
+}
+
+/// `out = div(beta grad p)` on a box of `dims` cells of edge `cell_size` with
+/// `sides` and face coefficients `beta_*` (layouts as
+/// [`crate::native::vof::FaceVelocity`]), Dirichlet values included: the
+/// operator [`PoissonSolver`] inverts, without building a hierarchy.
+pub fn apply_operator(
+    dims: [usize; 3],
+    cell_size: f64,
+    sides: [Side; 6],
+    beta: [&[f64]; 3],
+    p: &[f64],
+    out: &mut [f64],
+) -> Result<(), FlowError> {
+    let (periodic, _) = validate(dims, cell_size, &sides)?;
+    let cells = dims[0] * dims[1] * dims[2];
+    check_len("pressure", p.len(), cells)?;
+    check_len("output", out.len(), cells)?;
+    let mut level = Level::new(dims, periodic, [1, 1, 1]);
+    let mut source = vec![0.0; cells];
+    fill_fine(&mut level, &mut source, dims, cell_size, &sides, beta[0], beta[1], beta[2])?;
+    level.apply(p, out);
+    out.iter_mut().zip(&source).for_each(|(o, s)| *o = s - *o);
+    Ok(())
+}
+
+/// Check the set-up; the periodic directions and whether no side is Dirichlet.
+fn validate(dims: [usize; 3], cell_size: f64, sides: &[Side; 6]) -> Result<([bool; 3], bool), FlowError> {
+    if dims.contains(&0) {
+        return Err(FlowError::InvalidSetup(format!("zero dimension in {dims:?}")));
+    }
+    if !(cell_size.is_finite() && cell_size > 0.0) {
+        return Err(FlowError::InvalidSetup(format!("cell size {cell_size} m")));
+    }
+    let dims_active = if dims[2] == 1 { 2 } else { 3 };
+    let mut periodic = [false; 3];
+    for d in 0..dims_active {
+        let (lo, hi) = (sides[2 * d], sides[2 * d + 1]);
+        match (lo, hi) {
+            (Side::Periodic, Side::Periodic) => periodic[d] = true,
+            (Side::Periodic, _) | (_, Side::Periodic) => {
+                return Err(FlowError::InvalidSetup(format!("direction {d}: periodic side without its pair")))
+            }
+            _ => {}
+        }
+        for s in [lo, hi] {
+            if let Side::FixedPressure(v) = s {
+                if !v.is_finite() {
+                    return Err(FlowError::InvalidSetup(format!("fixed pressure {v} Pa")));
+                }
+            }
+        }
+    }
+    let singular = !sides[..2 * dims_active].iter().any(|s| matches!(s, Side::FixedPressure(_)));
+    Ok((periodic, singular))
+}
+
+/// Fine-level face coefficients `beta / h^2` (Dirichlet faces `2 beta / h^2`,
+/// walls 0) and the Dirichlet source `sum_b c_b p_b`.
+#[allow(clippy::too_many_arguments)]
+fn fill_fine(
+    level: &mut Level,
+    source: &mut [f64],
+    n: [usize; 3],
+    h: f64,
+    sides: &[Side; 6],
+    bx: &[f64],
+    by: &[f64],
+    bz: &[f64],
+) -> Result<(), FlowError> {
+    let [nx, ny, nz] = n;
+    let two_d = nz == 1;
+    check_len("beta_x", bx.len(), (nx + 1) * ny * nz)?;
+    check_len("beta_y", by.len(), nx * (ny + 1) * nz)?;
+    let zlen = nx * ny * (nz + 1);
+    if !(bz.len() == zlen || (two_d && bz.is_empty())) {
+        return Err(FlowError::SizeMismatch { what: "beta_z", expected: zlen, got: bz.len() });
+    }
+    for (what, a) in [("beta_x", bx), ("beta_y", by), ("beta_z", bz)] {
+        if let Some((index, &value)) = a.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
+            return Err(FlowError::InvalidValue { what, index, value });
+        }
+    }
+    let s = 1.0 / (h * h);
+    source.fill(0.0);
+    // Boundary face coefficient and Dirichlet value for `side`.
+    let boundary = |side: Side, beta: f64| match side {
+        Side::Wall => (0.0, 0.0),
+        Side::FixedPressure(pb) => (2.0 * beta * s, pb),
+        Side::Periodic => (beta * s, 0.0),
+    };
+    for k in 0..nz {
+        for j in 0..ny {
+            let row = (nx + 1) * (j + ny * k);
+            for i in 1..nx {
+                level.cx[row + i] = bx[row + i] * s;
+            }
+            let c0 = nx * (j + ny * k);
+            let (c, pb) = boundary(sides[0], bx[row]);
+            level.cx[row] = c;
+            source[c0] += c * pb;
+            let (c, pb) = boundary(sides[1], bx[row + nx]);
+            level.cx[row + nx] = c;
+            source[c0 + nx - 1] += c * pb;
+        }
+        for i in 0..nx {
+            let col = i + nx * (ny + 1) * k;
+            for j in 1..ny {
+                level.cy[col + nx * j] = by[col + nx * j] * s;
+            }
+            let c0 = i + nx * ny * k;
+            let (c, pb) = boundary(sides[2], by[col]);
+            level.cy[col] = c;
+            source[c0] += c * pb;
+            let (c, pb) = boundary(sides[3], by[col + nx * ny]);
+            level.cy[col + nx * ny] = c;
+            source[c0 + nx * (ny - 1)] += c * pb;
+        }
+    }
+    if two_d {
+        level.cz.fill(0.0);
+    } else {
+        let plane = nx * ny;
+        for k in 1..nz {
+            for q in 0..plane {
+                level.cz[q + plane * k] = bz[q + plane * k] * s;
+            }
+        }
+        for q in 0..plane {
+            let (c, pb) = boundary(sides[4], bz[q]);
+            level.cz[q] = c;
+            source[q] += c * pb;
+            let (c, pb) = boundary(sides[5], bz[q + plane * nz]);
+            level.cz[q + plane * nz] = c;
+            source[q + plane * (nz - 1)] += c * pb;
+        }
+    }
+    level.finish();
+    Ok(())
+}
+
+/// One V-cycle for `M x = b` from `x = 0` on `levels[0]`.
+fn vcycle(levels: &mut [Level], coarse: &mut Dense, nu: usize, b: &[f64], x: &mut [f64]) {
+    let Some((lev, rest)) = levels.split_first_mut() else {
+        return;
+    };
+    if rest.is_empty() {
+        coarse.solve(b, x);
+        return;
+    }
+    x.fill(0.0);
+    for _ in 0..nu {
+        lev.sweep(x, b, true);
+    }
+    let mut r = std::mem::take(&mut lev.r);
+    lev.residual(x, b, &mut r);
+    let (cn, ratio) = (rest[0].n, rest[0].ratio);
+    let mut cb = std::mem::take(&mut rest[0].b);
+    let mut cx = std::mem::take(&mut rest[0].x);
+    lev.restrict(&r, cn, ratio, &mut cb);
+    vcycle(rest, coarse, nu, &cb, &mut cx);
+    lev.prolong_add(&cx, cn, ratio, x);
+    rest[0].b = cb;
+    rest[0].x = cx;
+    lev.r = r;
+    for _ in 0..nu {
+        lev.sweep(x, b, false);
+    }
+}
+
+fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), FlowError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(FlowError::SizeMismatch { what, expected, got })
+    }
+}
+
+fn check_finite(what: &'static str, a: &[f64]) -> Result<(), FlowError> {
+    match a.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        Some((index, &value)) => Err(FlowError::InvalidValue { what, index, value }),
+        None => Ok(()),
+    }
+}
+
+/// Deterministic (thread-count independent) dot product: fixed chunks summed
+/// in parallel, partial sums added in order.
+fn dot(a: &[f64], b: &[f64], partial: &mut [f64]) -> f64 {
+    partial
+        .par_iter_mut()
+        .zip(a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)))
+        .for_each(|(s, (x, y))| *s = x.iter().zip(y).map(|(u, v)| u * v).sum());
+    partial.iter().sum()
+}
+
+/// Deterministic sum, as [`dot`].
+fn sum(a: &[f64], partial: &mut [f64]) -> f64 {
+    partial.par_iter_mut().zip(a.par_chunks(CHUNK)).for_each(|(s, x)| *s = x.iter().sum());
+    partial.iter().sum()
+}
