@@ -17,7 +17,7 @@ const PARALLEL_CELLS: usize = 16 * 1024;
 /// A raw pointer handed to the red-black sweep workers.
 #[derive(Clone, Copy)]
 struct SharedMut(*mut f64);
-// SAFETY: the pointer is only used by `Level::sweep_colour`, whose workers
+// SAFETY: the pointer is only used by `Level::sweep_two_colours`, whose workers
 // write disjoint cells of one colour and read only cells of the other colour
 // (a proper 2-colouring is checked in `Level::new`), so no location is
 // written by one thread while another accesses it.
@@ -66,7 +66,7 @@ impl Level {
     /// A level of `n` cells with zero coefficients.
     pub fn new(n: [usize; 3], periodic: [bool; 3], ratio: [usize; 3]) -> Level {
         let cells = n[0] * n[1] * n[2];
-        let red_black = (0..3).all(|d| !periodic[d] || n[d] % 2 == 0 || n[d] == 1);
+        let red_black = (0..3).all(|d| !periodic[d] || n[d].is_multiple_of(2) || n[d] == 1);
         Level {
             n,
             periodic,
@@ -146,6 +146,20 @@ impl Level {
         let c = i + nx * (j + ny * k);
         let fx = i + (nx + 1) * (j + ny * k);
         let fy = i + nx * (j + (ny + 1) * k);
+        let plane = nx * ny;
+        // Interior cell: no wrap, no box face (one predictable branch).
+        if i > 0 && i + 1 < nx && j > 0 && j + 1 < ny {
+            let s = self.cx[fx] * get(c - 1)
+                + self.cx[fx + 1] * get(c + 1)
+                + self.cy[fy] * get(c - nx)
+                + self.cy[fy + nx] * get(c + nx);
+            if nz == 1 {
+                return s;
+            }
+            if k > 0 && k + 1 < nz {
+                return s + self.cz[c] * get(c - plane) + self.cz[c + plane] * get(c + plane);
+            }
+        }
         let mut s = 0.0;
         // x-
         if i > 0 {
@@ -171,7 +185,6 @@ impl Level {
         } else if self.periodic[1] {
             s += self.cy[fy + nx] * get(c - nx * (ny - 1));
         }
-        let plane = nx * ny;
         // z-
         if k > 0 {
             s += self.cz[c] * get(c - plane);
@@ -237,10 +250,8 @@ impl Level {
     /// matching order when the parity colouring is not proper.
     pub fn sweep(&self, x: &mut [f64], b: &[f64], forward: bool) {
         if self.red_black {
-            let order = if forward { [0, 1] } else { [1, 0] };
-            for colour in order {
-                self.sweep_colour(x, b, colour);
-            }
+            let [first, second] = if forward { [0, 1] } else { [1, 0] };
+            self.sweep_two_colours(x, b, first, second);
         } else {
             let [nx, ny, nz] = self.n;
             let mut update = |c: usize| {
@@ -256,31 +267,65 @@ impl Level {
         }
     }
 
-    /// Update every cell with `(i + j + k) % 2 == colour`.
-    fn sweep_colour(&self, x: &mut [f64], b: &[f64], colour: usize) {
+    /// Colour `first` everywhere, then colour `second`, fused plane by plane
+    /// (colour `first` on plane k, then colour `second` on plane k - 1) so each
+    /// plane is fetched from memory once per sweep. Every cell reads the same
+    /// neighbour values as in two separate colour sweeps (the second colour on
+    /// plane k - 1 needs the first colour of planes k - 2..=k, all done), so the
+    /// result is bit-identical; with a periodic z wrap (plane 0 next to plane
+    /// nz - 1) that no longer holds and the colours run one after the other.
+    fn sweep_two_colours(&self, x: &mut [f64], b: &[f64], first: usize, second: usize) {
         let [nx, ny, nz] = self.n;
         assert!(x.len() == nx * ny * nz && b.len() == x.len());
         let shared = SharedMut(x.as_mut_ptr());
-        let row = |q: usize| {
-            let p = shared.ptr();
-            let (j, k) = (q % ny, q / ny);
-            let start = (colour + j + k) % 2;
-            for i in (start..nx).step_by(2) {
-                let c = i + nx * q;
-                // SAFETY: `c` and every neighbour index produced by
-                // `off_sum` lie in `0..nx*ny*nz` (checked length above).
-                // Cells of this colour are written only by the worker that
-                // owns their row; neighbours read here have the other colour
-                // (proper colouring, `red_black`) and are not written during
-                // this colour's sweep.
-                let s = self.off_sum(|m| unsafe { *p.add(m) }, i, j, k);
-                unsafe { *p.add(c) = (b[c] + s) * self.inv_diag[c] };
+        let parallel = self.parallel();
+        let plane = |colour: usize, k: usize| {
+            let row = |j: usize| {
+                // SAFETY: see `relax_row`; rows of one plane and colour write
+                // disjoint cells and read only cells of the other colour.
+                unsafe { self.relax_row(shared, b, colour, j, k) }
+            };
+            if parallel {
+                (0..ny).into_par_iter().with_min_len(4).for_each(row);
+            } else {
+                (0..ny).for_each(row);
             }
         };
-        if self.parallel() {
-            (0..ny * nz).into_par_iter().with_min_len(4).for_each(row);
+        if self.periodic[2] && nz > 1 {
+            for colour in [first, second] {
+                (0..nz).for_each(|k| plane(colour, k));
+            }
         } else {
-            (0..ny * nz).for_each(row);
+            for k in 0..=nz {
+                if k < nz {
+                    plane(first, k);
+                }
+                if k >= 1 {
+                    plane(second, k - 1);
+                }
+            }
+        }
+    }
+
+    /// Gauss-Seidel update of the cells of `colour` in row (j, k).
+    ///
+    /// # Safety
+    /// `shared` points to the `nx * ny * nz` values of this level (checked
+    /// by the caller), and while this runs no other thread writes a cell of
+    /// the other colour or the cells of this row of this colour: cells of
+    /// this colour are written only here, and the neighbours read have the
+    /// other colour (proper colouring, `red_black`).
+    unsafe fn relax_row(&self, shared: SharedMut, b: &[f64], colour: usize, j: usize, k: usize) {
+        let [nx, ny, _] = self.n;
+        let p = shared.ptr();
+        let q = j + ny * k;
+        let start = (colour + j + k) % 2;
+        for i in (start..nx).step_by(2) {
+            let c = i + nx * q;
+            // SAFETY: `c` and the neighbour indices of `off_sum` lie in the
+            // level (function contract).
+            let s = self.off_sum(|m| unsafe { *p.add(m) }, i, j, k);
+            unsafe { *p.add(c) = (b[c] + s) * self.inv_diag[c] };
         }
     }
 

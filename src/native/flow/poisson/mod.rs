@@ -108,6 +108,8 @@ pub struct PoissonSolver {
     coarse: Dense,
     /// Dirichlet source `sum_b c_b p_b` per cell, so `div(beta grad p) = -(M p) + source`.
     source: Vec<f64>,
+    /// Per-face Dirichlet values overriding the side's constant.
+    boundary_values: [Option<Vec<f64>>; 6],
     ready: bool,
     b: Vec<f64>,
     r: Vec<f64>,
@@ -145,6 +147,7 @@ impl PoissonSolver {
             levels,
             coarse,
             source: vec![0.0; cells],
+            boundary_values: Default::default(),
             ready: false,
             b: vec![0.0; cells],
             r: vec![0.0; cells],
@@ -198,7 +201,8 @@ impl PoissonSolver {
         let sides = self.sides;
         let (n, h) = (self.n, self.h);
         let fine = &mut self.levels[0];
-        fill_fine(fine, &mut self.source, n, h, &sides, beta_x, beta_y, beta_z)?;
+        fill_fine(fine, n, h, &sides, beta_x, beta_y, beta_z)?;
+        dirichlet_source(fine, &sides, &self.boundary_values, &mut self.source);
         for l in 1..self.levels.len() {
             let (head, tail) = self.levels.split_at_mut(l);
             head[l - 1].coarsen_into(&mut tail[0], self.averaging);
@@ -206,6 +210,32 @@ impl PoissonSolver {
         let last = self.levels.len() - 1;
         self.coarse.factor(&self.levels[last], self.singular);
         self.ready = true;
+        Ok(())
+    }
+
+    /// Per-face pressures (Pa) on the [`Side::FixedPressure`] side `side`
+    /// (0..6 as `[x-, x+, y-, y+, z-, z+]`), e.g. the surrounding pressure on
+    /// the boundary of an active sub-box; `None` restores the side's
+    /// constant. Face order: x sides `j + ny k`, y sides `i + nx k`, z sides
+    /// `i + nx j`. Takes effect at once (no hierarchy rebuild).
+    pub fn set_boundary_pressure(&mut self, side: usize, values: Option<&[f64]>) -> Result<(), FlowError> {
+        if side >= 6 || !matches!(self.sides[side], Side::FixedPressure(_)) || (side >= 4 && self.is_2d()) {
+            return Err(FlowError::InvalidSetup(format!("side {side} is not a fixed-pressure side")));
+        }
+        match values {
+            Some(v) => {
+                check_len("boundary pressure", v.len(), side_faces(self.n, side))?;
+                check_finite("boundary pressure", v)?;
+                match &mut self.boundary_values[side] {
+                    Some(old) => old.copy_from_slice(v),
+                    slot => *slot = Some(v.to_vec()),
+                }
+            }
+            None => self.boundary_values[side] = None,
+        }
+        if self.ready {
+            dirichlet_source(&self.levels[0], &self.sides, &self.boundary_values, &mut self.source);
+        }
         Ok(())
     }
 
@@ -341,33 +371,34 @@ impl PoissonSolver {
             return Err(FlowError::SizeMismatch { what: "z-face gradient", expected: zlen, got: gz.len() });
         }
         let h = self.h;
-        let s = &self.sides;
-        let lo = |side: Side, pc: f64, wrap: f64| match side {
+        let (sides, values) = (&self.sides, &self.boundary_values);
+        // Gradient on the low / high face of side `sd`, face `t` on that side.
+        let lo = |sd: usize, t: usize, pc: f64, wrap: f64| match sides[sd] {
             Side::Wall => 0.0,
-            Side::FixedPressure(pb) => (pc - pb) / (0.5 * h),
+            Side::FixedPressure(_) => (pc - boundary_value(sides, values, sd, t)) / (0.5 * h),
             Side::Periodic => (pc - wrap) / h,
         };
-        let hi = |side: Side, pc: f64, wrap: f64| match side {
+        let hi = |sd: usize, t: usize, pc: f64, wrap: f64| match sides[sd] {
             Side::Wall => 0.0,
-            Side::FixedPressure(pb) => (pb - pc) / (0.5 * h),
+            Side::FixedPressure(_) => (boundary_value(sides, values, sd, t) - pc) / (0.5 * h),
             Side::Periodic => (wrap - pc) / h,
         };
         let cell = |i: usize, j: usize, k: usize| p[i + nx * (j + ny * k)];
         gx.par_chunks_mut(nx + 1).enumerate().for_each(|(q, g)| {
             let (j, k) = (q % ny, q / ny);
-            for i in 1..nx {
-                g[i] = (cell(i, j, k) - cell(i - 1, j, k)) / h;
+            for (i, v) in g.iter_mut().enumerate().take(nx).skip(1) {
+                *v = (cell(i, j, k) - cell(i - 1, j, k)) / h;
             }
-            g[0] = lo(s[0], cell(0, j, k), cell(nx - 1, j, k));
-            g[nx] = hi(s[1], cell(nx - 1, j, k), cell(0, j, k));
+            g[0] = lo(0, q, cell(0, j, k), cell(nx - 1, j, k));
+            g[nx] = hi(1, q, cell(nx - 1, j, k), cell(0, j, k));
         });
         gy.par_chunks_mut(nx * (ny + 1)).enumerate().for_each(|(k, g)| {
             for i in 0..nx {
                 for j in 1..ny {
                     g[i + nx * j] = (cell(i, j, k) - cell(i, j - 1, k)) / h;
                 }
-                g[i] = lo(s[2], cell(i, 0, k), cell(i, ny - 1, k));
-                g[i + nx * ny] = hi(s[3], cell(i, ny - 1, k), cell(i, 0, k));
+                g[i] = lo(2, i + nx * k, cell(i, 0, k), cell(i, ny - 1, k));
+                g[i + nx * ny] = hi(3, i + nx * k, cell(i, ny - 1, k), cell(i, 0, k));
             }
         });
         if gz.is_empty() {
@@ -381,9 +412,9 @@ impl PoissonSolver {
         gz.par_chunks_mut(plane).enumerate().for_each(|(k, g)| {
             for (c, v) in g.iter_mut().enumerate() {
                 *v = if k == 0 {
-                    lo(s[4], p[c], p[c + plane * (nz - 1)])
+                    lo(4, c, p[c], p[c + plane * (nz - 1)])
                 } else if k == nz {
-                    hi(s[5], p[c + plane * (nz - 1)], p[c])
+                    hi(5, c, p[c + plane * (nz - 1)], p[c])
                 } else {
                     (p[c + plane * k] - p[c + plane * (k - 1)]) / h
                 };
@@ -411,7 +442,8 @@ pub fn apply_operator(
     check_len("output", out.len(), cells)?;
     let mut level = Level::new(dims, periodic, [1, 1, 1]);
     let mut source = vec![0.0; cells];
-    fill_fine(&mut level, &mut source, dims, cell_size, &sides, beta[0], beta[1], beta[2])?;
+    fill_fine(&mut level, dims, cell_size, &sides, beta[0], beta[1], beta[2])?;
+    dirichlet_source(&level, &sides, &Default::default(), &mut source);
     level.apply(p, out);
     out.iter_mut().zip(&source).for_each(|(o, s)| *o = s - *o);
     Ok(())
@@ -449,11 +481,9 @@ fn validate(dims: [usize; 3], cell_size: f64, sides: &[Side; 6]) -> Result<([boo
 }
 
 /// Fine-level face coefficients `beta / h^2` (Dirichlet faces `2 beta / h^2`,
-/// walls 0) and the Dirichlet source `sum_b c_b p_b`.
-#[allow(clippy::too_many_arguments)]
+/// walls 0).
 fn fill_fine(
     level: &mut Level,
-    source: &mut [f64],
     n: [usize; 3],
     h: f64,
     sides: &[Side; 6],
@@ -475,12 +505,11 @@ fn fill_fine(
         }
     }
     let s = 1.0 / (h * h);
-    source.fill(0.0);
-    // Boundary face coefficient and Dirichlet value for `side`.
+    // Boundary face coefficient for `side`.
     let boundary = |side: Side, beta: f64| match side {
-        Side::Wall => (0.0, 0.0),
-        Side::FixedPressure(pb) => (2.0 * beta * s, pb),
-        Side::Periodic => (beta * s, 0.0),
+        Side::Wall => 0.0,
+        Side::FixedPressure(_) => 2.0 * beta * s,
+        Side::Periodic => beta * s,
     };
     for k in 0..nz {
         for j in 0..ny {
@@ -488,26 +517,16 @@ fn fill_fine(
             for i in 1..nx {
                 level.cx[row + i] = bx[row + i] * s;
             }
-            let c0 = nx * (j + ny * k);
-            let (c, pb) = boundary(sides[0], bx[row]);
-            level.cx[row] = c;
-            source[c0] += c * pb;
-            let (c, pb) = boundary(sides[1], bx[row + nx]);
-            level.cx[row + nx] = c;
-            source[c0 + nx - 1] += c * pb;
+            level.cx[row] = boundary(sides[0], bx[row]);
+            level.cx[row + nx] = boundary(sides[1], bx[row + nx]);
         }
         for i in 0..nx {
             let col = i + nx * (ny + 1) * k;
             for j in 1..ny {
                 level.cy[col + nx * j] = by[col + nx * j] * s;
             }
-            let c0 = i + nx * ny * k;
-            let (c, pb) = boundary(sides[2], by[col]);
-            level.cy[col] = c;
-            source[c0] += c * pb;
-            let (c, pb) = boundary(sides[3], by[col + nx * ny]);
-            level.cy[col + nx * ny] = c;
-            source[c0 + nx * (ny - 1)] += c * pb;
+            level.cy[col] = boundary(sides[2], by[col]);
+            level.cy[col + nx * ny] = boundary(sides[3], by[col + nx * ny]);
         }
     }
     if two_d {
@@ -520,16 +539,72 @@ fn fill_fine(
             }
         }
         for q in 0..plane {
-            let (c, pb) = boundary(sides[4], bz[q]);
-            level.cz[q] = c;
-            source[q] += c * pb;
-            let (c, pb) = boundary(sides[5], bz[q + plane * nz]);
-            level.cz[q + plane * nz] = c;
-            source[q + plane * (nz - 1)] += c * pb;
+            level.cz[q] = boundary(sides[4], bz[q]);
+            level.cz[q + plane * nz] = boundary(sides[5], bz[q + plane * nz]);
         }
     }
     level.finish();
     Ok(())
+}
+
+/// Number of faces on box side `side` (0..6 as `[x-, x+, y-, y+, z-, z+]`)
+/// and the index of the face of cell (i, j, k) on it: x sides `j + ny k`,
+/// y sides `i + nx k`, z sides `i + nx j`.
+fn side_faces(n: [usize; 3], side: usize) -> usize {
+    match side / 2 {
+        0 => n[1] * n[2],
+        1 => n[0] * n[2],
+        _ => n[0] * n[1],
+    }
+}
+
+/// Dirichlet value of face `t` on side `side`.
+#[inline]
+fn boundary_value(sides: &[Side; 6], values: &[Option<Vec<f64>>; 6], side: usize, t: usize) -> f64 {
+    match (&values[side], sides[side]) {
+        (Some(v), _) => v[t],
+        (None, Side::FixedPressure(pb)) => pb,
+        _ => 0.0,
+    }
+}
+
+/// `source = sum_b c_b p_b` over the Dirichlet faces of each cell, from the
+/// fine-level boundary coefficients (`2 beta / h^2` there, 0 on walls).
+fn dirichlet_source(level: &Level, sides: &[Side; 6], values: &[Option<Vec<f64>>; 6], source: &mut [f64]) {
+    let [nx, ny, nz] = level.n;
+    source.fill(0.0);
+    let fixed = |s: usize| matches!(sides[s], Side::FixedPressure(_)) && (s < 4 || nz > 1);
+    for k in 0..nz {
+        for j in 0..ny {
+            let row = (nx + 1) * (j + ny * k);
+            let c0 = nx * (j + ny * k);
+            if fixed(0) {
+                source[c0] += level.cx[row] * boundary_value(sides, values, 0, j + ny * k);
+            }
+            if fixed(1) {
+                source[c0 + nx - 1] += level.cx[row + nx] * boundary_value(sides, values, 1, j + ny * k);
+            }
+        }
+        for i in 0..nx {
+            let col = i + nx * (ny + 1) * k;
+            let c0 = i + nx * ny * k;
+            if fixed(2) {
+                source[c0] += level.cy[col] * boundary_value(sides, values, 2, i + nx * k);
+            }
+            if fixed(3) {
+                source[c0 + nx * (ny - 1)] += level.cy[col + nx * ny] * boundary_value(sides, values, 3, i + nx * k);
+            }
+        }
+    }
+    let plane = nx * ny;
+    for q in 0..plane {
+        if fixed(4) {
+            source[q] += level.cz[q] * boundary_value(sides, values, 4, q);
+        }
+        if fixed(5) {
+            source[q + plane * (nz - 1)] += level.cz[q + plane * nz] * boundary_value(sides, values, 5, q);
+        }
+    }
 }
 
 /// One V-cycle for `M x = b` from `x = 0` on `levels[0]`.

@@ -498,6 +498,89 @@ fn warm_start_and_determinism() {
     assert_eq!(st.iterations, 0);
 }
 
+#[test]
+fn sub_box_with_boundary_pressure_matches_full_solve() {
+    // Active-region use: solve a sub-box with Dirichlet sides whose per-face
+    // pressures are the face averages of the full solution; the sub-box
+    // equations are then the full system's rows (flux beta (p_b - p_c)/(h/2)
+    // with p_b = (p_c + p_out)/2 equals beta (p_out - p_c)/h), so the sub-box
+    // solution is the full one.
+    let n = [32, 24, 20];
+    let cells = n.iter().product::<usize>();
+    let h = 1e-5;
+    let f = faces_from_density(n, [false; 3], &sphere_density(n, RHO_METAL));
+    let mut full = solver(n, h, OPEN_TOP, &f);
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let rhs: Vec<f64> = (0..cells).map(|_| rng.random::<f64>() - 0.5).collect();
+    let mut p = vec![0.0; cells];
+    full.solve(&rhs, &mut p, 1e-13, 300).expect("converges");
+    let (o, m) = ([4usize, 3, 2], [24usize, 18, 16]);
+    let g = |i: usize, j: usize, k: usize| p[idx(n, o[0] + i, o[1] + j, o[2] + k)];
+    let bx: Vec<f64> = (0..(m[0] + 1) * m[1] * m[2])
+        .map(|q| {
+            let (i, j, k) = (q % (m[0] + 1), (q / (m[0] + 1)) % m[1], q / ((m[0] + 1) * m[1]));
+            f.0[o[0] + i + (n[0] + 1) * (o[1] + j + n[1] * (o[2] + k))]
+        })
+        .collect();
+    let by: Vec<f64> = (0..m[0] * (m[1] + 1) * m[2])
+        .map(|q| {
+            let (i, j, k) = (q % m[0], (q / m[0]) % (m[1] + 1), q / (m[0] * (m[1] + 1)));
+            f.1[o[0] + i + n[0] * (o[1] + j + (n[1] + 1) * (o[2] + k))]
+        })
+        .collect();
+    let bz: Vec<f64> = (0..m[0] * m[1] * (m[2] + 1))
+        .map(|q| {
+            let (i, j, k) = (q % m[0], (q / m[0]) % m[1], q / (m[0] * m[1]));
+            f.2[o[0] + i + n[0] * (o[1] + j + n[1] * (o[2] + k))]
+        })
+        .collect();
+    let outside = |i: isize, j: isize, k: isize| {
+        p[idx(n, (o[0] as isize + i) as usize, (o[1] as isize + j) as usize, (o[2] as isize + k) as usize)]
+    };
+    let mut faces: [Vec<f64>; 6] = Default::default();
+    let (mx, my, mz) = (m[0] as isize, m[1] as isize, m[2] as isize);
+    for k in 0..mz {
+        for j in 0..my {
+            faces[0].push(0.5 * (outside(0, j, k) + outside(-1, j, k)));
+            faces[1].push(0.5 * (outside(mx - 1, j, k) + outside(mx, j, k)));
+        }
+    }
+    for k in 0..mz {
+        for i in 0..mx {
+            faces[2].push(0.5 * (outside(i, 0, k) + outside(i, -1, k)));
+            faces[3].push(0.5 * (outside(i, my - 1, k) + outside(i, my, k)));
+        }
+    }
+    for j in 0..my {
+        for i in 0..mx {
+            faces[4].push(0.5 * (outside(i, j, 0) + outside(i, j, -1)));
+            faces[5].push(0.5 * (outside(i, j, mz - 1) + outside(i, j, mz)));
+        }
+    }
+    let mut sub = solver(m, h, [Side::FixedPressure(0.0); 6], &(bx, by, bz));
+    for (side, v) in faces.iter().enumerate() {
+        sub.set_boundary_pressure(side, Some(v)).expect("fixed side");
+    }
+    let sub_rhs: Vec<f64> = (0..m.iter().product::<usize>())
+        .map(|q| rhs[idx(n, o[0] + q % m[0], o[1] + (q / m[0]) % m[1], o[2] + q / (m[0] * m[1]))])
+        .collect();
+    let mut ps = vec![0.0; sub_rhs.len()];
+    let st = sub.solve(&sub_rhs, &mut ps, 1e-13, 300).expect("converges");
+    let scale = max_abs(&p);
+    let err =
+        (0..ps.len()).map(|q| (ps[q] - g(q % m[0], (q / m[0]) % m[1], q / (m[0] * m[1]))).abs()).fold(0.0, f64::max);
+    println!("sub-box {m:?}: {} iterations, max error / max p = {:.2e}", st.iterations, err / scale);
+    // Both solves at 1e-13 relative residual, condition ~1e7: 1e-8.
+    assert!(err / scale < 1e-8, "error {}", err / scale);
+    // The per-face values reach the face gradients too: the gradient on the
+    // x- face of the sub-box equals the full one on that interior face.
+    let (mut gx, mut gy, mut gz) =
+        (vec![0.0; (m[0] + 1) * m[1] * m[2]], vec![0.0; m[0] * (m[1] + 1) * m[2]], vec![0.0; m[0] * m[1] * (m[2] + 1)]);
+    sub.grad_face(&ps, &mut gx, &mut gy, &mut gz).expect("gradient");
+    let full_g = (outside(0, 0, 0) - outside(-1, 0, 0)) / h;
+    assert!((gx[0] - full_g).abs() <= 1e-8 * full_g.abs().max(scale / h), "{} vs {full_g}", gx[0]);
+}
+
 /// Iterations with each coarse-coefficient averaging for the ratio-1e4 sphere
 /// and plane (printed; the choice of the default rests on it).
 #[test]
@@ -545,17 +628,17 @@ fn report_benchmark() {
         ("sphere 4500", faces_from_density(n, [false; 3], &sphere_density(n, RHO_METAL))),
         ("sphere 1e4", faces_from_density(n, [false; 3], &sphere_density(n, 1e4))),
     ] {
-        let mut s = PoissonSolver::new(n, 2e-6, OPEN_TOP).expect("valid");
-        let t = Instant::now();
-        s.set_coefficients(&f.0, &f.1, &f.2).expect("valid");
-        let setup = t.elapsed().as_secs_f64();
-        for tol in [1e-8, 1e-10] {
+        for (nu, tol) in [(2, 1e-8), (2, 1e-10), (1, 1e-10), (3, 1e-10)] {
+            let mut s = PoissonSolver::new(n, 2e-6, OPEN_TOP).expect("valid").with_smoothing(nu);
+            let t = Instant::now();
+            s.set_coefficients(&f.0, &f.1, &f.2).expect("valid");
+            let setup = t.elapsed().as_secs_f64();
             let mut p = vec![0.0; cells];
             let t = Instant::now();
             let st = s.solve(&rhs, &mut p, tol, 1000).expect("converges");
             let dt = t.elapsed().as_secs_f64();
             println!(
-                "{:?} {name} tol {tol:e}: levels {}, {} iterations, set-up {:.3} s, solve {:.3} s, {:.3e} cells/s per solve, {:.3e} cell-iterations/s",
+                "{:?} {name} sweeps {nu} tol {tol:e}: levels {}, {} iterations, set-up {:.3} s, solve {:.3} s, {:.3e} cells/s per solve, {:.3e} cell-iterations/s",
                 n,
                 st.levels,
                 st.iterations,
