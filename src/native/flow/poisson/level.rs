@@ -427,6 +427,31 @@ impl Level {
                 let a = (r[d] * a_c).min(nd);
                 // Whether the coarse face is interior with two-cell aggregates on both sides.
                 let series_ok = r[d] == 2 && a >= 2 && a + 2 <= nd;
+                // Aggregate widths (fine cells) on the two sides of the coarse
+                // face; beyond a box side the mirror image (the same width),
+                // across a periodic wrap the last / first aggregate. The
+                // face coefficient is scaled by 2 / (w_lo + w_hi): the
+                // piecewise-constant interpolant of a linear field jumps by
+                // (w_lo + w_hi) / 2 fine spacings across the face, so this
+                // keeps the coarse flux equal to the fine one (1/2 for pairs,
+                // 2/3 next to the one-cell aggregate of an odd count, 1 at a
+                // box face of a one-cell aggregate).
+                let width = |ic: usize| f.children(d, r[d], ic).len();
+                let w_lo = if a_c > 0 {
+                    width(a_c - 1)
+                } else if c.periodic[d] {
+                    width(cnd - 1)
+                } else {
+                    width(0)
+                };
+                let w_hi = if a_c < cnd {
+                    width(a_c)
+                } else if c.periodic[d] {
+                    width(0)
+                } else {
+                    width(cnd - 1)
+                };
+                let scale = 2.0 / (w_lo + w_hi) as f64;
                 for t2c in 0..c.n[d2] {
                     for t1c in 0..c.n[d1] {
                         let mut sum = 0.0;
@@ -467,7 +492,6 @@ impl Level {
                             }
                             _ => sum,
                         };
-                        let scale = if r[d] == 2 { 0.5 } else { 1.0 };
                         let v = agg * scale;
                         match d {
                             0 => c.cx[a_c + (cnx + 1) * (t1c + cny * t2c)] = v,

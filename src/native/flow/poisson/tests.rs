@@ -612,41 +612,73 @@ fn report_averaging() {
     }
 }
 
-/// The benchmark figure: ~1 M cells (128 x 128 x 64), walls and an open top,
-/// constant beta, a 4500 jump across the mid-height plane and across a
-/// sphere; iterations, set-up and solve time, cell-updates per second.
+/// Process CPU time (all threads), s, from /proc/self/stat (utime + stime in
+/// clock ticks, taken as the Linux default of 100 per second); `NAN` where
+/// unavailable. With `RAYON_NUM_THREADS=1` it is the compute time of the
+/// solve, much less sensitive to other load on the machine than wall time.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    let Some(tail) = stat.rsplit(") ").next() else {
+        return f64::NAN;
+    };
+    let fields: Vec<&str> = tail.split_whitespace().collect();
+    let tick = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (tick(11) + tick(12)) / 100.0
+}
+
+/// The benchmark figure: ~1 M cells (128 x 128 x 64) and the real grids
+/// 120 x 40 x 60 and 210 x 70 x 33, walls and an open top, constant beta, a
+/// 4500 jump across the mid-height plane and across a sphere, and a 1e4
+/// sphere; iterations, set-up and solve time (wall and CPU), cell-updates
+/// per second; then the smoothing-sweep count on the 1 M sphere.
 #[test]
 #[ignore]
 fn report_benchmark() {
+    println!("rayon threads {}", rayon::current_num_threads());
+    for n in [[128usize, 128, 64], [120, 40, 60], [210, 70, 33]] {
+        let cells = n.iter().product::<usize>();
+        let rhs: Vec<f64> = (0..cells).map(|c| ((c * 7919) % 101) as f64 - 50.0).collect();
+        for (name, f) in [
+            ("constant", uniform(n, 1.0)),
+            ("plane 4500", faces_from_density(n, [false; 3], &plane_density(n[2] / 2, RHO_METAL))),
+            ("sphere 4500", faces_from_density(n, [false; 3], &sphere_density(n, RHO_METAL))),
+            ("sphere 1e4", faces_from_density(n, [false; 3], &sphere_density(n, 1e4))),
+        ] {
+            let mut s = PoissonSolver::new(n, 2e-6, OPEN_TOP).expect("valid");
+            let (t, c) = (Instant::now(), cpu_seconds());
+            s.set_coefficients(&f.0, &f.1, &f.2).expect("valid");
+            let (setup, setup_cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
+            for tol in [1e-8, 1e-10] {
+                let mut p = vec![0.0; cells];
+                let (t, c) = (Instant::now(), cpu_seconds());
+                let st = s.solve(&rhs, &mut p, tol, 1000).expect("converges");
+                let (dt, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
+                println!(
+                    "{n:?} {name} tol {tol:e}: levels {}, {} iterations, set-up {setup:.3} s (cpu {setup_cpu:.2}), solve {dt:.3} s (cpu {cpu:.2}), {:.3e} cells/s per solve, {:.3e} cell-iterations/s (wall)",
+                    st.levels,
+                    st.iterations,
+                    cells as f64 / dt,
+                    (cells * st.iterations) as f64 / dt
+                );
+            }
+        }
+    }
     let n = [128, 128, 64];
     let cells = n.iter().product::<usize>();
     let rhs: Vec<f64> = (0..cells).map(|c| ((c * 7919) % 101) as f64 - 50.0).collect();
-    println!("rayon threads {}", rayon::current_num_threads());
-    for (name, f) in [
-        ("constant", uniform(n, 1.0)),
-        ("plane 4500", faces_from_density(n, [false; 3], &plane_density(32, RHO_METAL))),
-        ("sphere 4500", faces_from_density(n, [false; 3], &sphere_density(n, RHO_METAL))),
-        ("sphere 1e4", faces_from_density(n, [false; 3], &sphere_density(n, 1e4))),
-    ] {
-        for (nu, tol) in [(2, 1e-8), (2, 1e-10), (1, 1e-10), (3, 1e-10)] {
-            let mut s = PoissonSolver::new(n, 2e-6, OPEN_TOP).expect("valid").with_smoothing(nu);
-            let t = Instant::now();
-            s.set_coefficients(&f.0, &f.1, &f.2).expect("valid");
-            let setup = t.elapsed().as_secs_f64();
-            let mut p = vec![0.0; cells];
-            let t = Instant::now();
-            let st = s.solve(&rhs, &mut p, tol, 1000).expect("converges");
-            let dt = t.elapsed().as_secs_f64();
-            println!(
-                "{:?} {name} sweeps {nu} tol {tol:e}: levels {}, {} iterations, set-up {:.3} s, solve {:.3} s, {:.3e} cells/s per solve, {:.3e} cell-iterations/s",
-                n,
-                st.levels,
-                st.iterations,
-                setup,
-                dt,
-                cells as f64 / dt,
-                (cells * st.iterations) as f64 / dt
-            );
-        }
+    let f = faces_from_density(n, [false; 3], &sphere_density(n, RHO_METAL));
+    for nu in [1, 2, 3] {
+        let mut s = PoissonSolver::new(n, 2e-6, OPEN_TOP).expect("valid").with_smoothing(nu);
+        s.set_coefficients(&f.0, &f.1, &f.2).expect("valid");
+        let mut p = vec![0.0; cells];
+        let (t, c) = (Instant::now(), cpu_seconds());
+        let st = s.solve(&rhs, &mut p, 1e-10, 1000).expect("converges");
+        let (dt, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
+        println!(
+            "{n:?} sphere 4500 sweeps {nu} tol 1e-10: {} iterations, solve {dt:.3} s (cpu {cpu:.2})",
+            st.iterations
+        );
     }
 }
