@@ -9,6 +9,7 @@
 //! normals, `nz > 1`).
 
 pub mod bench;
+pub mod height;
 pub mod isoadvector;
 pub mod metrics;
 pub mod normals;
@@ -18,6 +19,9 @@ pub mod shapes;
 pub mod velocity;
 
 pub use bench::{run_benchmark, BenchResult, Benchmark};
+pub use height::{
+    curvature, face_curvature, interface_normal_hf, CurvatureMethod, CurvatureStats, HeightSettings, HeightWork, HfNormal,
+};
 pub use normals::{interface_normal, NormalMethod};
 pub use plic::{cut_geometry, CutGeometry};
 pub use plic3d::{cut_geometry3, CutGeometry3};

@@ -1,0 +1,369 @@
+//! Interface curvature and normals from height functions of the VOF
+//! fraction, for the balanced-force CSF surface tension and the Marangoni
+//! tangent projection (2-D `nz = 1` and 3-D grids).
+//!
+//! # Convention
+//! `kappa = -div(n)` with `n = grad alpha / |grad alpha|` pointing **into**
+//! the metal (alpha = 1 metal), in 1/m: a metal disc of radius R has
+//! `kappa = +1/R`, a metal sphere `+2/R`; a flat interface 0. The normals
+//! returned ([`HeightWork::normals`], [`interface_normal_hf`]) are unit
+//! vectors pointing **out of** the metal, like
+//! [`crate::native::vof::interface_normal`] and the PLIC code (the
+//! Marangoni projection does not care about the sign).
+//!
+//! # Method, per interface cell
+//! 1. Heights (Cummins, Francois & Kothe 2005, Comput. Struct. 83:425;
+//!    Popinet 2009, J. Comput. Phys. 228:5838, section 3.1): in the axis of
+//!    the largest component of Youngs' gradient, the fractions of the
+//!    3 columns (2-D) or 3 x 3 columns (3-D) through the cell and its
+//!    tangential neighbours are summed between the first full cell below and
+//!    the first empty cell above (see [`column`]: 3 cells each way is the
+//!    7-cell stencil of Cummins et al.; the walk extends to
+//!    [`HeightSettings::reach`] = 5 cells as in Popinet 2009). Every column
+//!    must go from full to empty in the same orientation. The curvature is
+//!    `-h'' / (1 + h'^2)^(3/2)` (3-D: the mean-curvature form with the mixed
+//!    derivative) by central differences; tag [`CurvatureMethod::Height`].
+//! 2. The same in the other axes, by decreasing gradient component
+//!    ([`CurvatureMethod::HeightOtherDirection`]).
+//! 3. The mean of the curvatures of step 1-2 in the 3 x 3 (x 3) block
+//!    (neighbour averaging, as Popinet's `curvature.h` in Basilisk does
+//!    before fitting; [`CurvatureMethod::NeighbourAverage`]).
+//! 4. A least-squares parabola (paraboloid) through the PLIC facet centroids
+//!    of the block (Popinet 2009, section 3.3; [`CurvatureMethod::ParabolaFit`]).
+//! 5. Otherwise 0 ([`CurvatureMethod::Failed`], finite so the force stays
+//!    defined; counted in [`CurvatureStats::failed`]).
+//!
+//! Interface cells are those with `tol < alpha < 1 - tol`, and saturated
+//! cells with a face neighbour saturated the other way (an interface lying
+//! on a cell face). Other cells get `f64::NAN`: the CSF face curvature is
+//! then [`face_curvature`], the mean of the defined sides.
+//!
+//! Boundaries: periodic boxes wrap; closed boxes mirror the cells beyond the
+//! walls (symmetry: a zero-gradient copy for the first ghost layer), which
+//! suits an interface meeting a wall at 90 degrees and is irrelevant when it
+//! does not touch the walls (the powder bed: metal substrate on the floor).
+//! Height normals of the 3-D plane are exact (central differences of linear
+//! heights); curvature converges at second order for smooth interfaces
+//! (Cummins et al. 2005, section 5; measured in `tests/height_functions.rs`).
+
+mod column;
+mod fit;
+
+use super::velocity::Boundary;
+use super::VofError;
+use crate::native::Grid;
+use column::{height_curvature, map_index, youngs_gradient, Ghosted};
+use rayon::prelude::*;
+
+/// How a cell's curvature was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub enum CurvatureMethod {
+    /// Not an interface cell: curvature NaN, normal zero.
+    #[default]
+    NotInterface,
+    /// Heights in the axis of the largest normal component.
+    Height,
+    /// Heights in another axis.
+    HeightOtherDirection,
+    /// Mean of neighbouring height curvatures.
+    NeighbourAverage,
+    /// Parabola (paraboloid) fit to PLIC centroids.
+    ParabolaFit,
+    /// Nothing worked; curvature 0.
+    Failed,
+}
+
+impl CurvatureMethod {
+    /// Whether the heights gave this cell's curvature (and its normal).
+    pub fn from_heights(&self) -> bool {
+        matches!(self, CurvatureMethod::Height | CurvatureMethod::HeightOtherDirection)
+    }
+}
+
+/// Counts of [`HeightWork::curvature`] by method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CurvatureStats {
+    /// Interface cells (all methods).
+    pub interface_cells: usize,
+    /// Heights in the main axis.
+    pub height: usize,
+    /// Heights in another axis.
+    pub height_other: usize,
+    /// Neighbour averages.
+    pub neighbour_average: usize,
+    /// Centroid fits.
+    pub fit: usize,
+    /// Cells left at curvature 0.
+    pub failed: usize,
+    /// Height cells whose columns reached more than 3 cells from the cell's
+    /// row (beyond the 7-cell stencil of Cummins et al. 2005).
+    pub extended: usize,
+}
+
+impl CurvatureStats {
+    /// Cells that did not get their curvature from heights (steps 3-5).
+    pub fn fallbacks(&self) -> usize {
+        self.neighbour_average + self.fit + self.failed
+    }
+}
+
+/// Tolerances of the height functions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeightSettings {
+    /// A cell is full when `alpha >= 1 - surface_tol`, empty when
+    /// `alpha <= surface_tol`; default 1e-8 (as
+    /// [`crate::native::vof::Settings::surface_tol`]).
+    pub surface_tol: f64,
+    /// Farthest walk along a column from the cell, each way; default 5
+    /// (Popinet 2009, section 3.1). At least 1; values above 5 are clamped.
+    pub reach: usize,
+    /// Weight of the side rows in the 3-D second derivatives (see
+    /// [`column`]); default 0.2 (Basilisk `curvature.h`). Ignored in 2-D.
+    pub filter: f64,
+}
+
+impl Default for HeightSettings {
+    fn default() -> HeightSettings {
+        HeightSettings { surface_tol: 1e-8, reach: 5, filter: 0.2 }
+    }
+}
+
+/// The longest walk along a column (Popinet 2009).
+const MAX_REACH: usize = 5;
+
+/// The ghost layers kept: the longest walk from a shifted row (see
+/// [`column::heights`]); also covers the fit's 3 x 3 block and its Youngs
+/// stencils (2 cells).
+const GHOST: usize = MAX_REACH + column::MAX_SHIFT;
+
+/// Buffers and per-cell results of the last [`HeightWork::curvature`].
+#[derive(Debug, Clone, Default)]
+pub struct HeightWork {
+    field: Ghosted,
+    method: Vec<CurvatureMethod>,
+    normal: Vec<[f64; 3]>,
+}
+
+fn check(grid: &Grid, alpha: &[f64], out: usize) -> Result<(), VofError> {
+    if grid.nx == 0 || grid.ny == 0 || grid.nz == 0 {
+        return Err(VofError::NotTwoD { nx: grid.nx, ny: grid.ny, nz: grid.nz });
+    }
+    if alpha.len() != grid.cells() {
+        return Err(VofError::SizeMismatch { what: "alpha", expected: grid.cells(), got: alpha.len() });
+    }
+    if out != grid.cells() {
+        return Err(VofError::SizeMismatch { what: "curvature", expected: grid.cells(), got: out });
+    }
+    Ok(())
+}
+
+#[inline]
+fn is_interface(f: &Ghosted, p: usize, tol: f64) -> bool {
+    let a = f.a[p];
+    if a > tol && a < 1.0 - tol {
+        return true;
+    }
+    let full = a >= 1.0 - tol;
+    (0..f.dim)
+        .any(|d| [f.at(p, f.st[d]), f.at(p, -f.st[d])].iter().any(|&b| if full { b <= tol } else { b >= 1.0 - tol }))
+}
+
+/// Youngs' unit normal out of the metal, zero where flat.
+fn youngs_unit(f: &Ghosted, p: usize) -> [f64; 3] {
+    let g = youngs_gradient(f, p);
+    let l = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    if l > 0.0 {
+        [-g[0] / l, -g[1] / l, -g[2] / l]
+    } else {
+        [0.0; 3]
+    }
+}
+
+/// Steps 1-2 for one cell: (kappa h, normal, method, extended).
+fn first_pass(f: &Ghosted, p: usize, s: &HeightSettings, reach: usize) -> (f64, [f64; 3], CurvatureMethod, bool) {
+    let tol = s.surface_tol;
+    if !is_interface(f, p, tol) {
+        return (f64::NAN, [0.0; 3], CurvatureMethod::NotInterface, false);
+    }
+    let g = youngs_gradient(f, p);
+    match height_curvature(f, p, g, reach, tol, s.filter) {
+        Some((k, n, main, used)) => {
+            let m = if main { CurvatureMethod::Height } else { CurvatureMethod::HeightOtherDirection };
+            (k, n, m, used > 3)
+        }
+        None => (f64::NAN, youngs_unit(f, p), CurvatureMethod::Failed, false),
+    }
+}
+
+impl HeightWork {
+    /// Fresh buffers.
+    pub fn new() -> HeightWork {
+        HeightWork::default()
+    }
+
+    /// Curvature (1/m) of every cell of `alpha` into `kappa` (NaN outside
+    /// interface cells; see the module docs for the method and sign), with
+    /// the per-cell method in [`HeightWork::methods`] and normals in
+    /// [`HeightWork::normals`].
+    pub fn curvature(
+        &mut self,
+        grid: &Grid,
+        alpha: &[f64],
+        boundary: Boundary,
+        settings: &HeightSettings,
+        kappa: &mut [f64],
+    ) -> Result<CurvatureStats, VofError> {
+        check(grid, alpha, kappa.len())?;
+        let n = grid.cells();
+        let inv_h = 1.0 / grid.cell_size;
+        let reach = settings.reach.clamp(1, MAX_REACH);
+        self.field.fill(grid, alpha, boundary, GHOST);
+        self.method.clear();
+        self.method.resize(n, CurvatureMethod::NotInterface);
+        self.normal.clear();
+        self.normal.resize(n, [0.0; 3]);
+        let nx = grid.nx;
+        let f = &self.field;
+        // Pass 1: heights, row by row (rows of x; j, k from the row index).
+        let extended: usize = kappa
+            .par_chunks_mut(nx)
+            .zip(self.method.par_chunks_mut(nx))
+            .zip(self.normal.par_chunks_mut(nx))
+            .enumerate()
+            .map(|(row, ((kr, mr), nr))| {
+                let (j, k) = (row % grid.ny, row / grid.ny);
+                let mut ext = 0;
+                for i in 0..nx {
+                    let p = f.pos(i, j, k);
+                    let (kh, nv, m, e) = first_pass(f, p, settings, reach);
+                    kr[i] = if m.from_heights() { kh * inv_h } else { f64::NAN };
+                    mr[i] = m;
+                    nr[i] = nv;
+                    ext += e as usize;
+                }
+                ext
+            })
+            .sum();
+        // Pass 2: fallbacks for the cells left (tagged Failed so far), from
+        // pass-1 results only, so the order does not matter.
+        let pending: Vec<usize> = (0..n).filter(|&c| self.method[c] == CurvatureMethod::Failed).collect();
+        let methods = &self.method;
+        let kap: &[f64] = kappa;
+        let fixes: Vec<(usize, f64, CurvatureMethod)> = pending
+            .par_iter()
+            .map(|&c| {
+                let (i, j, k) = (c % nx, (c / nx) % grid.ny, c / (nx * grid.ny));
+                let (mut sum, mut cnt) = (0.0, 0usize);
+                let ks: &[isize] = if grid.nz == 1 { &[0] } else { &[-1, 0, 1] };
+                for &dk in ks {
+                    for dj in -1isize..=1 {
+                        for di in -1isize..=1 {
+                            let q = map_index(i as isize + di, nx, boundary)
+                                + nx * (map_index(j as isize + dj, grid.ny, boundary)
+                                    + grid.ny * map_index(k as isize + dk, grid.nz, boundary));
+                            if methods[q].from_heights() {
+                                sum += kap[q];
+                                cnt += 1;
+                            }
+                        }
+                    }
+                }
+                if cnt > 0 {
+                    return (c, sum / cnt as f64, CurvatureMethod::NeighbourAverage);
+                }
+                match fit::fit_curvature(f, f.pos(i, j, k), settings.surface_tol) {
+                    Some(kh) => (c, kh * inv_h, CurvatureMethod::ParabolaFit),
+                    None => (c, 0.0, CurvatureMethod::Failed),
+                }
+            })
+            .collect();
+        for (c, k, m) in fixes {
+            kappa[c] = k;
+            self.method[c] = m;
+        }
+        let mut stats = CurvatureStats { extended, ..CurvatureStats::default() };
+        for m in &self.method {
+            match m {
+                CurvatureMethod::NotInterface => continue,
+                CurvatureMethod::Height => stats.height += 1,
+                CurvatureMethod::HeightOtherDirection => stats.height_other += 1,
+                CurvatureMethod::NeighbourAverage => stats.neighbour_average += 1,
+                CurvatureMethod::ParabolaFit => stats.fit += 1,
+                CurvatureMethod::Failed => stats.failed += 1,
+            }
+            stats.interface_cells += 1;
+        }
+        Ok(stats)
+    }
+
+    /// Per-cell methods of the last [`HeightWork::curvature`].
+    pub fn methods(&self) -> &[CurvatureMethod] {
+        &self.method
+    }
+
+    /// Per-cell unit normals (out of the metal; `[.., .., 0]` in 2-D) of the
+    /// last [`HeightWork::curvature`]: from the heights where the method
+    /// [`CurvatureMethod::from_heights`], else Youngs'; zero outside
+    /// interface cells.
+    pub fn normals(&self) -> &[[f64; 3]] {
+        &self.normal
+    }
+}
+
+/// Curvature (1/m) of every cell with default settings and fresh buffers;
+/// see [`HeightWork::curvature`] (the one to call in a loop).
+pub fn curvature(grid: &Grid, alpha: &[f64], boundary: Boundary, out: &mut [f64]) -> Result<CurvatureStats, VofError> {
+    HeightWork::new().curvature(grid, alpha, boundary, &HeightSettings::default(), out)
+}
+
+/// The curvature of a cell face for the CSF force: the mean of the two
+/// cells' curvatures where both are defined (finite), the defined one if
+/// only one is, 0 if neither (no interface there).
+#[inline]
+pub fn face_curvature(a: f64, b: f64) -> f64 {
+    match (a.is_finite(), b.is_finite()) {
+        (true, true) => 0.5 * (a + b),
+        (true, false) => a,
+        (false, true) => b,
+        (false, false) => 0.0,
+    }
+}
+
+/// A normal of one cell from [`interface_normal_hf`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HfNormal {
+    /// Unit normal out of the metal (`[.., .., 0]` in 2-D); zero where
+    /// alpha is locally flat.
+    pub normal: [f64; 3],
+    /// Whether it came from consistent heights (else Youngs').
+    pub from_heights: bool,
+}
+
+/// The height-function normal of cell (i, j, k) (`k = 0` in 2-D), out of
+/// the metal, falling back to Youngs' where no axis has consistent heights
+/// (default [`HeightSettings`]). Builds a 15-cell-wide patch per call: for
+/// whole fields use [`HeightWork::curvature`] and [`HeightWork::normals`].
+pub fn interface_normal_hf(
+    grid: &Grid,
+    alpha: &[f64],
+    boundary: Boundary,
+    i: usize,
+    j: usize,
+    k: usize,
+) -> Result<HfNormal, VofError> {
+    check(grid, alpha, grid.cells())?;
+    if i >= grid.nx || j >= grid.ny || k >= grid.nz {
+        return Err(VofError::BadSetup(format!(
+            "cell ({i}, {j}, {k}) outside the {} x {} x {} grid",
+            grid.nx, grid.ny, grid.nz
+        )));
+    }
+    let s = HeightSettings::default();
+    let f = Ghosted::patch(grid, alpha, boundary, [i, j, k], GHOST);
+    let p = f.pos(0, 0, 0);
+    let g = youngs_gradient(&f, p);
+    if let Some((_, n, _, _)) = height_curvature(&f, p, g, s.reach, s.surface_tol, s.filter) {
+        return Ok(HfNormal { normal: n, from_heights: true });
+    }
+    Ok(HfNormal { normal: youngs_unit(&f, p), from_heights: false })
+}
