@@ -481,14 +481,13 @@ fn noise_gives_finite_values() {
                 let mut work = HeightWork::new();
                 let s = work.curvature(&grid, &alpha, b, &HeightSettings::default(), &mut kappa).unwrap();
                 check_counts(&work, &s);
-                for c in 0..grid.cells() {
-                    let m = work.methods()[c];
-                    if m == CurvatureMethod::NotInterface {
-                        assert!(kappa[c].is_nan());
-                        assert_eq!(work.normals()[c], [0.0; 3]);
+                for ((k, m), n) in kappa.iter().zip(work.methods()).zip(work.normals()) {
+                    if *m == CurvatureMethod::NotInterface {
+                        assert!(k.is_nan());
+                        assert_eq!(*n, [0.0; 3]);
                     } else {
-                        assert!(kappa[c].is_finite(), "{m:?} gave {}", kappa[c]);
-                        assert!(work.normals()[c].iter().all(|v| v.is_finite()));
+                        assert!(k.is_finite(), "{m:?} gave {k}");
+                        assert!(n.iter().all(|v| v.is_finite()));
                     }
                 }
                 if trial == 0 {

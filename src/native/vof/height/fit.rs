@@ -91,7 +91,7 @@ fn frame(n: [f64; 3]) -> ([f64; 3], [f64; 3]) {
 /// `1e-10` of the largest diagonal entry (points too few or collinear).
 fn solve(m: &mut [f64], r: &mut [f64], k: usize) -> Option<()> {
     let scale = (0..k).map(|i| m[i * k + i].abs()).fold(0.0, f64::max);
-    if !(scale > 0.0) || !scale.is_finite() {
+    if scale.is_nan() || scale <= 0.0 || scale.is_infinite() {
         return None;
     }
     for c in 0..k {
@@ -133,7 +133,7 @@ fn solve(m: &mut [f64], r: &mut [f64], k: usize) -> Option<()> {
 pub(crate) fn fit_curvature(f: &Ghosted, p: usize, tol: f64) -> Option<f64> {
     let g0 = youngs_gradient(f, p);
     let l0 = dot(g0, g0).sqrt();
-    if !(l0 > 0.0) {
+    if l0.is_nan() || l0 <= 0.0 {
         return None;
     }
     let n0 = [-g0[0] / l0, -g0[1] / l0, -g0[2] / l0];
@@ -161,7 +161,7 @@ pub(crate) fn fit_curvature(f: &Ghosted, p: usize, tol: f64) -> Option<f64> {
                     }
                 } else {
                     let s = n[0].abs() + n[1].abs() + n[2].abs();
-                    if !(s > 0.0) {
+                    if s.is_nan() || s <= 0.0 {
                         continue;
                     }
                     match facet_centroid3([n[0] / s, n[1] / s, n[2] / s], a) {
@@ -169,7 +169,7 @@ pub(crate) fn fit_curvature(f: &Ghosted, p: usize, tol: f64) -> Option<f64> {
                         None => continue,
                     }
                 };
-                if !(w > 0.0) {
+                if w.is_nan() || w <= 0.0 {
                     continue;
                 }
                 // Position relative to the centre cell's centre, in cells.

@@ -367,3 +367,95 @@ pub fn interface_normal_hf(
     }
     Ok(HfNormal { normal: youngs_unit(&f, p), from_heights: false })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::column::{column_height, kappa_from_heights, Ghosted};
+    use super::fit::{facet_centroid3, fit_curvature};
+    use super::*;
+
+    /// A 1 x n x 1 column (2-D grid) holding `vals` bottom to top.
+    fn column_field(vals: &[f64]) -> (Ghosted, Grid) {
+        let grid = Grid { nx: 1, ny: vals.len(), nz: 1, cell_size: 1.0 };
+        let mut f = Ghosted::default();
+        f.fill(&grid, vals, Boundary::Closed, GHOST);
+        (f, grid)
+    }
+
+    #[test]
+    fn column_heights_sum_between_full_and_empty() {
+        let (f, _) = column_field(&[1.0, 1.0, 1.0, 0.75, 0.25, 0.0, 0.0, 0.0]);
+        let st = f.st[1];
+        // From cell 3 (0.75): full at -1, empty at +2: -1.5 + 1 + 0.75 + 0.25 + 0 = 0.5.
+        let (h, used) = column_height(&f, f.pos(0, 3, 0), st, 5, 1e-8).unwrap();
+        assert!((h - 0.5).abs() < 1e-15 && used == 2, "{h} {used}");
+        // The same interface from cell 5 (empty) and cell 1 (full).
+        let (h5, _) = column_height(&f, f.pos(0, 5, 0), st, 5, 1e-8).unwrap();
+        assert!((h5 + 1.5).abs() < 1e-15, "{h5}");
+        let (h1, _) = column_height(&f, f.pos(0, 1, 0), st, 5, 1e-8).unwrap();
+        assert!((h1 - 2.5).abs() < 1e-15, "{h1}");
+        // The wrong orientation (empty side towards -y): no empty cell there.
+        assert!(column_height(&f, f.pos(0, 3, 0), -st, 5, 1e-8).is_none());
+        // Not contained within the reach.
+        assert!(column_height(&f, f.pos(0, 3, 0), st, 1, 1e-8).is_none());
+        // An empty cell between partial ones: inconsistent.
+        let (g, _) = column_field(&[1.0, 0.5, 0.0, 0.5, 0.0, 0.0]);
+        assert!(column_height(&g, g.pos(0, 3, 0), g.st[1], 5, 1e-8).is_none());
+        // Nearly saturated ends count with their values: 2.5 of metal, so the
+        // interface is at the centre of cell 2.
+        let (e, _) = column_field(&[1.0, 1.0 - 1e-9, 0.5, 1e-9, 0.0, 0.0]);
+        let (he, _) = column_height(&e, e.pos(0, 2, 0), e.st[1], 5, 1e-8).unwrap();
+        assert!(he.abs() < 1e-15, "{he}");
+    }
+
+    #[test]
+    fn height_curvature_of_a_parabola() {
+        // h = c t^2 at t = -1, 0, 1: kappa h = -2c; the 3-D bowl h = c (x^2 + y^2): -4c.
+        let c = 0.05;
+        let mut h = [0.0; 9];
+        h[3] = c;
+        h[5] = c;
+        assert!((kappa_from_heights(2, &h, 0.2) + 2.0 * c).abs() < 1e-15);
+        for b in 0..3 {
+            for a in 0..3 {
+                let (x, y) = (a as f64 - 1.0, b as f64 - 1.0);
+                h[a + 3 * b] = c * (x * x + y * y);
+            }
+        }
+        let k = kappa_from_heights(3, &h, 0.2);
+        assert!((k + 4.0 * c).abs() < 1e-15, "{k}");
+    }
+
+    #[test]
+    fn facet_centroid_of_axis_planes() {
+        let (c, a) = facet_centroid3([0.0, 0.0, 1.0], 0.3).unwrap();
+        assert!((c[0] - 0.5).abs() < 1e-12 && (c[1] - 0.5).abs() < 1e-12 && (c[2] - 0.3).abs() < 1e-12, "{c:?}");
+        assert!((a - 1.0).abs() < 1e-12);
+        // The diagonal plane x + y = 1 (half cell): centroid at the middle.
+        let (c, a) = facet_centroid3([0.5, 0.5, 0.0], 0.5).unwrap();
+        assert!(c.iter().all(|v| (v - 0.5).abs() < 1e-12), "{c:?}");
+        assert!((a - 2f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn centroid_fit_on_a_disc() {
+        // The fit alone on a disc of 8 cells (exact fractions): within 10 %
+        // (the PLIC centroids carry O(h) error; Popinet 2009, fig. 4).
+        let grid = Grid { nx: 24, ny: 24, nz: 1, cell_size: 1.0 };
+        let r = 8.0;
+        let alpha = crate::native::vof::shapes::Shape::Disc { centre: [12.1, 12.3], radius: r }.fractions(&grid);
+        let mut f = Ghosted::default();
+        f.fill(&grid, &alpha, Boundary::Closed, GHOST);
+        let mut worst = 0.0f64;
+        for j in 0..24 {
+            for i in 0..24 {
+                let a = alpha[i + 24 * j];
+                if a > 0.05 && a < 0.95 {
+                    let k = fit_curvature(&f, f.pos(i, j, 0), 1e-8).unwrap();
+                    worst = worst.max((k * r - 1.0).abs());
+                }
+            }
+        }
+        assert!(worst < 0.1, "worst {worst}");
+    }
+}
