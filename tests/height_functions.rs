@@ -87,8 +87,10 @@ fn disc_curvature_converges_at_second_order() {
         e2.push(e.1);
         emax.push(e.2);
         if rh == 10.0 {
-            // Cummins et al. (2005, table 2) report ~1e-2 relative errors for
-            // the 7x3 height function on a disc of 10 cells; 2 % bounds it.
+            // Second order with an error constant of about 1 (kappa h ~ 0.1
+            // here, the height error of a column average is O(kappa h^2)):
+            // below 1 % was measured (8.5e-3); 2 % is the 'few %' of the
+            // specification with room for a less lucky centre offset.
             assert!(e.2 < 0.02, "max error {} at R/h = 10", e.2);
         }
     }
@@ -238,8 +240,9 @@ fn sphere_curvature_converges_at_second_order() {
         e2.push(e.1);
         emax.push(e.2);
         if rh == 10.0 {
-            // Popinet (2009, fig. 5) shows max-norm errors of a few percent
-            // for spheres of 10 cells; 5 % bounds it.
+            // Measured 2.1e-2; the 3-D stencil sees two principal
+            // curvatures and the 0.2 filter, so its constant is about twice
+            // the disc's. 5 % is the 'few %' of the specification.
             assert!(e.2 < 0.05, "max error {} at R/h = 10", e.2);
         }
     }

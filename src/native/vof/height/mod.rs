@@ -19,8 +19,10 @@
 //!    tangential neighbours are summed between the first full cell below and
 //!    the first empty cell above (see [`column`]: 3 cells each way is the
 //!    7-cell stencil of Cummins et al.; the walk extends to
-//!    [`HeightSettings::reach`] = 5 cells as in Popinet 2009). Every column
-//!    must go from full to empty in the same orientation. The curvature is
+//!    [`HeightSettings::reach`] = 5 cells as in Popinet 2009, the
+//!    neighbours' walks starting from the row of the centre column's
+//!    interface). Every column must go from full to empty in the same
+//!    orientation. The curvature is
 //!    `-h'' / (1 + h'^2)^(3/2)` (3-D: the mean-curvature form with the mixed
 //!    derivative) by central differences; tag [`CurvatureMethod::Height`].
 //! 2. The same in the other axes, by decreasing gradient component
@@ -42,9 +44,14 @@
 //! walls (symmetry: a zero-gradient copy for the first ghost layer), which
 //! suits an interface meeting a wall at 90 degrees and is irrelevant when it
 //! does not touch the walls (the powder bed: metal substrate on the floor).
-//! Height normals of the 3-D plane are exact (central differences of linear
+//! Height normals of a plane are exact (central differences of linear
 //! heights); curvature converges at second order for smooth interfaces
-//! (Cummins et al. 2005, section 5; measured in `tests/height_functions.rs`).
+//! (Cummins et al. 2005, section 5). Measured in `tests/height_functions.rs`
+//! with exact fractions: disc max |kappa R - 1| = 4.1e-2, 8.5e-3, 2.0e-3 at
+//! R/h = 5, 10, 20; sphere max |kappa R / 2 - 1| = 4.9e-2, 2.1e-2, 4.1e-3
+//! (at R/h = 5 and 10, 46 % and 3.6 % of the sphere's interface cells fall
+//! back, nearly all to neighbour averaging: columns that graze the sphere near the
+//! diagonals do not reach a full cell within 5 cells; none at R/h = 20).
 
 mod column;
 mod fit;
