@@ -1,11 +1,33 @@
 //! The native flow solver of issue 7: incompressible two-fluid (metal / gas)
-//! flow on the staggered MAC grid, projected with a variable-density pressure
-//! Poisson equation. This version holds the pressure solver ([`poisson`]); the
-//! momentum predictor and the projection step build on it.
+//! flow on the staggered MAC grid (Harlow & Welch 1965), projected with a
+//! variable-density pressure Poisson equation.
+//!
+//! Why staggered: the interface scheme moves metal through cell faces with
+//! face velocities, the balanced-force surface tension and the pressure
+//! gradient meet on the same faces, and the projection gives a discretely
+//! divergence-free face field without the checkerboard filters a
+//! collocated grid needs.
+//!
+//! - [`law`]: the material laws (Eq. 7, 15, 17, 18, Darcy);
+//! - [`layout`]: cell and face indexing, box sides;
+//! - [`momentum`]: advection consistent with the VOF mass fluxes, viscosity;
+//! - [`forces`]: surface tension, Marangoni, gravity, Darcy, one function each;
+//! - [`poisson`]: the multigrid-preconditioned CG pressure solver;
+//! - [`step`]: one projection step;
+//! - [`two_phase`]: the isothermal interface + momentum step;
+//! - [`melt`]: the step coupled with the energy equation.
 
+pub mod forces;
+pub mod law;
+pub mod layout;
+// pub mod melt;
+pub mod momentum;
 pub mod poisson;
+pub mod step;
+pub mod two_phase;
 
-pub use poisson::{apply_operator, CoarseAveraging, PoissonSolver, Side, SolveStats};
+pub use layout::Side;
+pub use poisson::{apply_operator, CoarseAveraging, PoissonSolver, SolveStats};
 
 /// Errors of the native flow solver.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -34,6 +56,15 @@ pub enum FlowError {
     /// side, non-positive cell size).
     #[error("invalid solver set-up: {0}")]
     InvalidSetup(String),
+    /// A field went NaN or infinite in a step.
+    #[error("{what} is not finite after the step")]
+    NonFinite {
+        /// Which field.
+        what: &'static str,
+    },
+    /// The interface step or its geometry failed.
+    #[error("interface: {0}")]
+    Vof(#[from] crate::native::vof::VofError),
     /// The iteration limit was reached before the relative residual fell to
     /// the requested tolerance; the pressure holds the last iterate.
     #[error("pressure solve not converged: relative residual {residual_rel:e} after {iterations} iterations (tolerance {tol_rel:e})")]

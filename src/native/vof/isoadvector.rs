@@ -69,6 +69,16 @@ pub struct IsoWork {
     anew: Vec<f64>,
 }
 
+impl IsoWork {
+    /// The metal volume through every x- and y-face in the last step, in
+    /// cell volumes (FaceVelocity layout, positive along +x and +y); the
+    /// round-off clean-up of step 7 moves at most `bound_tol` per cell
+    /// besides.
+    pub fn fluxes(&self) -> [&[f64]; 2] {
+        [&self.fx, &self.fy]
+    }
+}
+
 /// The isoline of a cell: its cut points and derived plane.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IsoFace {

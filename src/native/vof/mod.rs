@@ -20,7 +20,8 @@ pub mod velocity;
 
 pub use bench::{run_benchmark, BenchResult, Benchmark};
 pub use height::{
-    curvature, face_curvature, interface_normal_hf, CurvatureMethod, CurvatureStats, HeightSettings, HeightWork, HfNormal,
+    curvature, face_curvature, interface_normal_hf, CurvatureMethod, CurvatureStats, HeightSettings, HeightWork,
+    HfNormal,
 };
 pub use normals::{interface_normal, NormalMethod};
 pub use plic::{cut_geometry, CutGeometry};
@@ -175,12 +176,35 @@ pub struct Advector {
     plic: plic::PlicWork,
     plic3: plic3d::Plic3Work,
     iso: isoadvector::IsoWork,
+    /// The scheme and whether it ran in 3-D, of the last step.
+    last: Option<(Scheme, bool)>,
 }
 
 impl Advector {
     /// A fresh advector.
     pub fn new() -> Advector {
         Advector::default()
+    }
+
+    /// The metal volume the last [`Advector::advect`] moved through every
+    /// face, in cell volumes, in the FaceVelocity layout (x, y, z; z empty
+    /// in 2-D), positive along the axes: the mass fluxes the momentum
+    /// equation transports with and the enthalpy the energy equation
+    /// carries. Empty before the first step.
+    pub fn fluxes(&self) -> [&[f64]; 3] {
+        match self.last {
+            Some((Scheme::Plic, true)) => self.plic3.fluxes(),
+            Some((Scheme::Plic, false)) => {
+                let [x, y] = self.plic.fluxes();
+                [x, y, &[]]
+            }
+            Some((Scheme::IsoAdvector, false)) => {
+                let [x, y] = self.iso.fluxes();
+                [x, y, &[]]
+            }
+            Some((Scheme::IsoAdvector, true)) => [&[], &[], &[]],
+            None => [&[], &[], &[]],
+        }
     }
 
     /// Advance `alpha` (2-D, `nz = 1`) by `dt` in the face velocity `vel`
@@ -213,6 +237,7 @@ impl Advector {
                 (limited_cells, redistributed) = isoadvector::iso_step(grid, alpha, vel, dt, settings, &mut self.iso);
             }
         }
+        self.last = Some((scheme, grid.nz > 1));
         let (alpha_min, alpha_max) = metrics::bounds(alpha);
         Ok(StepStats { courant, surface_cells, limited_cells, redistributed, alpha_min, alpha_max })
     }

@@ -170,6 +170,18 @@ pub struct PlicWork {
     cc: Vec<f64>,
     flux: Vec<f64>,
     courant: Vec<f64>,
+    /// Metal volume through each x- and y-face over the step, cell volumes.
+    total: [Vec<f64>; 2],
+}
+
+impl PlicWork {
+    /// The metal volume through every x- and y-face in the last step, in
+    /// cell volumes (FaceVelocity layout, positive along +x and +y). The
+    /// split scheme's dilatation terms cancel over the two sweeps for a
+    /// divergence-free field, so these fluxes account for the whole change.
+    pub fn fluxes(&self) -> [&[f64]; 2] {
+        [&self.total[0], &self.total[1]]
+    }
 }
 
 /// Geometric flux (signed, + along the axis) through a face with Courant
@@ -255,6 +267,7 @@ fn sweep(
             for i in 0..nx {
                 arow[i] += -(w.flux[i + 1] - w.flux[i]) + w.cc[nx * j + i] * (w.courant[i + 1] - w.courant[i]);
             }
+            w.total[0][(nx + 1) * j..(nx + 1) * (j + 1)].copy_from_slice(&w.flux[..nx + 1]);
         }
     } else {
         let nf = nx * (ny + 1);
@@ -301,6 +314,7 @@ fn sweep(
                 alpha[c] += -(w.flux[hi] - w.flux[lo]) + w.cc[c] * (w.courant[hi] - w.courant[lo]);
             }
         }
+        w.total[1].copy_from_slice(&w.flux[..nf]);
     }
 }
 
@@ -320,6 +334,8 @@ pub fn plic_step(
 ) {
     w.cc.clear();
     w.cc.extend(alpha.iter().map(|&a| if a > 0.5 { 1.0 } else { 0.0 }));
+    w.total[0].resize((grid.nx + 1) * grid.ny, 0.0);
+    w.total[1].resize(grid.nx * (grid.ny + 1), 0.0);
     let order = if step.is_multiple_of(2) { [0, 1] } else { [1, 0] };
     for axis in order {
         sweep(grid, alpha, vel, dt, axis, tol, method, w);

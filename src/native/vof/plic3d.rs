@@ -206,7 +206,18 @@ pub fn youngs3(pad: &Padded3, p: usize) -> [f64; 3] {
 pub struct Plic3Work {
     pad: Padded3,
     cc: Vec<f64>,
-    flux: Vec<f64>,
+    /// Metal volume through each face over the step per axis, cell volumes.
+    flux: [Vec<f64>; 3],
+}
+
+impl Plic3Work {
+    /// The metal volume through every face in the last step, in cell
+    /// volumes (FaceVelocity layout, positive along the axes); the
+    /// dilatation terms cancel over the three sweeps of a divergence-free
+    /// field.
+    pub fn fluxes(&self) -> [&[f64]; 3] {
+        [&self.flux[0], &self.flux[1], &self.flux[2]]
+    }
 }
 
 fn sweep3(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, dt: f64, axis: usize, tol: f64, w: &mut Plic3Work) {
@@ -225,7 +236,8 @@ fn sweep3(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, dt: f64, axis: usi
     let fidx = |c: [usize; 3]| c[0] + fn_[0] * (c[1] + fn_[1] * c[2]);
     let cidx = |c: [usize; 3]| c[0] + n[0] * (c[1] + n[1] * c[2]);
     let pidx = |c: [usize; 3]| (c[0] + 1) + w.pad.s[0] * (c[1] + 1) + w.pad.s[1] * (c[2] + 1);
-    w.flux.resize(fv.len(), 0.0);
+    let flux_store = &mut w.flux[axis];
+    flux_store.resize(fv.len(), 0.0);
     for kk in 0..fn_[2] {
         for jj in 0..fn_[1] {
             for ii in 0..fn_[0] {
@@ -279,7 +291,7 @@ fn sweep3(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, dt: f64, axis: usi
                         }
                     }
                 };
-                w.flux[fidx(f)] = flux;
+                flux_store[fidx(f)] = flux;
             }
         }
     }
@@ -291,7 +303,7 @@ fn sweep3(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, dt: f64, axis: usi
                 up[axis] += 1;
                 let (fl, fu) = (fidx(c), fidx(up));
                 let ci = cidx(c);
-                alpha[ci] += -(w.flux[fu] - w.flux[fl]) + w.cc[ci] * k * (fv[fu] - fv[fl]);
+                alpha[ci] += -(flux_store[fu] - flux_store[fl]) + w.cc[ci] * k * (fv[fu] - fv[fl]);
             }
         }
     }

@@ -52,8 +52,9 @@ use rayon::prelude::*;
 use setup::{boundary_value, dirichlet_source, fill_fine, side_faces, validate};
 
 /// Largest coarsest level, cells (dense Cholesky: `n^3 / 3` flops per
-/// coefficient update, 5.6 Mflop at 256).
-pub const COARSEST_CELLS: usize = 256;
+/// coefficient update, 87 kflop at 64; at 256 it was 5.6 Mflop, which
+/// dominated the step of a small grid refactored every time step).
+pub const COARSEST_CELLS: usize = 64;
 
 /// Vector length per partial sum of the deterministic dot products.
 const CHUNK: usize = 4096;

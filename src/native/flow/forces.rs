@@ -1,0 +1,184 @@
+//! The body and interface forces of Eq. 9 (Wang et al. 2018, as corrected in
+//! PHYSICS.md section 3), each a function named after its term, evaluated on
+//! the velocity faces so that they meet the pressure gradient where it acts
+//! (balanced force: Francois et al. 2006, J. Comput. Phys. 213:141).
+
+use super::law::FlowLaw;
+use super::layout::{positions, Layout};
+
+/// Curvature of a face from the two cells beside it: the mean where both are
+/// defined (finite), the one that is, or 0 (no interface on either side).
+#[inline]
+pub fn face_curvature(a: f64, b: f64) -> f64 {
+    match (a.is_finite(), b.is_finite()) {
+        (true, true) => 0.5 * (a + b),
+        (true, false) => a,
+        (false, true) => b,
+        (false, false) => 0.0,
+    }
+}
+
+/// CSF surface tension `sigma(T) kappa grad alpha` (Brackbill, Kothe & Zemach
+/// 1992, J. Comput. Phys. 100:335) with the face gradient of alpha and the
+/// face curvature of [`face_curvature`], N/m3, added to `force` on interior
+/// faces. `curvature` is per cell, 1/m (NaN where undefined), positive for a
+/// metal drop; sigma at the mean face temperature (Eq. 15 corrected).
+pub fn surface_tension_force(
+    l: &Layout,
+    law: &FlowLaw,
+    alpha: &[f64],
+    temperature: &[f64],
+    curvature: &[f64],
+    force: [&mut [f64]; 3],
+) {
+    for (d, f_d) in force.into_iter().enumerate().take(l.dims) {
+        for q in positions(l.face_dims(d)) {
+            if q[d] == 0 || q[d] == l.n[d] {
+                continue;
+            }
+            let mut cm = q;
+            cm[d] -= 1;
+            let (a, b) = (l.cell(cm), l.cell(q));
+            let jump = alpha[b] - alpha[a];
+            if jump == 0.0 {
+                continue;
+            }
+            let kappa = face_curvature(curvature[a], curvature[b]);
+            let sigma = law.surface_tension(0.5 * (temperature[a] + temperature[b]));
+            f_d[l.face(d, q)] += sigma * kappa * jump / l.h;
+        }
+    }
+}
+
+/// Gravity in the p_rgh form of Eq. 9, `-(g . x_f) grad rho` on each
+/// interior face (x_f the face centre), N/m3, added to `force`. With
+/// `p = p_rgh + rho g . x` this balances hydrostatics exactly on the grid.
+pub fn gravity_force(l: &Layout, law: &FlowLaw, rho: &[f64], force: [&mut [f64]; 3]) {
+    let g = law.gravity;
+    for (d, f_d) in force.into_iter().enumerate().take(l.dims) {
+        for q in positions(l.face_dims(d)) {
+            if q[d] == 0 || q[d] == l.n[d] {
+                continue;
+            }
+            let mut cm = q;
+            cm[d] -= 1;
+            let x = l.face_centre(d, q);
+            let gx = g[0] * x[0] + g[1] * x[1] + if l.dims == 3 { g[2] * x[2] } else { 0.0 };
+            f_d[l.face(d, q)] += -gx * (rho[l.cell(q)] - rho[l.cell(cm)]) / l.h;
+        }
+    }
+}
+
+/// Central difference of a cell field along `d` at cell `c` (one-sided at
+/// the box), per m.
+#[inline]
+fn gradient(l: &Layout, field: &[f64], c: [usize; 3], d: usize) -> f64 {
+    let lo = if c[d] > 0 {
+        let mut m = c;
+        m[d] -= 1;
+        Some(m)
+    } else {
+        None
+    };
+    let hi = if c[d] + 1 < l.n[d] {
+        let mut p = c;
+        p[d] += 1;
+        Some(p)
+    } else {
+        None
+    };
+    match (lo, hi) {
+        (Some(m), Some(p)) => (field[l.cell(p)] - field[l.cell(m)]) / (2.0 * l.h),
+        (None, Some(p)) => (field[l.cell(p)] - field[l.cell(c)]) / l.h,
+        (Some(m), None) => (field[l.cell(c)] - field[l.cell(m)]) / l.h,
+        (None, None) => 0.0,
+    }
+}
+
+/// Marangoni stress, the last term of Eq. 9:
+/// `|grad alpha| dsigma/dT (grad T - n (n . grad T))`, `n = grad alpha /
+/// |grad alpha|`, evaluated per cell with central differences and averaged to
+/// the faces, N/m3, added to `force`. `cell_force` is a buffer of
+/// `3 * cells`.
+///
+/// Density-scaled (Brackbill, Kothe & Zemach 1992, section 2.3; Yokoi 2014,
+/// J. Comput. Phys. 278:221): the face value is weighted by `rho_f / <rho>`,
+/// `<rho> = (rho_1 + rho_2) / 2`. Across the interface `int rho/<rho>
+/// |grad alpha| dn = 1`, so the total stress is unchanged, but it acts on
+/// the metal side: unscaled, the gas faces beside a Ti-6Al-4V surface (4500
+/// times lighter) would take accelerations of ~1e8 m/s2 and a Courant
+/// number above one in a single step. The tangential stress is not balanced
+/// by a pressure gradient, so where it is applied matters.
+pub fn marangoni_force(
+    l: &Layout,
+    law: &FlowLaw,
+    alpha: &[f64],
+    temperature: &[f64],
+    cell_force: &mut [f64],
+    force: [&mut [f64]; 3],
+) {
+    for c in positions(l.n) {
+        let i = l.cell(c);
+        let mut ga = [0.0; 3];
+        let mut gt = [0.0; 3];
+        for d in 0..l.dims {
+            ga[d] = gradient(l, alpha, c, d);
+            gt[d] = gradient(l, temperature, c, d);
+        }
+        let norm = (ga[0] * ga[0] + ga[1] * ga[1] + ga[2] * ga[2]).sqrt();
+        if norm == 0.0 {
+            cell_force[3 * i..3 * i + 3].fill(0.0);
+            continue;
+        }
+        let n = [ga[0] / norm, ga[1] / norm, ga[2] / norm];
+        let nt = n[0] * gt[0] + n[1] * gt[1] + n[2] * gt[2];
+        let s = norm * law.surface_tension_slope(temperature[i]);
+        for d in 0..3 {
+            cell_force[3 * i + d] = s * (gt[d] - n[d] * nt);
+        }
+    }
+    let rho_mean = 0.5 * (law.metal_density + law.gas_density);
+    for (d, f_d) in force.into_iter().enumerate().take(l.dims) {
+        for q in positions(l.face_dims(d)) {
+            if q[d] == 0 || q[d] == l.n[d] {
+                continue;
+            }
+            let mut cm = q;
+            cm[d] -= 1;
+            let (a, b) = (l.cell(cm), l.cell(q));
+            let weight = (law.density(alpha[a]) + law.density(alpha[b])) / rho_mean;
+            f_d[l.face(d, q)] += 0.25 * weight * (cell_force[3 * a + d] + cell_force[3 * b + d]);
+        }
+    }
+}
+
+/// Darcy damping coefficient per face, the mean of the two cells' `D(alpha,
+/// T)` ([`FlowLaw::darcy`]), kg/(m3 s); applied implicitly by the projection.
+pub fn darcy_coefficient(
+    l: &Layout,
+    law: &FlowLaw,
+    alpha: &[f64],
+    temperature: &[f64],
+    cell: &mut [f64],
+    out: [&mut [f64]; 3],
+) {
+    for (i, c) in cell.iter_mut().enumerate() {
+        *c = law.darcy(alpha[i], temperature[i]);
+    }
+    for (d, o) in out.into_iter().enumerate().take(l.dims) {
+        for q in positions(l.face_dims(d)) {
+            let f = l.face(d, q);
+            o[f] = if q[d] == 0 {
+                cell[l.cell(q)]
+            } else if q[d] == l.n[d] {
+                let mut cm = q;
+                cm[d] -= 1;
+                cell[l.cell(cm)]
+            } else {
+                let mut cm = q;
+                cm[d] -= 1;
+                0.5 * (cell[l.cell(cm)] + cell[l.cell(q)])
+            };
+        }
+    }
+}

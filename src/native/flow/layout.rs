@@ -1,0 +1,99 @@
+//! Index arithmetic of the staggered (MAC, Arakawa C) grid: cell centres
+//! carry alpha, T, p and rho; face centres carry the normal velocity
+//! component, in the layout of [`crate::native::vof::FaceVelocity`]
+//! (x-faces `i + (nx + 1) (j + ny k)`, y-faces `i + nx (j + (ny + 1) k)`,
+//! z-faces `i + nx (j + ny k)`, `k in 0..=nz`).
+
+use crate::native::Grid;
+
+/// What bounds the box on one side (x-, x+, y-, y+, z-, z+).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// No-slip wall: zero velocity, zero pressure flux.
+    Wall,
+    /// Open (the paper's top, Fig. 1): fixed pressure (p_rgh = 0),
+    /// zero-gradient velocity.
+    Open,
+}
+
+/// Cell and face indexing of one grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Layout {
+    /// Cells per direction.
+    pub n: [usize; 3],
+    /// Cube edge, m.
+    pub h: f64,
+    /// Number of active directions: 2 for `nz = 1`, else 3.
+    pub dims: usize,
+}
+
+impl Layout {
+    /// The layout of `grid`.
+    pub fn new(grid: &Grid) -> Layout {
+        Layout { n: [grid.nx, grid.ny, grid.nz], h: grid.cell_size, dims: if grid.nz == 1 { 2 } else { 3 } }
+    }
+
+    /// Number of cells.
+    #[inline]
+    pub fn cells(&self) -> usize {
+        self.n[0] * self.n[1] * self.n[2]
+    }
+
+    /// Index of cell `c`.
+    #[inline]
+    pub fn cell(&self, c: [usize; 3]) -> usize {
+        c[0] + self.n[0] * (c[1] + self.n[1] * c[2])
+    }
+
+    /// Face counts per direction of the faces normal to `d`.
+    #[inline]
+    pub fn face_dims(&self, d: usize) -> [usize; 3] {
+        let mut f = self.n;
+        f[d] += 1;
+        f
+    }
+
+    /// Number of faces normal to `d` (0 for z in 2-D).
+    #[inline]
+    pub fn faces(&self, d: usize) -> usize {
+        if d >= self.dims {
+            return 0;
+        }
+        let f = self.face_dims(d);
+        f[0] * f[1] * f[2]
+    }
+
+    /// Index of the face normal to `d` at position `q` (`q[d]` is the face
+    /// number: face `q[d]` lies below cell `q[d]` along `d`).
+    #[inline]
+    pub fn face(&self, d: usize, q: [usize; 3]) -> usize {
+        let f = self.face_dims(d);
+        q[0] + f[0] * (q[1] + f[1] * q[2])
+    }
+
+    /// Centre of the face normal to `d` at `q`, m.
+    #[inline]
+    pub fn face_centre(&self, d: usize, q: [usize; 3]) -> [f64; 3] {
+        let mut x = [(q[0] as f64 + 0.5) * self.h, (q[1] as f64 + 0.5) * self.h, (q[2] as f64 + 0.5) * self.h];
+        x[d] = q[d] as f64 * self.h;
+        x
+    }
+}
+
+/// `q` moved by `s` (+1 or -1) along `d`; `None` when it leaves `0..lim`.
+#[inline]
+pub fn shift(q: [usize; 3], d: usize, s: isize, lim: usize) -> Option<[usize; 3]> {
+    let v = q[d] as isize + s;
+    if v < 0 || v as usize >= lim {
+        None
+    } else {
+        let mut r = q;
+        r[d] = v as usize;
+        Some(r)
+    }
+}
+
+/// Every position of a box of counts `dims`, x fastest.
+pub fn positions(dims: [usize; 3]) -> impl Iterator<Item = [usize; 3]> {
+    (0..dims[2]).flat_map(move |k| (0..dims[1]).flat_map(move |j| (0..dims[0]).map(move |i| [i, j, k])))
+}

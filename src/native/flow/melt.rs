@@ -1,0 +1,156 @@
+//! The melt step with flow: Eq. 9 and Eq. 10 of Wang et al. (2018) coupled
+//! through the interface. Per step, in the order the equations are written:
+//!
+//! 1. the interface moves with the current velocity (the scene's
+//!    `vof.scheme`), giving the new metal fraction and the metal volume
+//!    through every face;
+//! 2. the enthalpy moves with the same fluxes
+//!    ([`ThermalSolver::advect`]: sensible and latent heat travel with the
+//!    metal that holds them), then conduction, the laser and the surface
+//!    losses act on the new interface ([`ThermalSolver::step`]);
+//! 3. the curvature of the new interface (height functions);
+//! 4. the momentum step with the new temperature: surface tension sigma(T),
+//!    Marangoni, Darcy, gravity ([`FlowSolver::step`]).
+//!
+//! Energy is conserved to round-off (every transfer is a face flux) apart
+//! from what the ledger books; metal is conserved to round-off by the
+//! interface scheme.
+
+use super::law::FlowLaw;
+use super::layout::Side;
+use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
+use super::FlowError;
+use crate::native::thermal::{AdvectionFluxes, Ledger, ThermalError, ThermalSolver};
+use crate::native::vof::height::{HeightSettings, HeightWork};
+use crate::native::vof::{Advector, Boundary, FaceVelocity, Scheme, Settings};
+use crate::scene::scan::BeamState;
+
+/// Why a coupled step failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MeltFlowError {
+    /// The momentum or interface step.
+    #[error(transparent)]
+    Flow(#[from] FlowError),
+    /// The energy step.
+    #[error(transparent)]
+    Thermal(#[from] ThermalError),
+}
+
+/// What one coupled step did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MeltFlowStats {
+    /// The momentum step.
+    pub flow: FlowStepStats,
+    /// The energy booked by the thermal step.
+    pub ledger: Ledger,
+    /// Largest face Courant number of the interface step.
+    pub courant: f64,
+}
+
+/// Thermal two-phase flow with melting.
+pub struct MeltFlow {
+    /// The energy equation (owns alpha and T).
+    pub thermal: ThermalSolver,
+    /// Velocity and pressure.
+    pub flow: FlowSolver,
+    /// Interface scheme.
+    pub scheme: Scheme,
+    /// Interface scheme tolerances.
+    pub vof: Settings,
+    /// Height-function tolerances.
+    pub heights: HeightSettings,
+    advector: Advector,
+    height_work: HeightWork,
+    face_velocity: FaceVelocity,
+    alpha_old: Vec<f64>,
+    alpha_new: Vec<f64>,
+    curvature: Vec<f64>,
+    volume_flux: [Vec<f64>; 3],
+}
+
+impl MeltFlow {
+    /// Couple a thermal solver (its alpha and T are the start) with a fluid
+    /// at rest.
+    pub fn new(
+        thermal: ThermalSolver,
+        law: FlowLaw,
+        terms: FlowTerms,
+        sides: [Side; 6],
+        scheme: Scheme,
+        vof: Settings,
+    ) -> Result<MeltFlow, FlowError> {
+        let grid = *thermal.grid();
+        let flow = FlowSolver::new(&grid, law, terms, sides)?;
+        let n = grid.cells();
+        let l = *flow.layout();
+        Ok(MeltFlow {
+            alpha_old: thermal.alpha().to_vec(),
+            alpha_new: thermal.alpha().to_vec(),
+            thermal,
+            flow,
+            scheme,
+            vof,
+            heights: HeightSettings { surface_tol: vof.surface_tol, ..HeightSettings::default() },
+            advector: Advector::new(),
+            height_work: HeightWork::new(),
+            face_velocity: FaceVelocity::zeros(&grid, Boundary::Closed),
+            curvature: vec![f64::NAN; n],
+            volume_flux: [vec![0.0; l.faces(0)], vec![0.0; l.faces(1)], vec![0.0; l.faces(2)]],
+        })
+    }
+
+    /// Total metal volume, m3.
+    pub fn metal_volume_m3(&self) -> f64 {
+        crate::native::vof::metrics::pairwise_sum(self.thermal.alpha()) * self.thermal.grid().cell_volume()
+    }
+
+    /// Advance by `dt` with the beam in state `beam` (mid-step).
+    pub fn step(&mut self, dt: f64, beam: &BeamState) -> Result<MeltFlowStats, MeltFlowError> {
+        let grid = *self.thermal.grid();
+        let h = grid.cell_size;
+        self.alpha_old.copy_from_slice(self.thermal.alpha());
+        self.alpha_new.copy_from_slice(self.thermal.alpha());
+        self.face_velocity.u.copy_from_slice(&self.flow.velocity[0]);
+        self.face_velocity.v.copy_from_slice(&self.flow.velocity[1]);
+        if grid.nz > 1 {
+            self.face_velocity.w.copy_from_slice(&self.flow.velocity[2]);
+        }
+        // 1. Interface.
+        let vof = self
+            .advector
+            .advect(self.scheme, &grid, &mut self.alpha_new, &self.face_velocity, dt, &self.vof, self.thermal.steps)
+            .map_err(FlowError::Vof)?;
+        // 2. Energy: advection with the same fluxes, then conduction and sources.
+        for (d, phi) in self.volume_flux.iter_mut().enumerate() {
+            for (p, &u) in phi.iter_mut().zip(&self.flow.velocity[d]) {
+                *p = u * dt / h;
+            }
+        }
+        let [fx, fy, fz] = self.advector.fluxes();
+        self.thermal.advect(
+            &self.alpha_new,
+            &AdvectionFluxes {
+                volume: [&self.volume_flux[0], &self.volume_flux[1], &self.volume_flux[2]],
+                metal: [fx, fy, fz],
+            },
+        )?;
+        let ledger = self.thermal.step(dt, beam)?;
+        // 3. Curvature of the new interface.
+        if self.flow.terms().surface_tension {
+            self.height_work
+                .curvature(&grid, &self.alpha_new, Boundary::Closed, &self.heights, &mut self.curvature)
+                .map_err(FlowError::Vof)?;
+        }
+        // 4. Momentum.
+        let [fx, fy, fz] = self.advector.fluxes();
+        let flow = self.flow.step(&FlowInput {
+            alpha_old: &self.alpha_old,
+            alpha_new: &self.alpha_new,
+            metal_flux: [fx, fy, fz],
+            temperature: self.thermal.temperature(),
+            curvature: &self.curvature,
+            dt,
+        })?;
+        Ok(MeltFlowStats { flow, ledger, courant: vof.courant })
+    }
+}

@@ -1,0 +1,178 @@
+//! The momentum predictor on the MAC grid: the advective and viscous terms
+//! of Eq. 9 (Wang et al. 2018),
+//! `d(rho U)/dt + div(rho U U) = div(mu (grad U + grad U^T)) + ...`.
+//!
+//! **Advection, consistent with the VOF mass fluxes** (Rudman 1998, Int. J.
+//! Numer. Meth. Fluids 28:357; on staggered grids, Bussmann, Kothe & Sicilian
+//! 2002, ASME FEDSM2002-31125). The mass that crosses each cell face in the
+//! step is `M_f = rho_2 phi_f + (rho_1 - rho_2) F_f`, with `phi_f = U_f dt /
+//! h` the face volume flux and `F_f` the metal volume the interface scheme
+//! moved through it (both in cell volumes). The control volume of a
+//! velocity face is the two half cells beside it; its faces carry half the
+//! sum of the two neighbouring cell-face fluxes. Its mass therefore changes
+//! exactly as the mean of the two cells' masses, i.e. its density stays the
+//! arithmetic mean of the cell densities before and after the step, and the
+//! momentum crosses with the same mass flux times the upwind velocity. A
+//! uniform velocity stays uniform to round-off at any density ratio, which is
+//! what keeps metal/gas ratios of 4500 stable: momentum never meets a mass
+//! it was not advected with.
+//!
+//! **Viscosity**: the stress divergence of a variable-viscosity Newtonian
+//! fluid, normal stresses with cell viscosities, shear stresses with edge
+//! viscosities (harmonic mean of the four cells), explicit. No-slip walls mirror the
+//! tangential velocity; an open side has zero normal gradient of the
+//! tangential velocity. The metal viscosity is capped so the explicit step
+//! stays stable ([`super::law::FlowLaw::metal_viscosity`]).
+
+use super::layout::{positions, shift, Layout, Side};
+
+/// The inputs of [`predict`], face arrays in the layout of [`Layout::face`].
+pub struct PredictorInput<'a> {
+    /// Face velocities at the start of the step, m/s.
+    pub velocity: [&'a [f64]; 3],
+    /// Mass fluxes over the step, kg/m3 (mass per cell volume).
+    pub mass_flux: [&'a [f64]; 3],
+    /// Cell densities before the step, kg/m3.
+    pub rho_old: &'a [f64],
+    /// Cell densities after the interface moved, kg/m3.
+    pub rho_new: &'a [f64],
+    /// Cell viscosities, Pa s (empty: no viscous term).
+    pub viscosity: &'a [f64],
+    /// The six box sides (x-, x+, y-, y+, z-, z+).
+    pub sides: [Side; 6],
+    /// Time step, s.
+    pub dt: f64,
+}
+
+/// Net momentum leaving the control volume of face `q` (component `d`) over
+/// the step, kg/(m2 s) (per unit cell volume): first-order upwind with the
+/// VOF-consistent mass fluxes.
+#[inline]
+fn momentum_outflow(l: &Layout, inp: &PredictorInput<'_>, d: usize, q: [usize; 3]) -> f64 {
+    let u = inp.velocity[d];
+    let md = inp.mass_flux[d];
+    let fdim = l.face_dims(d);
+    let mut qp = q;
+    qp[d] += 1;
+    let mut qm = q;
+    qm[d] -= 1;
+    let (f0, fp, fm) = (l.face(d, q), l.face(d, qp), l.face(d, qm));
+    let m_plus = 0.5 * (md[f0] + md[fp]);
+    let m_minus = 0.5 * (md[fm] + md[f0]);
+    let mut out =
+        m_plus * if m_plus > 0.0 { u[f0] } else { u[fp] } - m_minus * if m_minus > 0.0 { u[fm] } else { u[f0] };
+    // The two cells of the control volume.
+    let cp = q;
+    let cm = qm;
+    for e in 0..l.dims {
+        if e == d {
+            continue;
+        }
+        let me = inp.mass_flux[e];
+        let mut cpt = cp;
+        cpt[e] += 1;
+        let mut cmt = cm;
+        cmt[e] += 1;
+        let m_top = 0.5 * (me[l.face(e, cmt)] + me[l.face(e, cpt)]);
+        let above = shift(q, e, 1, fdim[e]).map_or(u[f0], |r| u[l.face(d, r)]);
+        out += m_top * if m_top > 0.0 { u[f0] } else { above };
+        let m_bot = 0.5 * (me[l.face(e, cm)] + me[l.face(e, cp)]);
+        let below = shift(q, e, -1, fdim[e]).map_or(u[f0], |r| u[l.face(d, r)]);
+        out -= m_bot * if m_bot > 0.0 { below } else { u[f0] };
+    }
+    out
+}
+
+/// Harmonic mean of four edge-adjacent cell viscosities: the shear stress
+/// across a layered interface is continuous, so the layers act in series
+/// (Patankar 1980, section 4.2-4). It also keeps a gas face beside the metal
+/// at the gas's momentum diffusivity, which the explicit step's limit
+/// `rho h^2 / (2 d mu)` is computed with; an arithmetic mean would put a
+/// quarter of the metal viscosity on a face of gas density.
+#[inline]
+fn harmonic4(a: f64, b: f64, c: f64, d: f64) -> f64 {
+    4.0 / (1.0 / a + 1.0 / b + 1.0 / c + 1.0 / d)
+}
+
+/// Viscous force density on face `q` (component `d`), N/m3.
+#[inline]
+fn viscous_force(l: &Layout, inp: &PredictorInput<'_>, d: usize, q: [usize; 3]) -> f64 {
+    let h = l.h;
+    let mu = inp.viscosity;
+    let u = inp.velocity[d];
+    let cp = q;
+    let mut cm = q;
+    cm[d] -= 1;
+    let mut qp = q;
+    qp[d] += 1;
+    let (f0, fp, fm) = (l.face(d, q), l.face(d, qp), l.face(d, cm));
+    let (mup, mum) = (mu[l.cell(cp)], mu[l.cell(cm)]);
+    let mut force = 2.0 * (mup * (u[fp] - u[f0]) - mum * (u[f0] - u[fm])) / (h * h);
+    for e in 0..l.dims {
+        if e == d {
+            continue;
+        }
+        let ue = inp.velocity[e];
+        let mut cpt = cp;
+        cpt[e] += 1;
+        let mut cmt = cm;
+        cmt[e] += 1;
+        // Upper edge (between faces q and q + e_e).
+        let tau_top = if q[e] + 1 < l.n[e] {
+            let mu_e = harmonic4(mup, mum, mu[l.cell(cpt)], mu[l.cell(cmt)]);
+            let mut qt = q;
+            qt[e] += 1;
+            mu_e * ((u[l.face(d, qt)] - u[f0]) / h + (ue[l.face(e, cpt)] - ue[l.face(e, cmt)]) / h)
+        } else {
+            let mu_e = 2.0 * mup * mum / (mup + mum);
+            match inp.sides[2 * e + 1] {
+                Side::Wall => mu_e * (-2.0 * u[f0] / h),
+                Side::Open => mu_e * (ue[l.face(e, cpt)] - ue[l.face(e, cmt)]) / h,
+            }
+        };
+        // Lower edge (between faces q - e_e and q).
+        let tau_bot = if q[e] > 0 {
+            let mut cpb = cp;
+            cpb[e] -= 1;
+            let mut cmb = cm;
+            cmb[e] -= 1;
+            let mu_e = harmonic4(mup, mum, mu[l.cell(cpb)], mu[l.cell(cmb)]);
+            let mut qb = q;
+            qb[e] -= 1;
+            mu_e * ((u[f0] - u[l.face(d, qb)]) / h + (ue[l.face(e, cp)] - ue[l.face(e, cm)]) / h)
+        } else {
+            let mu_e = 2.0 * mup * mum / (mup + mum);
+            match inp.sides[2 * e] {
+                Side::Wall => mu_e * (2.0 * u[f0] / h),
+                Side::Open => mu_e * (ue[l.face(e, cp)] - ue[l.face(e, cm)]) / h,
+            }
+        };
+        force += (tau_top - tau_bot) / h;
+    }
+    force
+}
+
+/// The predicted velocity `U*` on every interior face (box faces are left
+/// to the caller): `rho_new_f U* = rho_old_f U^n - (momentum outflow) + dt
+/// (viscous force)`, face densities the means of the two cells.
+pub fn predict(l: &Layout, inp: &PredictorInput<'_>, out: [&mut [f64]; 3]) {
+    for (d, out_d) in out.into_iter().enumerate().take(l.dims) {
+        let fdim = l.face_dims(d);
+        for q in positions(fdim) {
+            if q[d] == 0 || q[d] == l.n[d] {
+                continue;
+            }
+            let f = l.face(d, q);
+            let mut cm = q;
+            cm[d] -= 1;
+            let (a, b) = (l.cell(cm), l.cell(q));
+            let rho_old = 0.5 * (inp.rho_old[a] + inp.rho_old[b]);
+            let rho_new = 0.5 * (inp.rho_new[a] + inp.rho_new[b]);
+            let mut momentum = rho_old * inp.velocity[d][f] - momentum_outflow(l, inp, d, q);
+            if !inp.viscosity.is_empty() {
+                momentum += inp.dt * viscous_force(l, inp, d, q);
+            }
+            out_d[f] = momentum / rho_new;
+        }
+    }
+}
