@@ -36,8 +36,8 @@ impl ThermalSolver {
         if alpha_new.len() != n {
             return Err(ThermalError::Setup(format!("alpha_new has {} values for {n} cells", alpha_new.len())));
         }
-        for d in 0..dims {
-            if fluxes.volume[d].len() != face_len[d] || fluxes.metal[d].len() != face_len[d] {
+        for (d, &len) in face_len.iter().enumerate().take(dims) {
+            if fluxes.volume[d].len() != len || fluxes.metal[d].len() != len {
                 return Err(ThermalError::Setup(format!("advection fluxes along axis {d} do not match the grid")));
             }
         }
