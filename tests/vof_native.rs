@@ -165,7 +165,8 @@ fn bad_input_is_an_error() {
     assert!(matches!(advect(Scheme::Plic, &g, &mut a, &vel, too_long, &st, 0), Err(VofError::Courant { .. })));
     let mut short = vec![0.0; 3];
     assert!(advect(Scheme::IsoAdvector, &g, &mut short, &vel, 1e-3, &st, 0).is_err());
-    let g3 = Grid { nx: 16, ny: 16, nz: 4, cell_size: 1.0 / 16.0 };
+    // nz = 2 suits neither scheme (isoAdvector now also runs 3-D, nz >= 3).
+    let g3 = Grid { nx: 16, ny: 16, nz: 2, cell_size: 1.0 / 16.0 };
     let mut a3 = vec![0.0; g3.cells()];
     assert!(matches!(advect(Scheme::IsoAdvector, &g3, &mut a3, &vel, 1e-3, &st, 0), Err(VofError::NotTwoD { .. })));
 }

@@ -1,4 +1,5 @@
-//! The standard 2-D advection benchmarks on the unit box, run end to end.
+//! The standard advection benchmarks on the unit box (2-D) and unit cube
+//! (3-D), run end to end.
 //!
 //! - Zalesak (1979, J. Comput. Phys. 31:335): slotted disc r 0.15 at
 //!   (0.5, 0.75), slot 0.06 wide up to y = 0.85, one solid rotation about
@@ -8,13 +9,16 @@
 //!   run to t = T, closed box.
 //! - Translation: disc r 0.15 at (0.5, 0.5) moved by u = (1, 1) through the
 //!   periodic box for one period (OpenFOAM's `discInConstantFlow` idea).
+//! - 3-D: LeVeque's (1996, SIAM J. Numer. Anal. 33:627) deformation of a
+//!   sphere, and a sphere r 0.15 at (0.5, 0.5, 0.5) translated by
+//!   u = (1, 1, 1) through the periodic unit cube for one period.
 //!
 //! The time step is fixed: Courant `courant` (0.5) at the flow's maximum
 //! speed ([`Flow::max_speed`]), shortened so a whole number of steps ends at
 //! the final time. Unsteady fields are evaluated at mid-step.
 
 use super::metrics::{bounds, l1_error, mass_change_rel, shape_error};
-use super::shapes::{Shape, LEVEQUE_SPHERE, TRANSLATION_DISC, VORTEX_DISC, ZALESAK_DISC};
+use super::shapes::{Shape, LEVEQUE_SPHERE, TRANSLATION_DISC, TRANSLATION_SPHERE, VORTEX_DISC, ZALESAK_DISC};
 use super::velocity::{Boundary, Flow};
 use super::{Advector, Scheme, Settings, VofError};
 use crate::native::Grid;
@@ -34,21 +38,26 @@ pub enum Benchmark {
     Translation,
     /// LeVeque's (1996) 3-D deformation of a sphere (r 0.15 at
     /// (0.35, 0.35, 0.35)) on the unit cube, reversed at `period / 2` (3
-    /// standard), run to t = period; PLIC only.
+    /// standard), run to t = period; both schemes.
     Deformation3d {
         /// T, s.
         period: f64,
     },
+    /// A sphere (r 0.15 at the cube centre) in constant diagonal translation
+    /// (1, 1, 1) m/s through the periodic unit cube, one period (t = 1).
+    Translation3d,
 }
 
 impl Benchmark {
-    /// Short name (`zalesak`, `shear`, `translation`).
+    /// Short name (`zalesak`, `shear`, `translation`, `deformation3d`,
+    /// `translation3d`).
     pub fn name(&self) -> &'static str {
         match self {
             Benchmark::Zalesak => "zalesak",
             Benchmark::ReversedVortex { .. } => "shear",
             Benchmark::Translation => "translation",
             Benchmark::Deformation3d { .. } => "deformation3d",
+            Benchmark::Translation3d => "translation3d",
         }
     }
 
@@ -70,7 +79,15 @@ impl Benchmark {
             Benchmark::Deformation3d { period } => {
                 (Flow::Deformation3d { period }, Boundary::Closed, LEVEQUE_SPHERE, period)
             }
+            Benchmark::Translation3d => {
+                (Flow::Translation3d { velocity: [1.0, 1.0, 1.0] }, Boundary::Periodic, TRANSLATION_SPHERE, 1.0)
+            }
         }
+    }
+
+    /// Whether the case runs on an `n^3` grid.
+    pub fn is_3d(&self) -> bool {
+        matches!(self, Benchmark::Deformation3d { .. } | Benchmark::Translation3d)
     }
 }
 
@@ -121,7 +138,7 @@ pub fn run_benchmark(
     if n < 3 || !(courant > 0.0 && courant <= settings.max_courant) {
         return Err(VofError::BadSetup(format!("n = {n}, courant = {courant}")));
     }
-    let nz = if matches!(bench, Benchmark::Deformation3d { .. }) { n } else { 1 };
+    let nz = if bench.is_3d() { n } else { 1 };
     let grid = Grid { nx: n, ny: n, nz, cell_size: 1.0 / n as f64 };
     let (flow, boundary, shape, t_end) = bench.setup();
     let base = flow.face_velocity(&grid, boundary);

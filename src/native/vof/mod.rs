@@ -4,12 +4,14 @@
 //! 229:2853), behind one interface, with the prescribed benchmark flows, exact
 //! initial fractions and the error metrics of VERIFICATION.md.
 //!
-//! isoAdvector is 2-D (`nz = 1`) in this version; PLIC runs in 2-D
-//! ([`plic`], ELVIRA or Youngs normals) and in 3-D ([`plic3d`], Youngs
-//! normals, `nz > 1`).
+//! Both schemes run in 2-D (`nz = 1`) and in 3-D (`nz >= 3`): isoAdvector
+//! as [`isoadvector`] (2-D) and [`isoadvector3d`] (3-D, per-cell isoface
+//! geometry from [`isoadvector3d::cell_iso_face`]); PLIC as [`plic`] (2-D,
+//! ELVIRA or Youngs normals) and [`plic3d`] (3-D, Youngs normals, split).
 
 pub mod bench;
 pub mod isoadvector;
+pub mod isoadvector3d;
 pub mod metrics;
 pub mod normals;
 pub mod plic;
@@ -33,11 +35,9 @@ pub enum VofError {
     /// The scheme name is not one of `"isoadvector"`, `"plic"`.
     #[error("unknown VOF scheme `{0}` (expected \"isoadvector\" or \"plic\")")]
     UnknownScheme(String),
-    /// The grid does not suit the scheme (isoAdvector: 2-D only, `nz = 1`;
-    /// PLIC: `nz = 1` or `nz >= 3`; always `nx, ny >= 3`).
-    #[error(
-        "grid {nx} x {ny} x {nz} does not suit the scheme (isoadvector: nz = 1; plic: nz = 1 or >= 3; nx, ny >= 3)"
-    )]
+    /// The grid does not suit the schemes (both need `nz = 1` or `nz >= 3`,
+    /// and `nx, ny >= 3`). The name is historical (isoAdvector was 2-D only).
+    #[error("grid {nx} x {ny} x {nz} does not suit the scheme (need nz = 1 or nz >= 3, and nx, ny >= 3)")]
     NotTwoD {
         /// Cells in x.
         nx: usize,
@@ -121,8 +121,10 @@ pub struct Settings {
     /// Largest face Courant number accepted; default 0.5 (+1e-9 for
     /// round-off in dt): the bound of Weymouth & Yue (2010) for the split
     /// scheme, and the value at which isoAdvector's flux-form bounding is
-    /// guaranteed feasible (total outflow Courant <= 1 per cell; see
-    /// [`isoadvector`]). Larger values void the [0, 1] guarantee.
+    /// guaranteed feasible in 2-D (total outflow Courant <= 1 per cell; see
+    /// [`isoadvector`]). In 3-D the total outflow may reach `3 x` the face
+    /// Courant number, so isoAdvector's guarantee needs 1/3 there (see
+    /// [`isoadvector3d`]); larger values void the [0, 1] guarantee.
     pub max_courant: f64,
     /// Passes of isoAdvector's flux-form bounding (the first half count the
     /// inflow, the rest use the strict form) and of its round-off clean-up
@@ -171,6 +173,7 @@ pub struct Advector {
     plic: plic::PlicWork,
     plic3: plic3d::Plic3Work,
     iso: isoadvector::IsoWork,
+    iso3: isoadvector3d::IsoWork3,
 }
 
 impl Advector {
@@ -179,7 +182,7 @@ impl Advector {
         Advector::default()
     }
 
-    /// Advance `alpha` (2-D, `nz = 1`) by `dt` in the face velocity `vel`
+    /// Advance `alpha` (2-D, `nz = 1`, or 3-D, `nz >= 3`) by `dt` in the face velocity `vel`
     /// (held constant over the step; pass the mid-step field for unsteady
     /// flows). `step` is the step index: the split scheme alternates its
     /// sweep order with its parity.
@@ -194,7 +197,7 @@ impl Advector {
         settings: &Settings,
         step: u64,
     ) -> Result<StepStats, VofError> {
-        check(scheme, grid, alpha, vel)?;
+        check(grid, alpha, vel)?;
         let courant = vel.max_courant(grid, dt);
         if courant.is_nan() || courant > settings.max_courant {
             return Err(VofError::Courant { courant, limit: settings.max_courant });
@@ -205,6 +208,10 @@ impl Advector {
         match scheme {
             Scheme::Plic if grid.nz > 1 => plic3d::plic3_step(grid, alpha, vel, dt, step, tol, &mut self.plic3),
             Scheme::Plic => plic::plic_step(grid, alpha, vel, dt, step, tol, settings.normals, &mut self.plic),
+            Scheme::IsoAdvector if grid.nz > 1 => {
+                (limited_cells, redistributed) =
+                    isoadvector3d::iso_step3(grid, alpha, vel, dt, settings, &mut self.iso3);
+            }
             Scheme::IsoAdvector => {
                 (limited_cells, redistributed) = isoadvector::iso_step(grid, alpha, vel, dt, settings, &mut self.iso);
             }
@@ -214,9 +221,8 @@ impl Advector {
     }
 }
 
-fn check(scheme: Scheme, grid: &Grid, alpha: &[f64], vel: &FaceVelocity) -> Result<(), VofError> {
-    let three_d_ok = scheme == Scheme::Plic && grid.nz >= 3;
-    if (grid.nz != 1 && !three_d_ok) || grid.nx < 3 || grid.ny < 3 {
+fn check(grid: &Grid, alpha: &[f64], vel: &FaceVelocity) -> Result<(), VofError> {
+    if (grid.nz != 1 && grid.nz < 3) || grid.nx < 3 || grid.ny < 3 {
         return Err(VofError::NotTwoD { nx: grid.nx, ny: grid.ny, nz: grid.nz });
     }
     if alpha.len() != grid.cells() {

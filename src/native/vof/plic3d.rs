@@ -35,10 +35,12 @@ pub fn cube_fraction(m: [f64; 3], alpha: f64) -> f64 {
     if alpha >= tot {
         return 1.0;
     }
-    if m1 <= 0.0 {
+    let (lo, hi) = (alpha - m1, alpha);
+    // m1 = 0, or so small that alpha - m1 rounds to alpha (the weights below
+    // would be 0 / 0): the 2-D cut, exact to round-off.
+    if m1 <= 0.0 || hi - lo <= 0.0 {
         return line_fraction(m2, m3, alpha);
     }
-    let (lo, hi) = (alpha - m1, alpha);
     let mut cuts = [lo, 0.0, 0.0, 0.0, 0.0, hi];
     let mut n = 1;
     for b in [0.0, m2, m3, m2 + m3] {

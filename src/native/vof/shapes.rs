@@ -236,6 +236,9 @@ fn sphere_fractions(grid: &Grid, c: [f64; 3], r: f64) -> Vec<f64> {
 /// LeVeque's (1996) 3-D deformation sphere: radius 0.15 at (0.35, 0.35, 0.35).
 pub const LEVEQUE_SPHERE: Shape = Shape::Sphere { centre: [0.35, 0.35, 0.35], radius: 0.15 };
 
+/// The 3-D translation sphere: radius 0.15 at the centre of the unit cube.
+pub const TRANSLATION_SPHERE: Shape = Shape::Sphere { centre: [0.5, 0.5, 0.5], radius: 0.15 };
+
 /// Zalesak's slotted disc as used here: radius 0.15 at (0.5, 0.75), slot 0.06
 /// wide up to y = 0.85 (unit box).
 pub const ZALESAK_DISC: Shape =

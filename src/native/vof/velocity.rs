@@ -227,6 +227,12 @@ pub enum Flow {
         /// (u0, v0), m/s.
         velocity: [f64; 2],
     },
+    /// Constant 3-D translation, m/s (uniform face velocities; every cell
+    /// is exactly divergence-free).
+    Translation3d {
+        /// (u0, v0, w0), m/s.
+        velocity: [f64; 3],
+    },
     /// LeVeque (1996, SIAM J. Numer. Anal. 33:627, section 9) 3-D deformation
     /// on the unit cube: `u = 2 sin^2(pi x) sin(2 pi y) sin(2 pi z) g(t)`,
     /// `v = -sin(2 pi x) sin^2(pi y) sin(2 pi z) g(t)`,
@@ -248,7 +254,7 @@ impl Flow {
             }
             Flow::ReversedVortex { .. } => Some((PI * x).sin().powi(2) * (PI * y).sin().powi(2) / PI),
             Flow::Translation { velocity } => Some(velocity[1] * x - velocity[0] * y),
-            Flow::Deformation3d { .. } => None,
+            Flow::Deformation3d { .. } | Flow::Translation3d { .. } => None,
         }
     }
 
@@ -268,8 +274,8 @@ impl Flow {
     /// The maximum speed used to set the time step (Courant number at the
     /// maximum speed), m/s, on the box `extent` (m): for solid rotation the
     /// speed at the box corner `omega |corner - centre|` as in the OpenFOAM
-    /// set-up, 1 for the reversed vortex, |u| for translation, 2 for the
-    /// 3-D deformation.
+    /// set-up, 1 for the reversed vortex, |u| for translation (2-D and 3-D),
+    /// 2 for the 3-D deformation.
     pub fn max_speed(&self, extent: [f64; 3]) -> f64 {
         match *self {
             Flow::SolidRotation { centre, period, .. } => {
@@ -279,6 +285,7 @@ impl Flow {
             }
             Flow::ReversedVortex { .. } => 1.0,
             Flow::Translation { velocity } => velocity[0].hypot(velocity[1]),
+            Flow::Translation3d { velocity } => velocity[0].hypot(velocity[1]).hypot(velocity[2]),
             Flow::Deformation3d { .. } => 2.0,
         }
     }
@@ -288,6 +295,15 @@ impl Flow {
     pub fn face_velocity(&self, grid: &Grid, boundary: Boundary) -> FaceVelocity {
         match *self {
             Flow::Deformation3d { .. } => deformation3d(grid, boundary),
+            Flow::Translation3d { velocity } => {
+                let mut f = FaceVelocity::zeros(grid, boundary);
+                f.w.resize(grid.nx * grid.ny * (grid.nz + 1), 0.0);
+                f.u.iter_mut().for_each(|x| *x = velocity[0]);
+                f.v.iter_mut().for_each(|x| *x = velocity[1]);
+                f.w.iter_mut().for_each(|x| *x = velocity[2]);
+                f.apply_boundary(grid);
+                f
+            }
             _ => FaceVelocity::from_stream_function(grid, boundary, |x, y| self.stream_function(x, y).unwrap_or(0.0)),
         }
     }
