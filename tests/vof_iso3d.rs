@@ -311,3 +311,38 @@ fn report_table_3d() {
         }
     }
 }
+
+#[test]
+fn z_invariant_field_matches_the_2d_scheme() {
+    use slmsim::native::vof::shapes::TRANSLATION_DISC;
+    use slmsim::native::vof::{Advector, Flow};
+    // A disc extruded in z, periodic, w = 0: the 3-D vertex values, cuts,
+    // isofaces (planar quads over the 2-D segments) and fluxes reduce to the
+    // 2-D ones, so both schemes must agree to round-off.
+    let n = 32;
+    let g2 = Grid { nx: n, ny: n, nz: 1, cell_size: 1.0 / n as f64 };
+    let g3 = Grid { nx: n, ny: n, nz: 3, cell_size: 1.0 / n as f64 };
+    let flow = Flow::Translation { velocity: [1.0, 0.7] };
+    let v2 = flow.face_velocity(&g2, Boundary::Periodic);
+    let mut v3 = flow.face_velocity(&g3, Boundary::Periodic);
+    v3.w = vec![0.0; n * n * 4];
+    let mut a2 = TRANSLATION_DISC.fractions(&g2);
+    let mut a3 = TRANSLATION_DISC.fractions(&g3);
+    let st = Settings::default();
+    let dt = 0.4 * g2.cell_size;
+    let (mut ad2, mut ad3) = (Advector::new(), Advector::new());
+    for s in 0..40 {
+        ad2.advect(Scheme::IsoAdvector, &g2, &mut a2, &v2, dt, &st, s).unwrap();
+        ad3.advect(Scheme::IsoAdvector, &g3, &mut a3, &v3, dt, &st, s).unwrap();
+    }
+    let mut worst: f64 = 0.0;
+    for k in 0..3 {
+        for c in 0..n * n {
+            worst = worst.max((a3[c + n * n * k] - a2[c]).abs());
+        }
+    }
+    println!("z-invariant disc, 40 steps: max |alpha_3d - alpha_2d| = {worst:.2e}");
+    // Different but exact algebra on both sides (cubic vs quadratic solve,
+    // fan vs segment centroids): round-off growing over 40 steps.
+    assert!(worst < 1e-10, "{worst}");
+}

@@ -268,7 +268,7 @@ pub fn iso_value(v: &[f64; 8], alpha: f64) -> Option<(f64, CubeCut, bool)> {
     }
     let mut w = *v;
     w.sort_by(f64::total_cmp);
-    if !(w[7] > w[0]) || !w[0].is_finite() || !w[7].is_finite() {
+    if w[7] <= w[0] || !w[0].is_finite() || !w[7].is_finite() {
         return None;
     }
     let wet_above = |x: f64| {
@@ -369,7 +369,7 @@ fn solve_bracket(
             break;
         }
         let dp = dpoly(best.0);
-        if !(dp < 0.0) {
+        if dp >= 0.0 || dp.is_nan() {
             break;
         }
         let sn = (best.0 - err / dp).clamp(0.0, 3.0);
@@ -409,7 +409,7 @@ pub fn iso_face3(v: &[f64; 8], alpha: f64) -> Option<IsoFace3> {
     let (value, cut, _) = iso_value(v, alpha)?;
     let s = cut.area_vector;
     let nn = dot(s, s).sqrt();
-    if !(nn > 0.0) || !nn.is_finite() {
+    if nn <= 0.0 || !nn.is_finite() {
         return None;
     }
     Some(IsoFace3 { value, centre: cut.centre, normal: [s[0] / nn, s[1] / nn, s[2] / nn], area: cut.area })
