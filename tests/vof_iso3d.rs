@@ -346,3 +346,44 @@ fn z_invariant_field_matches_the_2d_scheme() {
     // fan vs segment centroids): round-off growing over 40 steps.
     assert!(worst < 1e-10, "{worst}");
 }
+
+#[test]
+fn gap_cells_are_counted_at_the_deformation_peak() {
+    use slmsim::native::vof::{Advector, Flow};
+    // Half the LeVeque run (maximum stretching, thinnest sheets) at n = 32:
+    // how many surface cells hold an alpha that no iso-value reproduces
+    // exactly (saddle faces / fan-centre jumps, see iso_value's docs).
+    let n = 32;
+    let g = Grid { nx: n, ny: n, nz: n, cell_size: 1.0 / n as f64 };
+    let flow = Flow::Deformation3d { period: 3.0 };
+    let base = flow.face_velocity(&g, Boundary::Closed);
+    let mut vel = base.clone();
+    let mut a = slmsim::native::vof::shapes::LEVEQUE_SPHERE.fractions(&g);
+    let st = Settings::default();
+    let mut adv = Advector::new();
+    let steps = 384;
+    let dt = 3.0 / steps as f64;
+    let count = |a: &[f64]| {
+        let (mut surf, mut gaps) = (0, 0);
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    if let Some(face) = cell_iso_face(&g, a, Boundary::Closed, [i, j, k], st.surface_tol).unwrap() {
+                        surf += 1;
+                        gaps += usize::from(!face.exact);
+                    }
+                }
+            }
+        }
+        (surf, gaps)
+    };
+    let (s0, g0) = count(&a);
+    for s in 0..steps / 2 {
+        base.scaled_into(flow.time_factor((s as f64 + 0.5) * dt), &mut vel);
+        adv.advect(Scheme::IsoAdvector, &g, &mut a, &vel, dt, &st, s as u64).unwrap();
+    }
+    let (s1, g1) = count(&a);
+    println!("gap cells: t = 0 {g0} of {s0} surface cells; t = T/2 {g1} of {s1}");
+    // The smooth initial sphere has no saddle faces worth a gap.
+    assert_eq!(g0, 0);
+}

@@ -399,6 +399,9 @@ pub struct IsoFace3 {
     /// Isoface area (sum of the fan triangles), in h^2 (multiply by h^2 for
     /// m^2).
     pub area: f64,
+    /// Whether the cut holds alpha to 1e-12 (false where alpha falls in a
+    /// jump of the cut volume; see [`iso_value`]).
+    pub exact: bool,
 }
 
 /// The isoface of a unit cube with corner values `v` (corner `b` at
@@ -406,11 +409,11 @@ pub struct IsoFace3 {
 /// counterpart of [`super::super::isoadvector::iso_face`]. `None` where
 /// [`iso_value`] is `None` or the isoface has no area.
 pub fn iso_face3(v: &[f64; 8], alpha: f64) -> Option<IsoFace3> {
-    let (value, cut, _) = iso_value(v, alpha)?;
+    let (value, cut, exact) = iso_value(v, alpha)?;
     let s = cut.area_vector;
     let nn = dot(s, s).sqrt();
     if nn <= 0.0 || !nn.is_finite() {
         return None;
     }
-    Some(IsoFace3 { value, centre: cut.centre, normal: [s[0] / nn, s[1] / nn, s[2] / nn], area: cut.area })
+    Some(IsoFace3 { value, centre: cut.centre, normal: [s[0] / nn, s[1] / nn, s[2] / nn], area: cut.area, exact })
 }
