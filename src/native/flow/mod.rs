@@ -20,7 +20,7 @@
 pub mod forces;
 pub mod law;
 pub mod layout;
-// pub mod melt;
+pub mod melt;
 pub mod momentum;
 pub mod poisson;
 pub mod step;
