@@ -135,12 +135,12 @@ fn static_disc_holds_the_laplace_jump_and_its_spurious_currents_fall_with_the_gr
 fn static_sphere_holds_the_laplace_jump() {
     let law = fluids(1000.0, 1.0, 0.1, 1e-3, 1.0);
     let r = 0.3;
-    let res = static_drop(24, 24, r, law, 10);
+    let res = static_drop(32, 32, r, law, 10);
     let exact = 2.0 * law.surface_tension / r;
     let err = (res.pressure_jump / exact - 1.0).abs();
     println!(
         "3-D static drop R/h = {:.1}: jump {:.5} (exact {exact:.5}, error {err:.2e}), Ca {:.2e}, {:.1} iterations/step",
-        r * 24.0,
+        r * 32.0,
         res.pressure_jump,
         res.capillary_number,
         res.mean_iterations
