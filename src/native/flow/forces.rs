@@ -98,7 +98,17 @@ fn gradient(l: &Layout, field: &[f64], c: [usize; 3], d: usize) -> f64 {
 /// Marangoni stress, the last term of Eq. 9:
 /// `|grad alpha| dsigma/dT (grad T - n (n . grad T))`, `n = grad alpha /
 /// |grad alpha|`, evaluated per cell with central differences and averaged to
-/// the faces, N/m3, added to `force`. `cell_force` is a buffer of
+/// the faces, N/m3, added to `force`.
+///
+/// `dsigma/dT` is the material constant of Eq. 9 and Appendix A (the slope
+/// of the liquid branch of Eq. 15), not the derivative of Eq. 15's erf
+/// branch below the liquidus: that derivative peaks at `sigma_l / (1 + erf
+/// 2) 2/sqrt(pi) 4 / (T_l - T_s)`, 250 times the liquid slope for the
+/// literature Ti-6Al-4V (50 K freezing range), in the mushy zone where the
+/// Darcy term is still weak (D dt << rho for f_l > 0.2), and drove the
+/// particle-melting test to 35 m/s and spatter out of the box. The erf
+/// branch still sets sigma itself (the normal force), which is what makes
+/// the solid's surface inert. `cell_force` is a buffer of
 /// `3 * cells`.
 ///
 /// Density-scaled (Brackbill, Kothe & Zemach 1992, section 2.3; Yokoi 2014,
@@ -132,7 +142,7 @@ pub fn marangoni_force(
         }
         let n = [ga[0] / norm, ga[1] / norm, ga[2] / norm];
         let nt = n[0] * gt[0] + n[1] * gt[1] + n[2] * gt[2];
-        let s = norm * law.surface_tension_slope(temperature[i]);
+        let s = norm * law.surface_tension_gradient;
         for d in 0..3 {
             cell_force[3 * i + d] = s * (gt[d] - n[d] * nt);
         }
