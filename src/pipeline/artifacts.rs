@@ -69,6 +69,20 @@ pub struct MeltSummary {
     /// Conjugate-gradient iterations of the implicit steps since this stage (re)started.
     #[serde(default)]
     pub cg_iterations: u64,
+    /// The flow solve, when the scene names `flow` (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow: Option<FlowSummary>,
+}
+
+/// The numbers of the flow solve of a melt stage (since it (re)started).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct FlowSummary {
+    /// Coupled steps taken (stage steps split by the advection limit).
+    pub substeps: u64,
+    /// Mean pressure-solver iterations per coupled step.
+    pub pressure_iterations_per_step: f64,
+    /// Largest face speed seen, m/s.
+    pub max_speed_m_s: f64,
 }
 
 /// A triangulated surface (the solidified top), SI.

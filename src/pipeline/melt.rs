@@ -1,7 +1,8 @@
 //! The native conduction melt stage as the pipeline runs it: time loop,
 //! melt-pool history, checkpoints, cancellation and resume.
 
-use super::artifacts::{read_fields, write_fields, AlphaField, ArtifactError, MeltResult, MeltSummary};
+use super::artifacts::{read_fields, write_fields, AlphaField, ArtifactError, FlowSummary, MeltResult, MeltSummary};
+use super::melt_flow::{stepper, Stepper};
 use super::plan::Plan;
 use crate::native::enthalpy::ThermalLaw;
 use crate::native::laser::Beam;
@@ -51,6 +52,8 @@ pub struct StepProgress {
 pub enum MeltError {
     #[error("melt stage, native conduction: {0}")]
     Thermal(#[from] ThermalError),
+    #[error("melt stage, native flow, step {step}: {source}")]
+    Flow { step: u64, source: super::melt_flow::StepperError },
     #[error("melt stage: interrupted at step {step} (t = {time_s:e} s); checkpoint written, rerun with --resume")]
     Interrupted { step: u64, time_s: f64 },
     #[error("melt stage: {0}")]
@@ -169,12 +172,13 @@ fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: 
 /// Save the solver state and the history so far (atomic).
 fn write_checkpoint(
     path: &Path,
-    solver: &ThermalSolver,
+    stepper: &Stepper,
     history: &[Vec<f64>],
     inputs_hash: &str,
     scan_end: Option<&Snapshot>,
     wall: f64,
 ) -> Result<(), ArtifactError> {
+    let solver = stepper.solver();
     let header = serde_json::json!({
         "kind": "melt-checkpoint",
         "inputs_hash": inputs_hash,
@@ -191,6 +195,14 @@ fn write_checkpoint(
     if let Some(s) = scan_end {
         fields.push(("scan_end_temperature", &s.temperature));
     }
+    if let Some(f) = stepper.flow() {
+        // The interface moved: alpha, the face velocities and p_rgh resume.
+        fields.push(("alpha", solver.alpha()));
+        for (name, v) in ["velocity_x", "velocity_y", "velocity_z"].into_iter().zip(&f.flow.velocity) {
+            fields.push((name, v));
+        }
+        fields.push(("pressure_rgh", &f.flow.pressure));
+    }
     write_fields(path, &header, &fields)
 }
 
@@ -200,11 +212,7 @@ struct Restored {
     wall: f64,
 }
 
-fn read_checkpoint(
-    path: &Path,
-    solver: &mut ThermalSolver,
-    inputs_hash: &str,
-) -> Result<Option<Restored>, ArtifactError> {
+fn read_checkpoint(path: &Path, stepper: &mut Stepper, inputs_hash: &str) -> Result<Option<Restored>, ArtifactError> {
     if !path.is_file() {
         return Ok(None);
     }
@@ -222,6 +230,23 @@ fn read_checkpoint(
     let time = h["time_s"].as_f64().ok_or_else(|| bad("no time"))?;
     let steps = h["steps"].as_u64().ok_or_else(|| bad("no step"))?;
     let e0 = h["initial_enthalpy_j"].as_f64().ok_or_else(|| bad("no initial enthalpy"))?;
+    if let Some(f) = stepper.flow_mut() {
+        let a = get("alpha").ok_or_else(|| bad("no alpha (flow checkpoint)"))?;
+        f.thermal.set_alpha(&a).map_err(|e| bad(&e.to_string()))?;
+        for (d, name) in ["velocity_x", "velocity_y", "velocity_z"].into_iter().enumerate() {
+            let v = get(name).ok_or_else(|| bad(&format!("no {name}")))?;
+            if v.len() != f.flow.velocity[d].len() {
+                return Err(bad(&format!("{name} does not match the grid")));
+            }
+            f.flow.velocity[d] = v;
+        }
+        let pr = get("pressure_rgh").ok_or_else(|| bad("no pressure_rgh"))?;
+        if pr.len() != f.flow.pressure.len() {
+            return Err(bad("pressure_rgh does not match the grid"));
+        }
+        f.flow.pressure = pr;
+    }
+    let solver = stepper.solver_mut();
     solver.restore(t, p, time, steps, ledger, e0).map_err(|e| bad(&e.to_string()))?;
     let scan_end = match (get("scan_end_temperature"), h["scan_end"].as_object()) {
         (Some(temperature), Some(o)) => Some(Snapshot {
@@ -286,14 +311,16 @@ pub fn run_melt(
     progress: &mut dyn FnMut(StepProgress),
 ) -> Result<MeltRun, MeltError> {
     let MeltJob { scene, plan, alpha, path, checkpoint, inputs_hash, initial_temperature } = *job;
-    let mut solver = build_solver(scene, alpha, initial_temperature)?;
-    let out = &scene.spec.output;
     let (dt, steps) = stage_time_step(scene, plan, alpha)?;
+    let mut stepper = stepper(scene, build_solver(scene, alpha, initial_temperature)?, dt)
+        .map_err(|source| MeltError::Flow { step: 0, source })?;
+    let out = &scene.spec.output;
     let surface = alpha.surface_height;
     let mut history = Vec::new();
     let mut scan_end: Option<Snapshot> = None;
     let mut wall_before = 0.0;
-    if let Some(r) = read_checkpoint(checkpoint, &mut solver, inputs_hash)? {
+    if let Some(r) = read_checkpoint(checkpoint, &mut stepper, inputs_hash)? {
+        let solver = stepper.solver();
         tracing::info!("resuming melt stage from step {} (t = {:e} s)", solver.steps, solver.time);
         history = r.history;
         scan_end = r.scan_end;
@@ -302,42 +329,59 @@ pub fn run_melt(
     let start = Instant::now();
     let wall = |s: &Instant| wall_before + s.elapsed().as_secs_f64();
     if history.is_empty() {
-        history.push(history_row(&solver, scene, path, surface, 0.0));
+        history.push(history_row(stepper.solver(), scene, path, surface, 0.0));
     }
     let eps_t = 1e-9 * dt;
     let next_at = |t: f64, every: f64| ((t + eps_t) / every).floor() * every + every;
-    let mut next_history = next_at(solver.time, out.history_interval);
-    let mut next_checkpoint = next_at(solver.time, out.checkpoint_interval);
+    let mut next_history = next_at(stepper.solver().time, out.history_interval);
+    let mut next_checkpoint = next_at(stepper.solver().time, out.checkpoint_interval);
     let scheme = scene.spec.time.scheme;
     let implicit = crate::native::thermal::ImplicitSettings::default();
     let (mut newton_iterations, mut cg_iterations) = (0u64, 0u64);
-    while solver.steps < steps {
-        let beam = path.beam_at(solver.time + 0.5 * dt);
-        match scheme {
-            TimeScheme::Explicit => {
-                solver.step(dt, &beam)?;
+    let (mut pressure_iterations, mut substeps, mut max_speed) = (0u64, 0u64, 0.0f64);
+    while stepper.solver().steps < steps {
+        let beam = path.beam_at(stepper.solver().time + 0.5 * dt);
+        let step_no = stepper.solver().steps + 1;
+        let info = match stepper.step(scheme, dt, &|t| path.beam_at(t), &implicit) {
+            Ok(info) => info,
+            Err(source) => {
+                // Keep what was computed: the last good state (a refused
+                // step leaves it untouched) goes to the checkpoint.
+                if let Err(e) =
+                    write_checkpoint(checkpoint, &stepper, &history, inputs_hash, scan_end.as_ref(), wall(&start))
+                {
+                    tracing::warn!("could not write the checkpoint after the failure: {e}");
+                }
+                return Err(match source {
+                    super::melt_flow::StepperError::Thermal(e) => MeltError::Thermal(e),
+                    source => MeltError::Flow { step: step_no, source },
+                });
             }
-            TimeScheme::Implicit => {
-                let (_, st) = solver.step_implicit(dt, &beam, &implicit)?;
-                newton_iterations += st.newton_iterations as u64;
-                cg_iterations += st.cg_iterations as u64;
-            }
+        };
+        if let Some(st) = info.implicit {
+            newton_iterations += st.newton_iterations as u64;
+            cg_iterations += st.cg_iterations as u64;
         }
+        pressure_iterations += info.pressure_iterations as u64;
+        substeps += info.substeps as u64;
+        max_speed = max_speed.max(info.max_speed_m_s);
+        let solver = stepper.solver();
         let t = solver.time;
         if scan_end.is_none() && t + eps_t >= plan.scan_end_s.min(plan.end_time_s) {
             scan_end = Some(Snapshot { time_s: t, temperature: solver.temperature().to_vec(), laser: beam.position });
         }
         let last = solver.steps == steps;
         if t + eps_t >= next_history || last {
-            history.push(history_row(&solver, scene, path, surface, wall(&start)));
+            history.push(history_row(solver, scene, path, surface, wall(&start)));
             next_history = next_at(t, out.history_interval);
         }
         let cancelled = cancel.load(Ordering::Relaxed);
         if (t + eps_t >= next_checkpoint && !last) || cancelled {
-            write_checkpoint(checkpoint, &solver, &history, inputs_hash, scan_end.as_ref(), wall(&start))?;
+            write_checkpoint(checkpoint, &stepper, &history, inputs_hash, scan_end.as_ref(), wall(&start))?;
             next_checkpoint = next_at(t, out.checkpoint_interval);
-            tracing::info!("checkpoint at step {} (t = {:e} s)", solver.steps, t);
+            tracing::info!("checkpoint at step {} (t = {:e} s)", stepper.solver().steps, t);
         }
+        let solver = stepper.solver();
         if cancelled {
             return Err(MeltError::Interrupted { step: solver.steps, time_s: t });
         }
@@ -345,6 +389,8 @@ pub fn run_melt(
             progress(StepProgress { step: solver.steps, steps, time_s: t });
         }
     }
+    let flow_on = stepper.flow().is_some();
+    let solver = stepper.solver();
     let wall_time_s = wall(&start);
     let m = &scene.material;
     let g = *solver.grid();
@@ -372,6 +418,11 @@ pub fn run_melt(
         },
         newton_iterations,
         cg_iterations,
+        flow: flow_on.then(|| FlowSummary {
+            substeps,
+            pressure_iterations_per_step: pressure_iterations as f64 / substeps.max(1) as f64,
+            max_speed_m_s: max_speed,
+        }),
     };
     let scan_end = scan_end.unwrap_or_else(|| Snapshot {
         time_s: solver.time,

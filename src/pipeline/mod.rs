@@ -9,12 +9,13 @@ pub mod deposit_run;
 pub mod layer_state;
 pub mod layers_table;
 pub mod melt;
+pub mod melt_flow;
 pub mod outputs;
 pub mod plan;
 pub mod rundir;
 pub mod surface_stage;
 
-use crate::scene::schema::{MeltBackend, PhysicsModel};
+use crate::scene::schema::MeltBackend;
 use crate::scene::{Scene, SceneError};
 use artifacts::{AlphaField, ArtifactError};
 use layer_state::LayerState;
@@ -139,22 +140,6 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
             "backend.melt",
             "the OpenFOAM melt backend",
             "it lands with issue 8; use melt = \"native\"",
-        ));
-    }
-    if let Some((i, m)) = s.physics.models.iter().enumerate().find(|(_, m)| {
-        !matches!(
-            m,
-            PhysicsModel::Conduction
-                | PhysicsModel::LatentHeat
-                | PhysicsModel::Radiation
-                | PhysicsModel::Convection
-                | PhysicsModel::Consolidation
-        )
-    }) {
-        return Err(unsupported(
-            &format!("physics.models[{i}]"),
-            &format!("the native `{}` term", m.name()),
-            "the native flow solver lands with issue 7; this build runs conduction, latent_heat, radiation, convection",
         ));
     }
     Ok(())

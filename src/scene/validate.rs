@@ -70,6 +70,14 @@ pub fn validate(s: &SceneFile, m: &Material, base: &Path) -> Result<ScanPath, Bo
     layers(s)?;
     physics(&s.physics)?;
     vof(&s.vof)?;
+    if s.physics.has(PhysicsModel::Flow) && s.time.scheme == TimeScheme::Implicit {
+        return Err(bad(
+            "time.scheme",
+            "implicit",
+            "\"explicit\" with \"flow\"",
+            "the coupled thermal flow step is explicit",
+        ));
+    }
     boundary(&s.boundary)?;
     output(&s.output)?;
     let path = scan(&s.scan, &s.laser, &s.domain, base)?;

@@ -43,8 +43,10 @@ impl ThermalSolver {
         }
         let law = self.law;
         let mut h: Vec<f64> = self.alpha.iter().zip(&self.temperature).map(|(&a, &t)| law.enthalpy(a, t)).collect();
-        let mut boundary_in = 0.0;
         let n3 = [nx, ny, nz];
+        // Every face with a flow: (cell below, cell above, donor, energy
+        // flux along +axis per cell volume).
+        let mut faces: Vec<(Option<usize>, Option<usize>, usize, f64)> = Vec::new();
         for d in 0..dims {
             let mut fd = n3;
             fd[d] += 1;
@@ -71,23 +73,80 @@ impl ThermalSolver {
                         let t = self.temperature[donor];
                         let metal = fluxes.metal[d][f];
                         let flux = metal * law.enthalpy(1.0, t) + (phi - metal) * law.enthalpy(0.0, t);
-                        match (lower, upper) {
-                            (Some(a), Some(b)) => {
-                                h[a] -= flux;
-                                h[b] += flux;
-                            }
-                            (Some(a), None) => {
-                                h[a] -= flux;
-                                boundary_in -= flux;
-                            }
-                            (None, Some(b)) => {
-                                h[b] += flux;
-                                boundary_in += flux;
-                            }
-                            (None, None) => {}
-                        }
+                        faces.push((lower, upper, donor, flux));
                     }
                 }
+            }
+        }
+        let apply = |h: &mut [f64], face: &(Option<usize>, Option<usize>, usize, f64), flux: f64| {
+            if let Some(a) = face.0 {
+                h[a] -= flux;
+            }
+            if let Some(b) = face.1 {
+                h[b] += flux;
+            }
+        };
+        for face in &faces {
+            apply(&mut h, face, face.3);
+        }
+        // Local bounds: the donor-cell flux assumes the metal leaving a cell
+        // is at the cell's temperature, which fails where more metal passes
+        // through a cell in the step than it held (a nearly empty cell on a
+        // splash's path), and could drive its enthalpy below zero. Such a cell
+        // scales its outflow (flux form: every change is a face flux, shared,
+        // so energy stays exact) until it ends within the temperatures of its
+        // neighbourhood; repeated since the neighbours' inflow changes.
+        let mut t_lo = self.temperature.clone();
+        let mut t_hi = self.temperature.clone();
+        for &(a, b, _, _) in &faces {
+            if let (Some(a), Some(b)) = (a, b) {
+                let (ta, tb) = (self.temperature[a], self.temperature[b]);
+                t_lo[a] = t_lo[a].min(tb);
+                t_lo[b] = t_lo[b].min(ta);
+                t_hi[a] = t_hi[a].max(tb);
+                t_hi[b] = t_hi[b].max(ta);
+            }
+        }
+        let floor: Vec<f64> = (0..n).map(|c| law.enthalpy(alpha_new[c], t_lo[c])).collect();
+        let ceiling: Vec<f64> = (0..n).map(|c| law.enthalpy(alpha_new[c], t_hi[c])).collect();
+        let mut out = vec![0.0; n];
+        let mut scale = vec![1.0; n];
+        for _ in 0..20 {
+            out.iter_mut().for_each(|o| *o = 0.0);
+            for &(a, _, donor, flux) in &faces {
+                // Energy leaving the donor through this face.
+                out[donor] += if Some(donor) == a { flux } else { -flux };
+            }
+            let mut any = false;
+            for c in 0..n {
+                scale[c] = 1.0;
+                let tol = 1e-12 * (floor[c].abs() + ceiling[c].abs());
+                if out[c] > 0.0 && h[c] < floor[c] - tol {
+                    scale[c] = (1.0 - (floor[c] - h[c]) / out[c]).max(0.0);
+                    any = true;
+                } else if out[c] > 0.0 && h[c] > ceiling[c] + tol {
+                    scale[c] = 1.0 + (h[c] - ceiling[c]) / out[c];
+                    any = true;
+                }
+            }
+            if !any {
+                break;
+            }
+            for face in faces.iter_mut() {
+                let s = scale[face.2];
+                if s != 1.0 {
+                    let change = face.3 * (s - 1.0);
+                    apply(&mut h, face, change);
+                    face.3 *= s;
+                }
+            }
+        }
+        let mut boundary_in = 0.0;
+        for &(a, b, _, flux) in &faces {
+            match (a, b) {
+                (Some(_), None) => boundary_in -= flux,
+                (None, Some(_)) => boundary_in += flux,
+                _ => {}
             }
         }
         for c in 0..n {
@@ -134,5 +193,21 @@ impl ThermalSolver {
                     .collect(),
             );
         }
+    }
+}
+
+impl ThermalSolver {
+    /// Replace the metal fraction (resume of a run whose interface moved).
+    pub fn set_alpha(&mut self, alpha: &[f64]) -> Result<(), ThermalError> {
+        if alpha.len() != self.grid.cells() {
+            return Err(ThermalError::Setup(format!(
+                "alpha has {} values for {} cells",
+                alpha.len(),
+                self.grid.cells()
+            )));
+        }
+        self.alpha.copy_from_slice(alpha);
+        self.refresh_interface();
+        Ok(())
     }
 }

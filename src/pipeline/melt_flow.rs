@@ -1,0 +1,208 @@
+//! The melt stage's time stepper: conduction only ([`ThermalSolver`]) or, when
+//! the scene names `flow`, the coupled thermal two-phase flow
+//! ([`MeltFlow`]). A conduction-only scene allocates no flow field.
+//!
+//! With flow, each stage step is split into as many equal sub-steps as the
+//! interface Courant number of the current velocity asks for
+//! (`vof.max_courant`), so a fast melt pool shortens the step instead of
+//! failing; a velocity or temperature beyond the sane bounds below stops the
+//! run with the limit that was broken named (the state written is the last
+//! good one).
+
+use crate::native::flow::law::FlowLaw;
+use crate::native::flow::melt::{MeltFlow, MeltFlowError};
+use crate::native::flow::step::FlowTerms;
+use crate::native::flow::Side;
+use crate::native::thermal::{ImplicitSettings, ImplicitStats, ThermalError, ThermalSolver};
+use crate::native::vof::{NormalMethod, Scheme, Settings};
+use crate::scene::scan::BeamState;
+use crate::scene::schema::{PhysicsModel, TimeScheme, VofNormals, VofScheme};
+use crate::scene::Scene;
+
+/// Largest sub-step count per stage step before the run is called unstable.
+pub const MAX_SUBSTEPS: u32 = 64;
+
+/// Speed above which the flow is called blown up, m/s (sound speed in the
+/// gas; melt pools run at 0.1-10 m/s).
+pub const SPEED_CEILING_M_S: f64 = 300.0;
+
+/// Temperature above which the run is called blown up, K (several times the
+/// boiling point of any alloy: evaporation, not modelled, would cap it).
+pub const TEMPERATURE_CEILING_K: f64 = 5.0e4;
+
+/// Why a stepper step failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StepperError {
+    #[error(transparent)]
+    Thermal(#[from] ThermalError),
+    #[error(transparent)]
+    Flow(#[from] MeltFlowError),
+    #[error(
+        "the flow blew up at t = {time_s:e} s: {what}; the state written is the last good one (lower time.dt or \
+         time.safety, or coarsen nothing: refine the cells only with a shorter dt)"
+    )]
+    BlowUp { time_s: f64, what: String },
+}
+
+/// The stage's solver (one per stage, so the size difference of the
+/// variants costs nothing).
+#[allow(clippy::large_enum_variant)]
+pub enum Stepper {
+    Conduction(ThermalSolver),
+    Flow(Box<MeltFlow>),
+}
+
+/// Build the flow solver around `thermal` when the scene names `flow`.
+pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper, StepperError> {
+    let s = &scene.spec;
+    if !s.physics.has(PhysicsModel::Flow) {
+        return Ok(Stepper::Conduction(thermal));
+    }
+    let h = thermal.grid().cell_size;
+    let mut law = FlowLaw::new(&scene.material);
+    // The explicit viscous step is stable at dt up to this metal viscosity;
+    // above it the Darcy term, not viscosity, holds the solid (law.rs).
+    law.viscosity_cap = 0.5 * law.metal_density * h * h / (6.0 * dt);
+    let terms = FlowTerms::from_physics(&s.physics);
+    let mut sides = [Side::Wall; 6];
+    sides[5] = Side::Open;
+    let scheme = match s.vof.scheme {
+        VofScheme::Isoadvector => Scheme::IsoAdvector,
+        VofScheme::Plic => Scheme::Plic,
+    };
+    let vof = Settings {
+        surface_tol: s.vof.surface_tolerance,
+        max_courant: s.vof.max_courant + 1e-9,
+        normals: match s.vof.normals {
+            VofNormals::Elvira => NormalMethod::Elvira,
+            VofNormals::Youngs => NormalMethod::Youngs,
+        },
+        ..Settings::default()
+    };
+    let sim = MeltFlow::new(thermal, law, terms, sides, scheme, vof).map_err(MeltFlowError::Flow)?;
+    Ok(Stepper::Flow(Box::new(sim)))
+}
+
+/// What one stage step did (solver statistics for the summary).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepInfo {
+    pub implicit: Option<ImplicitStats>,
+    pub substeps: u32,
+    pub pressure_iterations: usize,
+    pub max_speed_m_s: f64,
+}
+
+impl Stepper {
+    /// The energy equation's solver.
+    pub fn solver(&self) -> &ThermalSolver {
+        match self {
+            Stepper::Conduction(s) => s,
+            Stepper::Flow(f) => &f.thermal,
+        }
+    }
+
+    /// Mutable access (resume).
+    pub fn solver_mut(&mut self) -> &mut ThermalSolver {
+        match self {
+            Stepper::Conduction(s) => s,
+            Stepper::Flow(f) => &mut f.thermal,
+        }
+    }
+
+    /// The flow, when on.
+    pub fn flow(&self) -> Option<&MeltFlow> {
+        match self {
+            Stepper::Conduction(_) => None,
+            Stepper::Flow(f) => Some(f),
+        }
+    }
+
+    /// The flow, mutable (resume).
+    pub fn flow_mut(&mut self) -> Option<&mut MeltFlow> {
+        match self {
+            Stepper::Conduction(_) => None,
+            Stepper::Flow(f) => Some(f),
+        }
+    }
+
+    /// Advance by `dt` with the beam at `beam_at(t)`.
+    pub fn step(
+        &mut self,
+        scheme: TimeScheme,
+        dt: f64,
+        beam_at: &dyn Fn(f64) -> BeamState,
+        implicit: &ImplicitSettings,
+    ) -> Result<StepInfo, StepperError> {
+        match self {
+            Stepper::Conduction(s) => {
+                let beam = beam_at(s.time + 0.5 * dt);
+                match scheme {
+                    TimeScheme::Explicit => {
+                        s.step(dt, &beam)?;
+                        Ok(StepInfo { substeps: 1, ..StepInfo::default() })
+                    }
+                    TimeScheme::Implicit => {
+                        let (_, st) = s.step_implicit(dt, &beam, implicit)?;
+                        Ok(StepInfo { implicit: Some(st), substeps: 1, ..StepInfo::default() })
+                    }
+                }
+            }
+            Stepper::Flow(f) => {
+                let h = f.thermal.grid().cell_size;
+                let speed = f.flow.max_speed();
+                let time = f.thermal.time;
+                if !speed.is_finite() || speed > SPEED_CEILING_M_S {
+                    return Err(StepperError::BlowUp {
+                        time_s: time,
+                        what: format!("|U| = {speed:e} m/s exceeds the sane bound {SPEED_CEILING_M_S} m/s"),
+                    });
+                }
+                // Sub-steps, each re-checked against the current speed (the
+                // flow can speed up within a stage step), at 0.8 of the limit.
+                let limit = f.vof.max_courant;
+                let stage_step = f.thermal.steps;
+                let end = time + dt;
+                let mut info = StepInfo::default();
+                let mut remaining = dt;
+                while remaining > 1e-12 * dt {
+                    let speed = f.flow.max_speed();
+                    if !speed.is_finite() || speed > SPEED_CEILING_M_S {
+                        return Err(StepperError::BlowUp {
+                            time_s: f.thermal.time,
+                            what: format!("|U| = {speed:e} m/s exceeds the sane bound {SPEED_CEILING_M_S} m/s"),
+                        });
+                    }
+                    let allowed = if speed > 0.0 { 0.8 * limit * h / speed } else { f64::INFINITY };
+                    let left = (remaining / allowed).ceil().max(1.0);
+                    if info.substeps as f64 + left > MAX_SUBSTEPS as f64 {
+                        return Err(StepperError::BlowUp {
+                            time_s: f.thermal.time,
+                            what: format!(
+                                "the advection limit (vof.max_courant {limit}) at |U| = {speed:.3e} m/s needs more \
+                                 than {MAX_SUBSTEPS} sub-steps of the stage step {dt:e} s"
+                            ),
+                        });
+                    }
+                    let sub = remaining / left;
+                    let beam = beam_at(f.thermal.time + 0.5 * sub);
+                    let st = f.step(sub, &beam)?;
+                    info.substeps += 1;
+                    info.pressure_iterations += st.flow.pressure_iterations;
+                    info.max_speed_m_s = info.max_speed_m_s.max(st.flow.max_speed_m_s);
+                    remaining -= sub;
+                }
+                f.thermal.time = end;
+                // One stage step, however many sub-steps it took.
+                f.thermal.steps = stage_step + 1;
+                let t_max = f.thermal.temperature().iter().cloned().fold(0.0, f64::max);
+                if t_max > TEMPERATURE_CEILING_K {
+                    return Err(StepperError::BlowUp {
+                        time_s: f.thermal.time,
+                        what: format!("T = {t_max:.0} K exceeds the sane bound {TEMPERATURE_CEILING_K} K"),
+                    });
+                }
+                Ok(info)
+            }
+        }
+    }
+}

@@ -1,0 +1,96 @@
+//! `slmsim run` with the full melting model (issue 7): the reduced
+//! single-track scene with flow produces a melt pool that moves, a
+//! solidified track, a closed energy ledger and conserved metal, and a run
+//! killed mid-way resumes (alpha, velocity and pressure from the checkpoint)
+//! to the same final state, bit for bit.
+
+use slmsim::pipeline::artifacts::read_fields;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_slmsim"))
+}
+
+fn scene() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/single-track-flow-small.toml")
+}
+
+fn field(path: &Path, name: &str) -> Vec<f64> {
+    let (_, fields) = read_fields(path).expect("readable");
+    fields.into_iter().find(|(n, _)| n == name).map(|(_, v)| v).unwrap_or_else(|| panic!("no {name} in {path:?}"))
+}
+
+#[test]
+fn flow_track_melts_moves_solidifies_and_resumes_bit_for_bit() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let reference = tmp.path().join("reference");
+    let r = bin().args(["run", "--json", "--out"]).arg(&reference).arg(scene()).output().expect("runs");
+    assert!(r.status.success(), "run failed: {}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&r.stdout).expect("one JSON value");
+    let melt = &report["melt"][0];
+    let flow = &melt["flow"];
+    let speed = flow["max_speed_m_s"].as_f64().expect("flow summary");
+    let depth = melt["melted_track_depth_m"].as_f64().expect("number");
+    let balance = melt["energy_balance_error"].as_f64().expect("number");
+    println!(
+        "flow track: max |U| {speed:.2} m/s, {} coupled steps, {:.1} pressure iterations/step, track {:.1} x {:.1} um, \
+         peak T {:.0} K, balance {balance:.1e}, wall {:.1} s",
+        flow["substeps"],
+        flow["pressure_iterations_per_step"].as_f64().unwrap_or(f64::NAN),
+        1e6 * melt["melted_track_width_m"].as_f64().unwrap_or(f64::NAN),
+        1e6 * depth,
+        melt["peak_temperature_k"].as_f64().unwrap_or(f64::NAN),
+        melt["wall_time_s"].as_f64().unwrap_or(f64::NAN)
+    );
+    // Melt pools run at 0.1-10 m/s (Marangoni); more than 50 m/s would be an
+    // instability, nothing would mean the flow was not solved.
+    assert!(speed > 0.1 && speed < 50.0, "max speed {speed} m/s");
+    assert!(depth > 2.0 * 8e-6, "the track is {depth} m deep");
+    assert!(balance < 1e-8, "energy balance error {balance:e}");
+    // Metal conserved from the alpha stage to the end of the melt stage.
+    let a0: f64 = field(&reference.join("layer-01/alpha/alpha.bin"), "alpha").iter().sum();
+    let a1: f64 = field(&reference.join("layer-01/melt/state.bin"), "alpha").iter().sum();
+    assert!(((a1 - a0) / a0).abs() < 1e-10, "metal volume changed by {:e} relative", (a1 - a0) / a0);
+    let layer: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(reference.join("layer-01/surface/layer.json")).expect("layer.json"),
+    )
+    .expect("json");
+    let width = layer["tracks"][0]["width_mean_m"].as_f64().expect("track width");
+    assert!(width > 3.0 * 8e-6, "solidified track {width} m wide");
+
+    // Killed after its first checkpoint, resumed: the same final fields.
+    let out = tmp.path().join("killed");
+    let mut child = bin()
+        .args(["run", "--out"])
+        .arg(&out)
+        .arg(scene())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawns");
+    let checkpoint = out.join("layer-01/melt/checkpoint.bin");
+    let start = Instant::now();
+    while !checkpoint.exists() {
+        if start.elapsed() > Duration::from_secs(300) {
+            let _ = child.kill();
+            panic!("no checkpoint after 300 s");
+        }
+        if let Ok(Some(status)) = child.try_wait() {
+            panic!("run ended before its first checkpoint: {status}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(!out.join("layer-01/melt/state.bin").exists(), "the run finished before the kill");
+    let resumed = bin().args(["run", "--resume", "--out"]).arg(&out).arg(scene()).output().expect("runs");
+    assert!(resumed.status.success(), "resume failed: {}", String::from_utf8_lossy(&resumed.stderr));
+    for name in ["temperature", "alpha"] {
+        let a = field(&reference.join("layer-01/melt/state.bin"), name);
+        let b = field(&out.join("layer-01/melt/state.bin"), name);
+        assert!(a == b, "{name} after the resume differs from the uninterrupted run");
+    }
+}
