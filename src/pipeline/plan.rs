@@ -12,6 +12,12 @@ use serde::Serialize;
 /// T, T_next, k, laser source, peak T: seven f64 fields).
 pub const CONDUCTION_BYTES_PER_CELL: usize = 7 * 8;
 
+/// Extra native memory per cell of the flow solve (face velocities, the
+/// predictor's and projection's face arrays, the multigrid hierarchy and CG
+/// vectors, the interface scheme's and height functions' buffers, the
+/// enthalpy-advection fluxes): about 80 f64 per cell, an estimate.
+pub const FLOW_BYTES_PER_CELL: usize = 640;
+
 /// Reference speed for the advection limit before a flow field exists, m/s.
 pub const REFERENCE_FLOW_SPEED: f64 = 1.0;
 
@@ -156,7 +162,7 @@ impl Plan {
             grid,
             cells,
             covered_size_m: grid.extent(),
-            memory_bytes: cells * CONDUCTION_BYTES_PER_CELL,
+            memory_bytes: cells * (CONDUCTION_BYTES_PER_CELL + if flow { FLOW_BYTES_PER_CELL } else { 0 }),
             limits,
             dt_s: dt,
             dt_set_by: set_by,
