@@ -140,6 +140,24 @@ enum Bench {
         #[arg(long)]
         json: bool,
     },
+    /// Native full-physics melt step (thermal two-phase flow): cell-updates
+    /// per second and the time per phase.
+    Melt {
+        /// Cells along x (y and z get half as many each): 160 gives 160 x 80 x 80.
+        #[arg(long, default_value_t = 160)]
+        n: usize,
+        /// Cell edge, m.
+        #[arg(long, default_value_t = 2.5e-6)]
+        cell_size: f64,
+        /// Timed steps.
+        #[arg(long, default_value_t = 10)]
+        steps: usize,
+        /// Untimed steps first.
+        #[arg(long, default_value_t = 3)]
+        warmup: usize,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -161,6 +179,16 @@ fn main() -> ExitCode {
                 bench_advect_compare(case, grid, np, courant, &out, json)
             } else {
                 bench_advect(case, grid, scheme, np, courant, &out, json)
+            }
+        }
+        Command::Bench { which: Bench::Melt { n, cell_size, steps, warmup, json } } => {
+            init_stderr_logging();
+            match bench_melt(n, cell_size, steps, warmup, json) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(EXIT_FAILURE)
+                }
             }
         }
         Command::Bench { which: Bench::Conduction { n, steps, no_openfoam, work_dir, json } } => {
@@ -558,6 +586,49 @@ fn bench_conduction(
                 println!("  speed ratio native/laplacianFoam: {q:.1}x");
             }
             _ => println!("  laplacianFoam skipped: {}", r.laplacianfoam_skipped.as_deref().unwrap_or("?")),
+        }
+    }
+    Ok(())
+}
+
+fn bench_melt(n: usize, cell_size: f64, steps: usize, warmup: usize, json: bool) -> anyhow::Result<()> {
+    if !(cell_size.is_finite() && cell_size > 0.0) {
+        anyhow::bail!("--cell-size must be positive, got {cell_size}");
+    }
+    let setup = slmsim::studies::melt_bench::MeltBenchSetup {
+        cells: [n, n / 2, n / 2],
+        cell_size,
+        steps,
+        warmup,
+        ..Default::default()
+    };
+    let r = slmsim::studies::melt_bench::melt(&setup)?;
+    if json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        println!(
+            "melt step (full physics), {} x {} x {} = {} cells, {} steps, dt {:.3e} s, {} threads",
+            setup.cells[0], setup.cells[1], setup.cells[2], r.cells, r.steps, r.dt_s, r.threads
+        );
+        println!(
+            "  wall {:.3} s  {:.3e} cell-updates/s  {:.3e} per core  {:.1} pressure iterations/step",
+            r.wall_time_s, r.cell_updates_per_s, r.per_core_cell_updates_per_s, r.pressure_iterations_per_step
+        );
+        println!(
+            "  max speed {:.6e} m/s, kinetic energy {:.12e} J, {} liquid cells",
+            r.max_speed_m_s, r.kinetic_energy_j, r.liquid_cells
+        );
+        let p = &r.profile;
+        for (name, s) in [
+            ("interface (VOF)", p.interface_s),
+            ("curvature", p.curvature_s),
+            ("thermal", p.thermal_s),
+            ("predictor", p.predictor_s),
+            ("forces + assembly", p.forces_s),
+            ("pressure", p.pressure_s),
+            ("other", p.other_s),
+        ] {
+            println!("  {name:<18} {s:>8.3} s  {:>5.1} %", 100.0 * s / r.wall_time_s);
         }
     }
     Ok(())

@@ -4,3 +4,4 @@ pub mod advect;
 pub mod alpha_bench;
 pub mod bench;
 pub mod compare_deposit;
+pub mod melt_bench;

@@ -4,7 +4,9 @@
 //! (balanced force: Francois et al. 2006, J. Comput. Phys. 213:141).
 
 use super::law::FlowLaw;
-use super::layout::{positions, Layout};
+use super::layout::Layout;
+use super::momentum::par_fill;
+use rayon::prelude::*;
 
 /// Curvature of a face from the two cells beside it: the mean where both are
 /// defined (finite), the one that is, or 0 (no interface on either side).
@@ -32,21 +34,21 @@ pub fn surface_tension_force(
     force: [&mut [f64]; 3],
 ) {
     for (d, f_d) in force.into_iter().enumerate().take(l.dims) {
-        for q in positions(l.face_dims(d)) {
+        par_fill(l.face_dims(d), f_d, |q, f| {
             if q[d] == 0 || q[d] == l.n[d] {
-                continue;
+                return;
             }
             let mut cm = q;
             cm[d] -= 1;
             let (a, b) = (l.cell(cm), l.cell(q));
             let jump = alpha[b] - alpha[a];
             if jump == 0.0 {
-                continue;
+                return;
             }
             let kappa = face_curvature(curvature[a], curvature[b]);
             let sigma = law.surface_tension(0.5 * (temperature[a] + temperature[b]));
-            f_d[l.face(d, q)] += sigma * kappa * jump / l.h;
-        }
+            *f += sigma * kappa * jump / l.h;
+        });
     }
 }
 
@@ -56,16 +58,16 @@ pub fn surface_tension_force(
 pub fn gravity_force(l: &Layout, law: &FlowLaw, rho: &[f64], force: [&mut [f64]; 3]) {
     let g = law.gravity;
     for (d, f_d) in force.into_iter().enumerate().take(l.dims) {
-        for q in positions(l.face_dims(d)) {
+        par_fill(l.face_dims(d), f_d, |q, f| {
             if q[d] == 0 || q[d] == l.n[d] {
-                continue;
+                return;
             }
             let mut cm = q;
             cm[d] -= 1;
             let x = l.face_centre(d, q);
             let gx = g[0] * x[0] + g[1] * x[1] + if l.dims == 3 { g[2] * x[2] } else { 0.0 };
-            f_d[l.face(d, q)] += -gx * (rho[l.cell(q)] - rho[l.cell(cm)]) / l.h;
-        }
+            *f += -gx * (rho[l.cell(q)] - rho[l.cell(cm)]) / l.h;
+        });
     }
 }
 
@@ -117,38 +119,48 @@ pub fn marangoni_force(
     cell_force: &mut [f64],
     force: [&mut [f64]; 3],
 ) {
-    for c in positions(l.n) {
-        let i = l.cell(c);
-        let mut ga = [0.0; 3];
-        let mut gt = [0.0; 3];
-        for d in 0..l.dims {
-            ga[d] = gradient(l, alpha, c, d);
-            gt[d] = gradient(l, temperature, c, d);
-        }
-        let norm = (ga[0] * ga[0] + ga[1] * ga[1] + ga[2] * ga[2]).sqrt();
-        if norm == 0.0 {
-            cell_force[3 * i..3 * i + 3].fill(0.0);
-            continue;
-        }
-        let n = [ga[0] / norm, ga[1] / norm, ga[2] / norm];
-        let nt = n[0] * gt[0] + n[1] * gt[1] + n[2] * gt[2];
-        let s = norm * law.surface_tension_slope(temperature[i]);
-        for d in 0..3 {
-            cell_force[3 * i + d] = s * (gt[d] - n[d] * nt);
-        }
-    }
-    let rho_mean = 0.5 * (law.metal_density + law.gas_density);
-    for (d, f_d) in force.into_iter().enumerate().take(l.dims) {
-        for q in positions(l.face_dims(d)) {
-            if q[d] == 0 || q[d] == l.n[d] {
+    let nx = l.n[0];
+    cell_force.par_chunks_mut(3 * nx).with_min_len(8).enumerate().for_each(|(r, row)| {
+        let (j, k) = (r % l.n[1], r / l.n[1]);
+        for (ii, out) in row.chunks_exact_mut(3).enumerate() {
+            let c = [ii, j, k];
+            let i = l.cell(c);
+            // Away from the interface (alpha and its neighbours all 0 or all
+            // 1) grad alpha is exactly 0: skip the temperature gradient.
+            let mut ga = [0.0; 3];
+            for (d, g) in ga.iter_mut().enumerate().take(l.dims) {
+                *g = gradient(l, alpha, c, d);
+            }
+            let norm = (ga[0] * ga[0] + ga[1] * ga[1] + ga[2] * ga[2]).sqrt();
+            if norm == 0.0 {
+                out.fill(0.0);
                 continue;
+            }
+            let mut gt = [0.0; 3];
+            for (d, g) in gt.iter_mut().enumerate().take(l.dims) {
+                *g = gradient(l, temperature, c, d);
+            }
+            let n = [ga[0] / norm, ga[1] / norm, ga[2] / norm];
+            let nt = n[0] * gt[0] + n[1] * gt[1] + n[2] * gt[2];
+            let s = norm * law.surface_tension_slope(temperature[i]);
+            for d in 0..3 {
+                out[d] = s * (gt[d] - n[d] * nt);
+            }
+        }
+    });
+    let rho_mean = 0.5 * (law.metal_density + law.gas_density);
+    let cell_force = &*cell_force;
+    for (d, f_d) in force.into_iter().enumerate().take(l.dims) {
+        par_fill(l.face_dims(d), f_d, |q, f| {
+            if q[d] == 0 || q[d] == l.n[d] {
+                return;
             }
             let mut cm = q;
             cm[d] -= 1;
             let (a, b) = (l.cell(cm), l.cell(q));
             let weight = (law.density(alpha[a]) + law.density(alpha[b])) / rho_mean;
-            f_d[l.face(d, q)] += 0.25 * weight * (cell_force[3 * a + d] + cell_force[3 * b + d]);
-        }
+            *f += 0.25 * weight * (cell_force[3 * a + d] + cell_force[3 * b + d]);
+        });
     }
 }
 
@@ -162,13 +174,26 @@ pub fn darcy_coefficient(
     cell: &mut [f64],
     out: [&mut [f64]; 3],
 ) {
-    for (i, c) in cell.iter_mut().enumerate() {
-        *c = law.darcy(alpha[i], temperature[i]);
-    }
+    // In the gas (alpha = 0) D is exactly 0, and below `t_cold` the erf of
+    // Eq. 18 is exactly -1 in floating point (argument below -6.4; libm
+    // returns -(1 - 2^-1022) = -1 for |x| >= 6), so f_l = 0: both skip the
+    // erf with bit-identical results.
+    let t_cold = 0.5 * (law.solidus + law.liquidus) - 1.6 * (law.liquidus - law.solidus);
+    cell.par_iter_mut().with_min_len(1024).enumerate().for_each(|(i, c)| {
+        let (a, t) = (alpha[i], temperature[i]);
+        *c = if a == 0.0 {
+            0.0
+        } else if t < t_cold {
+            let fl = 0.0;
+            law.darcy_constant * a * (1.0 - fl) * (1.0 - fl) / (fl * fl * fl + law.darcy_epsilon)
+        } else {
+            law.darcy(a, t)
+        };
+    });
+    let cell = &*cell;
     for (d, o) in out.into_iter().enumerate().take(l.dims) {
-        for q in positions(l.face_dims(d)) {
-            let f = l.face(d, q);
-            o[f] = if q[d] == 0 {
+        par_fill(l.face_dims(d), o, |q, o_f| {
+            *o_f = if q[d] == 0 {
                 cell[l.cell(q)]
             } else if q[d] == l.n[d] {
                 let mut cm = q;
@@ -179,6 +204,6 @@ pub fn darcy_coefficient(
                 cm[d] -= 1;
                 0.5 * (cell[l.cell(cm)] + cell[l.cell(q)])
             };
-        }
+        });
     }
 }

@@ -24,6 +24,7 @@ use crate::native::thermal::{AdvectionFluxes, Ledger, ThermalError, ThermalSolve
 use crate::native::vof::height::{HeightSettings, HeightWork};
 use crate::native::vof::{Advector, Boundary, FaceVelocity, Scheme, Settings};
 use crate::scene::scan::BeamState;
+use std::time::Instant;
 
 /// Why a coupled step failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -45,6 +46,9 @@ pub struct MeltFlowStats {
     pub ledger: Ledger,
     /// Largest face Courant number of the interface step.
     pub courant: f64,
+    /// Wall time of the phases, s: interface, energy (advection and
+    /// step), curvature, momentum ([`FlowStepStats::phase_s`] splits it).
+    pub phase_s: [f64; 4],
 }
 
 /// Thermal two-phase flow with melting.
@@ -108,6 +112,13 @@ impl MeltFlow {
     pub fn step(&mut self, dt: f64, beam: &BeamState) -> Result<MeltFlowStats, MeltFlowError> {
         let grid = *self.thermal.grid();
         let h = grid.cell_size;
+        let mut phase_s = [0.0; 4];
+        let mut clock = Instant::now();
+        let mut lap = |i: usize| {
+            let now = Instant::now();
+            phase_s[i] += (now - clock).as_secs_f64();
+            clock = now;
+        };
         self.alpha_old.copy_from_slice(self.thermal.alpha());
         self.alpha_new.copy_from_slice(self.thermal.alpha());
         self.face_velocity.u.copy_from_slice(&self.flow.velocity[0]);
@@ -120,6 +131,7 @@ impl MeltFlow {
             .advector
             .advect(self.scheme, &grid, &mut self.alpha_new, &self.face_velocity, dt, &self.vof, self.thermal.steps)
             .map_err(FlowError::Vof)?;
+        lap(0);
         // 2. Energy: advection with the same fluxes, then conduction and sources.
         for (d, phi) in self.volume_flux.iter_mut().enumerate() {
             for (p, &u) in phi.iter_mut().zip(&self.flow.velocity[d]) {
@@ -135,12 +147,14 @@ impl MeltFlow {
             },
         )?;
         let ledger = self.thermal.step(dt, beam)?;
+        lap(1);
         // 3. Curvature of the new interface.
         if self.flow.terms().surface_tension {
             self.height_work
                 .curvature(&grid, &self.alpha_new, Boundary::Closed, &self.heights, &mut self.curvature)
                 .map_err(FlowError::Vof)?;
         }
+        lap(2);
         // 4. Momentum.
         let [fx, fy, fz] = self.advector.fluxes();
         let flow = self.flow.step(&FlowInput {
@@ -151,6 +165,7 @@ impl MeltFlow {
             curvature: &self.curvature,
             dt,
         })?;
-        Ok(MeltFlowStats { flow, ledger, courant: vof.courant })
+        lap(3);
+        Ok(MeltFlowStats { flow, ledger, courant: vof.courant, phase_s })
     }
 }

@@ -24,7 +24,28 @@
 //! tangential velocity. The metal viscosity is capped so the explicit step
 //! stays stable ([`super::law::FlowLaw::metal_viscosity`]).
 
-use super::layout::{positions, shift, Layout, Side};
+use super::layout::{Layout, Side};
+use rayon::prelude::*;
+
+/// Fill `out`, an array over the positions of `dims` (x fastest; a face
+/// array of [`Layout::face`] or a cell array of [`Layout::cell`]), with
+/// `f(q, &mut out[q])`, rows of x in parallel. Every entry is computed as in
+/// a serial loop, so the result does not depend on the thread count.
+pub(crate) fn par_fill<F>(dims: [usize; 3], out: &mut [f64], f: F)
+where
+    F: Fn([usize; 3], &mut f64) + Sync,
+{
+    debug_assert_eq!(out.len(), dims[0] * dims[1] * dims[2]);
+    if dims[0] == 0 {
+        return;
+    }
+    out.par_chunks_mut(dims[0]).with_min_len(8).enumerate().for_each(|(r, row)| {
+        let (j, k) = (r % dims[1], r / dims[1]);
+        for (i, v) in row.iter_mut().enumerate() {
+            f([i, j, k], v);
+        }
+    });
+}
 
 /// The inputs of [`predict`], face arrays in the layout of [`Layout::face`].
 pub struct PredictorInput<'a> {
@@ -44,40 +65,52 @@ pub struct PredictorInput<'a> {
     pub dt: f64,
 }
 
-/// Net momentum leaving the control volume of face `q` (component `d`) over
-/// the step, kg/(m2 s) (per unit cell volume): first-order upwind with the
-/// VOF-consistent mass fluxes.
+/// Index strides of the layout: `face[d][e]` is the step of the face array
+/// of component `d` along `e`, `cell[e]` that of the cell arrays.
+#[derive(Clone, Copy)]
+struct Strides {
+    face: [[usize; 3]; 3],
+    cell: [usize; 3],
+}
+
+impl Strides {
+    fn new(l: &Layout) -> Strides {
+        let face = std::array::from_fn(|d| {
+            let f = l.face_dims(d);
+            [1, f[0], f[0] * f[1]]
+        });
+        Strides { face, cell: [1, l.n[0], l.n[0] * l.n[1]] }
+    }
+}
+
+/// Net momentum leaving the control volume of face `q` (component `d`,
+/// index `f0`) over the step, kg/(m2 s) (per unit cell volume): first-order
+/// upwind with the VOF-consistent mass fluxes.
 #[inline]
-fn momentum_outflow(l: &Layout, inp: &PredictorInput<'_>, d: usize, q: [usize; 3]) -> f64 {
+fn momentum_outflow(l: &Layout, st: &Strides, inp: &PredictorInput<'_>, d: usize, q: [usize; 3], f0: usize) -> f64 {
     let u = inp.velocity[d];
     let md = inp.mass_flux[d];
-    let fdim = l.face_dims(d);
-    let mut qp = q;
-    qp[d] += 1;
-    let mut qm = q;
-    qm[d] -= 1;
-    let (f0, fp, fm) = (l.face(d, q), l.face(d, qp), l.face(d, qm));
+    let sd = st.face[d];
+    let (fp, fm) = (f0 + sd[d], f0 - sd[d]);
     let m_plus = 0.5 * (md[f0] + md[fp]);
     let m_minus = 0.5 * (md[fm] + md[f0]);
     let mut out =
         m_plus * if m_plus > 0.0 { u[f0] } else { u[fp] } - m_minus * if m_minus > 0.0 { u[fm] } else { u[f0] };
-    // The two cells of the control volume.
-    let cp = q;
-    let cm = qm;
+    // The two cells of the control volume, cp = q and cm = q - e_d; their
+    // faces normal to e are g (of cp) and g - se[d] (of cm), the upper ones
+    // one se[e] further.
     for e in 0..l.dims {
         if e == d {
             continue;
         }
         let me = inp.mass_flux[e];
-        let mut cpt = cp;
-        cpt[e] += 1;
-        let mut cmt = cm;
-        cmt[e] += 1;
-        let m_top = 0.5 * (me[l.face(e, cmt)] + me[l.face(e, cpt)]);
-        let above = shift(q, e, 1, fdim[e]).map_or(u[f0], |r| u[l.face(d, r)]);
+        let se = st.face[e];
+        let g = l.face(e, q);
+        let m_top = 0.5 * (me[g - se[d] + se[e]] + me[g + se[e]]);
+        let above = if q[e] + 1 < l.n[e] { u[f0 + sd[e]] } else { u[f0] };
         out += m_top * if m_top > 0.0 { u[f0] } else { above };
-        let m_bot = 0.5 * (me[l.face(e, cm)] + me[l.face(e, cp)]);
-        let below = shift(q, e, -1, fdim[e]).map_or(u[f0], |r| u[l.face(d, r)]);
+        let m_bot = 0.5 * (me[g - se[d]] + me[g]);
+        let below = if q[e] > 0 { u[f0 - sd[e]] } else { u[f0] };
         out -= m_bot * if m_bot > 0.0 { below } else { u[f0] };
     }
     out
@@ -94,57 +127,55 @@ fn harmonic4(a: f64, b: f64, c: f64, d: f64) -> f64 {
     4.0 / (1.0 / a + 1.0 / b + 1.0 / c + 1.0 / d)
 }
 
-/// Viscous force density on face `q` (component `d`), N/m3.
+/// Viscous force density on face `q` (component `d`, index `f0`, cells
+/// `b = q` and `a = q - e_d`), N/m3.
 #[inline]
-fn viscous_force(l: &Layout, inp: &PredictorInput<'_>, d: usize, q: [usize; 3]) -> f64 {
+fn viscous_force(
+    l: &Layout,
+    st: &Strides,
+    inp: &PredictorInput<'_>,
+    d: usize,
+    q: [usize; 3],
+    f0: usize,
+    (a, b): (usize, usize),
+) -> f64 {
     let h = l.h;
     let mu = inp.viscosity;
     let u = inp.velocity[d];
-    let cp = q;
-    let mut cm = q;
-    cm[d] -= 1;
-    let mut qp = q;
-    qp[d] += 1;
-    let (f0, fp, fm) = (l.face(d, q), l.face(d, qp), l.face(d, cm));
-    let (mup, mum) = (mu[l.cell(cp)], mu[l.cell(cm)]);
+    let sd = st.face[d];
+    let sc = st.cell;
+    let (fp, fm) = (f0 + sd[d], f0 - sd[d]);
+    let (mup, mum) = (mu[b], mu[a]);
     let mut force = 2.0 * (mup * (u[fp] - u[f0]) - mum * (u[f0] - u[fm])) / (h * h);
     for e in 0..l.dims {
         if e == d {
             continue;
         }
         let ue = inp.velocity[e];
-        let mut cpt = cp;
-        cpt[e] += 1;
-        let mut cmt = cm;
-        cmt[e] += 1;
+        let se = st.face[e];
+        // Faces normal to e of cp = q (g) and of cm = q - e_d (g - se[d]).
+        let g = l.face(e, q);
+        let (gp, gm) = (g, g - se[d]);
         // Upper edge (between faces q and q + e_e).
         let tau_top = if q[e] + 1 < l.n[e] {
-            let mu_e = harmonic4(mup, mum, mu[l.cell(cpt)], mu[l.cell(cmt)]);
-            let mut qt = q;
-            qt[e] += 1;
-            mu_e * ((u[l.face(d, qt)] - u[f0]) / h + (ue[l.face(e, cpt)] - ue[l.face(e, cmt)]) / h)
+            let mu_e = harmonic4(mup, mum, mu[b + sc[e]], mu[a + sc[e]]);
+            mu_e * ((u[f0 + sd[e]] - u[f0]) / h + (ue[gp + se[e]] - ue[gm + se[e]]) / h)
         } else {
             let mu_e = 2.0 * mup * mum / (mup + mum);
             match inp.sides[2 * e + 1] {
                 Side::Wall => mu_e * (-2.0 * u[f0] / h),
-                Side::Open => mu_e * (ue[l.face(e, cpt)] - ue[l.face(e, cmt)]) / h,
+                Side::Open => mu_e * (ue[gp + se[e]] - ue[gm + se[e]]) / h,
             }
         };
         // Lower edge (between faces q - e_e and q).
         let tau_bot = if q[e] > 0 {
-            let mut cpb = cp;
-            cpb[e] -= 1;
-            let mut cmb = cm;
-            cmb[e] -= 1;
-            let mu_e = harmonic4(mup, mum, mu[l.cell(cpb)], mu[l.cell(cmb)]);
-            let mut qb = q;
-            qb[e] -= 1;
-            mu_e * ((u[f0] - u[l.face(d, qb)]) / h + (ue[l.face(e, cp)] - ue[l.face(e, cm)]) / h)
+            let mu_e = harmonic4(mup, mum, mu[b - sc[e]], mu[a - sc[e]]);
+            mu_e * ((u[f0] - u[f0 - sd[e]]) / h + (ue[gp] - ue[gm]) / h)
         } else {
             let mu_e = 2.0 * mup * mum / (mup + mum);
             match inp.sides[2 * e] {
                 Side::Wall => mu_e * (2.0 * u[f0] / h),
-                Side::Open => mu_e * (ue[l.face(e, cp)] - ue[l.face(e, cm)]) / h,
+                Side::Open => mu_e * (ue[gp] - ue[gm]) / h,
             }
         };
         force += (tau_top - tau_bot) / h;
@@ -155,24 +186,27 @@ fn viscous_force(l: &Layout, inp: &PredictorInput<'_>, d: usize, q: [usize; 3]) 
 /// The predicted velocity `U*` on every interior face (box faces are left
 /// to the caller): `rho_new_f U* = rho_old_f U^n - (momentum outflow) + dt
 /// (viscous force)`, face densities the means of the two cells.
+///
+/// Rows of faces are computed in parallel (rayon), each face as in a serial
+/// loop.
 pub fn predict(l: &Layout, inp: &PredictorInput<'_>, out: [&mut [f64]; 3]) {
+    let st = Strides::new(l);
     for (d, out_d) in out.into_iter().enumerate().take(l.dims) {
         let fdim = l.face_dims(d);
-        for q in positions(fdim) {
+        par_fill(fdim, out_d, |q, out_f| {
             if q[d] == 0 || q[d] == l.n[d] {
-                continue;
+                return;
             }
             let f = l.face(d, q);
-            let mut cm = q;
-            cm[d] -= 1;
-            let (a, b) = (l.cell(cm), l.cell(q));
+            let b = l.cell(q);
+            let a = b - st.cell[d];
             let rho_old = 0.5 * (inp.rho_old[a] + inp.rho_old[b]);
             let rho_new = 0.5 * (inp.rho_new[a] + inp.rho_new[b]);
-            let mut momentum = rho_old * inp.velocity[d][f] - momentum_outflow(l, inp, d, q);
+            let mut momentum = rho_old * inp.velocity[d][f] - momentum_outflow(l, &st, inp, d, q, f);
             if !inp.viscosity.is_empty() {
-                momentum += inp.dt * viscous_force(l, inp, d, q);
+                momentum += inp.dt * viscous_force(l, &st, inp, d, q, f, (a, b));
             }
-            out_d[f] = momentum / rho_new;
-        }
+            *out_f = momentum / rho_new;
+        });
     }
 }

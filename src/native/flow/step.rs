@@ -24,11 +24,13 @@
 use super::forces::{darcy_coefficient, gravity_force, marangoni_force, surface_tension_force};
 use super::law::FlowLaw;
 use super::layout::{positions, Layout, Side};
-use super::momentum::{predict, PredictorInput};
+use super::momentum::{par_fill, predict, PredictorInput};
 use super::poisson::{PoissonSolver, Side as PressureSide};
 use super::FlowError;
 use crate::native::Grid;
 use crate::scene::schema::{Physics, PhysicsModel};
+use rayon::prelude::*;
+use std::time::Instant;
 
 /// The momentum terms switched on by a scene's `physics.models`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -93,6 +95,9 @@ pub struct FlowStepStats {
     pub max_speed_m_s: f64,
     /// Largest |div U| h / |U|max after the step (relative), 1.
     pub divergence_rel: f64,
+    /// Wall time of the parts, s: properties and predictor, forces and
+    /// projection assembly, pressure solve, correction and checks.
+    pub phase_s: [f64; 4],
 }
 
 /// The flow state and its buffers.
@@ -192,7 +197,10 @@ impl FlowSolver {
 
     /// Largest |face velocity|, m/s.
     pub fn max_speed(&self) -> f64 {
-        self.velocity.iter().flat_map(|v| v.iter()).fold(0.0f64, |m, &u| m.max(u.abs()))
+        self.velocity
+            .iter()
+            .map(|v| v.par_iter().with_min_len(4096).map(|u| u.abs()).reduce(|| 0.0f64, f64::max))
+            .fold(0.0f64, f64::max)
     }
 
     /// Kinetic energy `sum rho |U|^2 / 2 V` with face densities from `alpha`, J.
@@ -247,19 +255,55 @@ impl FlowSolver {
         }
         let dt = inp.dt;
         let law = self.law;
-        for i in 0..n {
-            self.rho_old[i] = law.density(inp.alpha_old[i]);
-            self.rho_new[i] = law.density(inp.alpha_new[i]);
-            if self.terms.viscosity {
-                self.viscosity[i] = law.viscosity(inp.alpha_new[i], inp.temperature[i]);
-            }
-        }
+        let mut phase_s = [0.0; 4];
+        let mut clock = Instant::now();
+        let mut lap = |i: usize| {
+            let now = Instant::now();
+            phase_s[i] += (now - clock).as_secs_f64();
+            clock = now;
+        };
+        let viscous = self.terms.viscosity;
+        // Cell densities and viscosities, in parallel. In the gas (alpha =
+        // 0) the mixture viscosity is exactly mu_2, and below `t_cold` the
+        // erfc of Eq. 17 is exactly 2 in floating point (its argument is
+        // below -6.4, erfc(6.4) < 1e-18 is less than half an ulp of 2), so
+        // mu_1 there is the constant `mu_cold`: both skip the erfc, ln and
+        // exp with bit-identical results.
+        let (ls, ll) = (law.solidus.ln(), law.liquidus.ln());
+        let t_cold = (0.5 * (ls + ll) - 1.6 * (ll - ls)).exp();
+        let mu_cold = law.metal_viscosity(1.0);
+        self.rho_old
+            .par_iter_mut()
+            .zip(self.rho_new.par_iter_mut())
+            .zip(self.viscosity.par_iter_mut())
+            .with_min_len(1024)
+            .enumerate()
+            .for_each(|(i, ((ro, rn), mu))| {
+                *ro = law.density(inp.alpha_old[i]);
+                *rn = law.density(inp.alpha_new[i]);
+                if viscous {
+                    let a = inp.alpha_new[i];
+                    let t = inp.temperature[i];
+                    *mu = if a == 0.0 {
+                        law.gas_viscosity
+                    } else if t < t_cold {
+                        a * mu_cold + (1.0 - a) * law.gas_viscosity
+                    } else {
+                        law.viscosity(a, t)
+                    };
+                }
+            });
         // Mass fluxes consistent with the interface step.
         let courant_scale = dt / l.h;
         for d in 0..l.dims {
-            for ((m, &u), &f) in self.mass[d].iter_mut().zip(&self.velocity[d]).zip(inp.metal_flux[d]) {
-                *m = law.gas_density * u * courant_scale + (law.metal_density - law.gas_density) * f;
-            }
+            self.mass[d]
+                .par_iter_mut()
+                .zip(self.velocity[d].par_iter())
+                .zip(inp.metal_flux[d].par_iter())
+                .with_min_len(1024)
+                .for_each(|((m, &u), &f)| {
+                    *m = law.gas_density * u * courant_scale + (law.metal_density - law.gas_density) * f;
+                });
         }
         {
             let pin = PredictorInput {
@@ -273,6 +317,7 @@ impl FlowSolver {
             };
             predict(&l, &pin, muts(&mut self.star));
         }
+        lap(0);
         for f in self.force.iter_mut() {
             f.fill(0.0);
         }
@@ -294,76 +339,126 @@ impl FlowSolver {
         }
         self.assemble_projection(dt);
         // div(U**) per cell, 1/s.
-        for c in positions(l.n) {
-            let mut div = 0.0;
-            for d in 0..l.dims {
-                let mut up = c;
-                up[d] += 1;
-                div += self.star[d][l.face(d, up)] - self.star[d][l.face(d, c)];
-            }
-            self.divergence[l.cell(c)] = div / l.h;
+        {
+            let star = &self.star;
+            par_fill(l.n, &mut self.divergence, |c, out| {
+                let mut div = 0.0;
+                for (d, s_d) in star.iter().enumerate().take(l.dims) {
+                    let mut up = c;
+                    up[d] += 1;
+                    div += s_d[l.face(d, up)] - s_d[l.face(d, c)];
+                }
+                *out = div / l.h;
+            });
         }
+        lap(1);
         self.poisson.set_coefficients(&self.beta[0], &self.beta[1], &self.beta[2])?;
         let solve = self.poisson.solve(&self.divergence, &mut self.pressure, self.tolerance, self.max_iterations)?;
+        lap(2);
         self.correct();
         let max_speed = self.max_speed();
         if !max_speed.is_finite() {
             return Err(FlowError::NonFinite { what: "velocity" });
         }
-        let mut div_max = 0.0f64;
-        for c in positions(l.n) {
-            let mut div = 0.0;
-            for d in 0..l.dims {
-                let mut up = c;
-                up[d] += 1;
-                div += self.velocity[d][l.face(d, up)] - self.velocity[d][l.face(d, c)];
-            }
-            div_max = div_max.max(div.abs());
-        }
+        let velocity = &self.velocity;
+        let div_max = (0..l.n[1] * l.n[2])
+            .into_par_iter()
+            .with_min_len(8)
+            .map(|r| {
+                let (j, k) = (r % l.n[1], r / l.n[1]);
+                let mut m = 0.0f64;
+                for i in 0..l.n[0] {
+                    let c = [i, j, k];
+                    let mut div = 0.0;
+                    for (d, v_d) in velocity.iter().enumerate().take(l.dims) {
+                        let mut up = c;
+                        up[d] += 1;
+                        div += v_d[l.face(d, up)] - v_d[l.face(d, c)];
+                    }
+                    m = m.max(div.abs());
+                }
+                m
+            })
+            .reduce(|| 0.0f64, f64::max);
+        lap(3);
         Ok(FlowStepStats {
             pressure_iterations: solve.iterations,
             pressure_residual: solve.residual_rel,
             max_speed_m_s: max_speed,
             divergence_rel: if max_speed > 0.0 { div_max / max_speed } else { div_max },
+            phase_s,
         })
     }
 
-    /// `U**` and `beta` on every face (box faces by their side).
+    /// `U**` and `beta` on every face (box faces by their side). An open
+    /// side copies the predictor of the face one cell inside: on the lower
+    /// side before that face is assembled, on the upper side after (the
+    /// order of the serial sweep this replaces); the interior faces are
+    /// assembled in parallel between the two.
     fn assemble_projection(&mut self, dt: f64) {
         let l = self.layout;
         for d in 0..l.dims {
-            for q in positions(l.face_dims(d)) {
-                let f = l.face(d, q);
-                let boundary = if q[d] == 0 {
-                    Some((self.sides[2 * d], q, 1usize))
-                } else if q[d] == l.n[d] {
-                    let mut c = q;
-                    c[d] -= 1;
-                    Some((self.sides[2 * d + 1], c, 0usize))
-                } else {
-                    None
-                };
-                match boundary {
-                    Some((Side::Wall, _, _)) => {
-                        self.star[d][f] = 0.0;
-                        self.beta[d][f] = 0.0;
-                    }
-                    Some((Side::Open, cell, inner)) => {
-                        // Zero-gradient predictor: the face one cell inside.
-                        let mut qi = q;
-                        qi[d] = if inner == 1 { 1 } else { l.n[d] - 1 };
-                        let rho = self.rho_new[l.cell(cell)];
-                        let denom = rho + dt * self.darcy[d][f];
-                        self.star[d][f] = self.star[d][l.face(d, qi)] * rho / denom;
-                        self.beta[d][f] = dt / denom;
-                    }
-                    None => {
+            let fdim = l.face_dims(d);
+            // The box faces of side `hi` (false: q[d] = 0), in any order.
+            let boundary = |hi: bool| {
+                let (a, b) = ((d + 1) % 3, (d + 2) % 3);
+                (0..fdim[a] * fdim[b]).map(move |r| {
+                    let mut q = [0; 3];
+                    q[a] = r % fdim[a];
+                    q[b] = r / fdim[a];
+                    q[d] = if hi { l.n[d] } else { 0 };
+                    q
+                })
+            };
+            for hi in [false, true] {
+                if hi {
+                    let (star, beta) = (&mut self.star[d], &mut self.beta[d]);
+                    let (rho_new, force, darcy) = (&self.rho_new, &self.force[d], &self.darcy[d]);
+                    par_fill(fdim, star, |q, s| {
+                        if q[d] == 0 || q[d] == l.n[d] {
+                            return;
+                        }
+                        let f = l.face(d, q);
                         let mut cm = q;
                         cm[d] -= 1;
-                        let rho = 0.5 * (self.rho_new[l.cell(cm)] + self.rho_new[l.cell(q)]);
-                        let denom = rho + dt * self.darcy[d][f];
-                        self.star[d][f] = (rho * self.star[d][f] + dt * self.force[d][f]) / denom;
-                        self.beta[d][f] = dt / denom;
+                        let rho = 0.5 * (rho_new[l.cell(cm)] + rho_new[l.cell(q)]);
+                        let denom = rho + dt * darcy[f];
+                        *s = (rho * *s + dt * force[f]) / denom;
+                    });
+                    par_fill(fdim, beta, |q, b| {
+                        if q[d] == 0 || q[d] == l.n[d] {
+                            return;
+                        }
+                        let f = l.face(d, q);
+                        let mut cm = q;
+                        cm[d] -= 1;
+                        let rho = 0.5 * (rho_new[l.cell(cm)] + rho_new[l.cell(q)]);
+                        *b = dt / (rho + dt * darcy[f]);
+                    });
+                }
+                let side = self.sides[2 * d + usize::from(hi)];
+                for q in boundary(hi) {
+                    let f = l.face(d, q);
+                    match side {
+                        Side::Wall => {
+                            self.star[d][f] = 0.0;
+                            self.beta[d][f] = 0.0;
+                        }
+                        Side::Open => {
+                            // Zero-gradient predictor: the face one cell inside.
+                            let mut cell = q;
+                            let mut qi = q;
+                            if hi {
+                                cell[d] -= 1;
+                                qi[d] = l.n[d] - 1;
+                            } else {
+                                qi[d] = 1;
+                            }
+                            let rho = self.rho_new[l.cell(cell)];
+                            let denom = rho + dt * self.darcy[d][f];
+                            self.star[d][f] = self.star[d][l.face(d, qi)] * rho / denom;
+                            self.beta[d][f] = dt / denom;
+                        }
                     }
                 }
             }
@@ -374,28 +469,30 @@ impl FlowSolver {
     fn correct(&mut self) {
         let l = self.layout;
         let h = l.h;
+        let (pressure, sides) = (&self.pressure, self.sides);
         for d in 0..l.dims {
-            for q in positions(l.face_dims(d)) {
+            let (star, beta) = (&self.star[d], &self.beta[d]);
+            par_fill(l.face_dims(d), &mut self.velocity[d], |q, v| {
                 let f = l.face(d, q);
                 let grad = if q[d] == 0 {
-                    match self.sides[2 * d] {
+                    match sides[2 * d] {
                         Side::Wall => 0.0,
-                        Side::Open => (self.pressure[l.cell(q)] - 0.0) / (0.5 * h),
+                        Side::Open => (pressure[l.cell(q)] - 0.0) / (0.5 * h),
                     }
                 } else if q[d] == l.n[d] {
                     let mut c = q;
                     c[d] -= 1;
-                    match self.sides[2 * d + 1] {
+                    match sides[2 * d + 1] {
                         Side::Wall => 0.0,
-                        Side::Open => (0.0 - self.pressure[l.cell(c)]) / (0.5 * h),
+                        Side::Open => (0.0 - pressure[l.cell(c)]) / (0.5 * h),
                     }
                 } else {
                     let mut cm = q;
                     cm[d] -= 1;
-                    (self.pressure[l.cell(q)] - self.pressure[l.cell(cm)]) / h
+                    (pressure[l.cell(q)] - pressure[l.cell(cm)]) / h
                 };
-                self.velocity[d][f] = self.star[d][f] - self.beta[d][f] * grad;
-            }
+                *v = star[f] - beta[f] * grad;
+            });
         }
     }
 }

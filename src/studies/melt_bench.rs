@@ -1,0 +1,254 @@
+//! `slmsim bench melt`: cell updates per second of the native full-physics
+//! melt step ([`MeltFlow::step`]: interface, energy, curvature, momentum and
+//! pressure), with the wall time split by phase.
+//!
+//! The case: a Ti-6Al-4V substrate (`ti64-paper`, Wang et al. 2018,
+//! Appendix A) under gas, walls on the sides and the bottom, an open top
+//! (Fig. 1 of the paper), a Gaussian beam moving along +x. A melt pool is
+//! put in at the start, a half-ellipsoid under the beam whose temperature
+//! falls smoothly from `T_peak` at the centre through the liquidus on the
+//! ellipsoid to the ambient far away, so that every term acts from the first
+//! step: surface tension on the whole surface, Marangoni and latent heat in
+//! and around the pool, Darcy in the mushy rim and the solid, buoyancy
+//! everywhere.
+//!
+//! The time step is the smallest of the explicit limits (PHYSICS.md section
+//! 6): Brackbill's capillary limit, the gas's viscous limit `rho h^2 / (6
+//! mu)` and the conduction limit, times a safety factor of 0.5; the metal
+//! viscosity is capped at `0.5 rho_1 h^2 / (6 dt)` so that its explicit
+//! step is stable too (the Darcy term holds the solid; PHYSICS.md, "cap it
+//! and rely on the Darcy term").
+
+use crate::geometry::substrate_alpha;
+use crate::native::enthalpy::ThermalLaw;
+use crate::native::flow::law::FlowLaw;
+use crate::native::flow::melt::{MeltFlow, MeltFlowError};
+use crate::native::flow::step::FlowTerms;
+use crate::native::flow::{FlowError, Side};
+use crate::native::laser::Beam;
+use crate::native::stability::{capillary_limit, thermal_limit, viscous_limit};
+use crate::native::thermal::{Boundary, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
+use crate::native::vof::{Scheme, Settings};
+use crate::native::Grid;
+use crate::scene::material::TI64_PAPER;
+use crate::scene::scan::BeamState;
+use crate::scene::schema::Deposition;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Why the benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum MeltBenchError {
+    /// A grid edge is too small for the case (substrate, pool and gas).
+    #[error("grid {0} x {1} x {2} is too small: at least 16 x 8 x 8 cells")]
+    GridTooSmall(usize, usize, usize),
+    /// The energy solver would not set up.
+    #[error(transparent)]
+    Thermal(#[from] ThermalError),
+    /// The flow solver would not set up.
+    #[error(transparent)]
+    Flow(#[from] FlowError),
+    /// A step failed.
+    #[error("step {step}: {source}")]
+    Step {
+        /// Which step (warm-up steps included), from 0.
+        step: usize,
+        /// What failed.
+        source: MeltFlowError,
+    },
+}
+
+/// What to run.
+#[derive(Debug, Clone, Copy)]
+pub struct MeltBenchSetup {
+    /// Cells along x, y, z.
+    pub cells: [usize; 3],
+    /// Cell edge, m.
+    pub cell_size: f64,
+    /// Untimed steps first (page faults, the thread pool, the first
+    /// multigrid set-up).
+    pub warmup: usize,
+    /// Timed steps.
+    pub steps: usize,
+    /// Laser power, W.
+    pub power: f64,
+    /// Scan speed along +x, m/s.
+    pub speed: f64,
+}
+
+impl Default for MeltBenchSetup {
+    /// 160 x 80 x 80 cells (1.02 M) at 2.5 um, 3 warm-up and 10 timed steps,
+    /// 200 W at 1 m/s.
+    fn default() -> MeltBenchSetup {
+        MeltBenchSetup { cells: [160, 80, 80], cell_size: 2.5e-6, warmup: 3, steps: 10, power: 200.0, speed: 1.0 }
+    }
+}
+
+/// Seconds spent per phase over the timed steps.
+#[derive(Debug, Clone, Copy, Serialize, Default)]
+pub struct MeltProfile {
+    /// Interface advection (isoAdvector).
+    pub interface_s: f64,
+    /// Height-function curvature.
+    pub curvature_s: f64,
+    /// Enthalpy advection and the thermal step (conduction, laser, losses,
+    /// latent heat).
+    pub thermal_s: f64,
+    /// Densities, viscosities, mass fluxes and the momentum predictor.
+    pub predictor_s: f64,
+    /// Surface tension, Marangoni, gravity, Darcy and the projection
+    /// assembly (U**, beta, div U**).
+    pub forces_s: f64,
+    /// Pressure coefficients (multigrid set-up) and the MGPCG solve.
+    pub pressure_s: f64,
+    /// Velocity correction, checks and everything else in the step loop.
+    pub other_s: f64,
+}
+
+/// What `slmsim bench melt --json` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct MeltBench {
+    pub cells: usize,
+    pub steps: usize,
+    /// Wall time of the timed steps, s.
+    pub wall_time_s: f64,
+    pub cell_updates_per_s: f64,
+    /// Mean pressure-solver iterations per timed step.
+    pub pressure_iterations_per_step: f64,
+    /// Rayon threads.
+    pub threads: usize,
+    pub dt_s: f64,
+    /// Largest face speed after the last step, m/s.
+    pub max_speed_m_s: f64,
+    /// `cell_updates_per_s / threads`.
+    pub per_core_cell_updates_per_s: f64,
+    pub profile: MeltProfile,
+    /// Kinetic energy after the last step, J (a fingerprint of the result:
+    /// speed-ups must leave it unchanged to round-off).
+    pub kinetic_energy_j: f64,
+    /// Cells at or above the liquidus after the last step.
+    pub liquid_cells: usize,
+}
+
+/// Build the case and its time step.
+fn build(s: &MeltBenchSetup) -> Result<(MeltFlow, f64, f64), MeltBenchError> {
+    let [nx, ny, nz] = s.cells;
+    if nx < 16 || ny < 8 || nz < 8 {
+        return Err(MeltBenchError::GridTooSmall(nx, ny, nz));
+    }
+    let m = TI64_PAPER;
+    let h = s.cell_size;
+    let grid = Grid { nx, ny, nz, cell_size: h };
+    // Substrate up to 5/8 of the height, gas above.
+    let thickness = (nz * 5 / 8) as f64 * h;
+    let alpha = substrate_alpha(&grid, thickness);
+    // The pool: half-ellipsoid at the surface, semi-axes 3/8 L_x (x) and
+    // 1/4 L_y (y) but at most 60 and 40 um, depth 0.6 of its half-width.
+    let centre = [0.35 * nx as f64 * h, 0.5 * ny as f64 * h, thickness];
+    let ax = (0.375 * nx as f64 * h).min(60e-6);
+    let ay = (0.25 * ny as f64 * h).min(40e-6);
+    let az = (0.6 * ay).min(0.5 * thickness);
+    let (t_amb, t_peak) = (m.ambient_temperature, m.liquidus + 600.0);
+    // T = T_amb + (T_peak - T_amb) exp(-r^2 ln q), q = (T_peak - T_amb) /
+    // (T_l - T_amb): T_l on the ellipsoid r = 1.
+    let lnq = ((t_peak - t_amb) / (m.liquidus - t_amb)).ln();
+    let mut temperature = vec![t_amb; grid.cells()];
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let x = [(i as f64 + 0.5) * h, (j as f64 + 0.5) * h, (k as f64 + 0.5) * h];
+                let r2 = ((x[0] - centre[0]) / ax).powi(2)
+                    + ((x[1] - centre[1]) / ay).powi(2)
+                    + ((x[2] - centre[2]) / az).powi(2);
+                temperature[grid.index(i, j, k)] = t_amb + (t_peak - t_amb) * (-r2 * lnq).exp();
+            }
+        }
+    }
+    let law = ThermalLaw::new(&m, true);
+    let column = Grid { nx: 3, ny: 3, nz, cell_size: h };
+    let dt_thermal = thermal_limit(&column, &substrate_alpha(&column, thickness), &law, t_amb, t_peak, [false; 6]);
+    let dt = 0.5
+        * capillary_limit(m.density, m.gas.density, m.surface_tension, h)
+            .min(viscous_limit(m.gas.density, m.gas.viscosity, h))
+            .min(dt_thermal);
+    let thermal = ThermalSolver::new(ThermalSetup {
+        grid,
+        temperature,
+        alpha,
+        law,
+        beam: Beam {
+            radius: 35e-6,
+            absorptivity: 0.5,
+            wavelength: 1.07e-6,
+            focus_height: thickness,
+            deposition: Deposition::FirstHit,
+        },
+        losses: SurfaceLosses {
+            emissivity: m.emissivity,
+            convection_coefficient: m.convection_coefficient,
+            ambient_temperature: t_amb,
+        },
+        boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
+    })?;
+    let mut flow_law = FlowLaw::new(&m);
+    flow_law.viscosity_cap = 0.5 * m.density * h * h / (6.0 * dt);
+    let sides = [Side::Wall, Side::Wall, Side::Wall, Side::Wall, Side::Wall, Side::Open];
+    let melt = MeltFlow::new(thermal, flow_law, FlowTerms::all(), sides, Scheme::IsoAdvector, Settings::default())?;
+    Ok((melt, dt, centre[0]))
+}
+
+/// Run the benchmark.
+pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
+    let (mut melt, dt, x0) = build(s)?;
+    let y0 = 0.5 * s.cells[1] as f64 * s.cell_size;
+    let beam =
+        |t: f64| BeamState { position: [x0 + s.speed * t, y0], power: s.power, direction: [1.0, 0.0], speed: s.speed };
+    for step in 0..s.warmup {
+        let t = melt.thermal.time + 0.5 * dt;
+        melt.step(dt, &beam(t)).map_err(|source| MeltBenchError::Step { step, source })?;
+    }
+    let mut phase = [0.0; 7];
+    let mut iterations = 0usize;
+    let mut max_speed = 0.0;
+    let start = Instant::now();
+    for step in s.warmup..s.warmup + s.steps {
+        let t = melt.thermal.time + 0.5 * dt;
+        let st = melt.step(dt, &beam(t)).map_err(|source| MeltBenchError::Step { step, source })?;
+        iterations += st.flow.pressure_iterations;
+        max_speed = st.flow.max_speed_m_s;
+        let [vof, thermal, curvature, _] = st.phase_s;
+        let [predictor, forces, pressure, _] = st.flow.phase_s;
+        for (p, v) in phase.iter_mut().zip([vof, curvature, thermal, predictor, forces, pressure]) {
+            *p += v;
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    phase[6] = (wall - phase[..6].iter().sum::<f64>()).max(0.0);
+    let cells = s.cells[0] * s.cells[1] * s.cells[2];
+    let threads = rayon::current_num_threads();
+    let rate = cells as f64 * s.steps as f64 / wall;
+    let liquidus = TI64_PAPER.liquidus;
+    let liquid_cells = melt.thermal.temperature().iter().filter(|&&t| t >= liquidus).count();
+    Ok(MeltBench {
+        cells,
+        steps: s.steps,
+        wall_time_s: wall,
+        cell_updates_per_s: rate,
+        pressure_iterations_per_step: iterations as f64 / s.steps.max(1) as f64,
+        threads,
+        dt_s: dt,
+        max_speed_m_s: max_speed,
+        per_core_cell_updates_per_s: rate / threads as f64,
+        profile: MeltProfile {
+            interface_s: phase[0],
+            curvature_s: phase[1],
+            thermal_s: phase[2],
+            predictor_s: phase[3],
+            forces_s: phase[4],
+            pressure_s: phase[5],
+            other_s: phase[6],
+        },
+        kinetic_energy_j: melt.flow.kinetic_energy(melt.thermal.alpha()),
+        liquid_cells,
+    })
+}
