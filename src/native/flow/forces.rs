@@ -64,9 +64,14 @@ pub fn gravity_force(l: &Layout, law: &FlowLaw, rho: &[f64], force: [&mut [f64];
             }
             let mut cm = q;
             cm[d] -= 1;
+            let (rb, ra) = (rho[l.cell(q)], rho[l.cell(cm)]);
+            if rb == ra {
+                // Adds +-0 to a force that is never -0: nothing.
+                return;
+            }
             let x = l.face_centre(d, q);
             let gx = g[0] * x[0] + g[1] * x[1] + if l.dims == 3 { g[2] * x[2] } else { 0.0 };
-            *f += -gx * (rho[l.cell(q)] - rho[l.cell(cm)]) / l.h;
+            *f += -gx * (rb - ra) / l.h;
         });
     }
 }
@@ -120,13 +125,23 @@ pub fn marangoni_force(
     force: [&mut [f64]; 3],
 ) {
     let nx = l.n[0];
+    let stride = [1, nx, nx * l.n[1]];
     cell_force.par_chunks_mut(3 * nx).with_min_len(8).enumerate().for_each(|(r, row)| {
         let (j, k) = (r % l.n[1], r / l.n[1]);
         for (ii, out) in row.chunks_exact_mut(3).enumerate() {
             let c = [ii, j, k];
             let i = l.cell(c);
-            // Away from the interface (alpha and its neighbours all 0 or all
-            // 1) grad alpha is exactly 0: skip the temperature gradient.
+            // Away from the interface (alpha equal to all its neighbours')
+            // every difference of alpha is exactly 0, so is the force.
+            let a0 = alpha[i];
+            let uniform = (0..l.dims).all(|d| {
+                let s = stride[d];
+                (c[d] == 0 || alpha[i - s] == a0) && (c[d] + 1 >= l.n[d] || alpha[i + s] == a0)
+            });
+            if uniform {
+                out.fill(0.0);
+                continue;
+            }
             let mut ga = [0.0; 3];
             for (d, g) in ga.iter_mut().enumerate().take(l.dims) {
                 *g = gradient(l, alpha, c, d);
