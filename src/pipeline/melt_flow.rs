@@ -159,7 +159,7 @@ impl Stepper {
                 }
                 // Sub-steps, each re-checked against the current speed (the
                 // flow can speed up within a stage step), at 0.8 of the limit.
-                let limit = f.vof.max_courant;
+                let limit = f.interface.vof.max_courant;
                 let stage_step = f.thermal.steps;
                 let end = time + dt;
                 let mut info = StepInfo::default();

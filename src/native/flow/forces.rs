@@ -6,23 +6,12 @@
 use super::law::FlowLaw;
 use super::layout::Layout;
 use super::momentum::par_fill;
+use crate::native::vof::height::face_curvature;
 use rayon::prelude::*;
-
-/// Curvature of a face from the two cells beside it: the mean where both are
-/// defined (finite), the one that is, or 0 (no interface on either side).
-#[inline]
-pub fn face_curvature(a: f64, b: f64) -> f64 {
-    match (a.is_finite(), b.is_finite()) {
-        (true, true) => 0.5 * (a + b),
-        (true, false) => a,
-        (false, true) => b,
-        (false, false) => 0.0,
-    }
-}
 
 /// CSF surface tension `sigma(T) kappa grad alpha` (Brackbill, Kothe & Zemach
 /// 1992, J. Comput. Phys. 100:335) with the face gradient of alpha and the
-/// face curvature of [`face_curvature`], N/m3, added to `force` on interior
+/// face curvature of [`face_curvature`] (the mean of the defined sides), N/m3, added to `force` on interior
 /// faces. `curvature` is per cell, 1/m (NaN where undefined), positive for a
 /// metal drop; sigma at the mean face temperature (Eq. 15 corrected).
 pub fn surface_tension_force(

@@ -16,13 +16,13 @@
 //! from what the ledger books; metal is conserved to round-off by the
 //! interface scheme.
 
+use super::interface::InterfaceStep;
 use super::law::FlowLaw;
 use super::layout::Side;
 use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
 use super::FlowError;
 use crate::native::thermal::{AdvectionFluxes, Ledger, ThermalError, ThermalSolver};
-use crate::native::vof::height::{HeightSettings, HeightWork};
-use crate::native::vof::{Advector, Boundary, FaceVelocity, Scheme, Settings};
+use crate::native::vof::{Scheme, Settings};
 use crate::scene::scan::BeamState;
 use std::time::Instant;
 
@@ -57,18 +57,9 @@ pub struct MeltFlow {
     pub thermal: ThermalSolver,
     /// Velocity and pressure.
     pub flow: FlowSolver,
-    /// Interface scheme.
-    pub scheme: Scheme,
-    /// Interface scheme tolerances.
-    pub vof: Settings,
-    /// Height-function tolerances.
-    pub heights: HeightSettings,
-    advector: Advector,
-    height_work: HeightWork,
-    face_velocity: FaceVelocity,
-    alpha_old: Vec<f64>,
+    /// The interface step (scheme, tolerances, buffers).
+    pub interface: InterfaceStep,
     alpha_new: Vec<f64>,
-    curvature: Vec<f64>,
     volume_flux: [Vec<f64>; 3],
 }
 
@@ -85,20 +76,12 @@ impl MeltFlow {
     ) -> Result<MeltFlow, FlowError> {
         let grid = *thermal.grid();
         let flow = FlowSolver::new(&grid, law, terms, sides)?;
-        let n = grid.cells();
         let l = *flow.layout();
         Ok(MeltFlow {
-            alpha_old: thermal.alpha().to_vec(),
             alpha_new: thermal.alpha().to_vec(),
             thermal,
             flow,
-            scheme,
-            vof,
-            heights: HeightSettings { surface_tol: vof.surface_tol, ..HeightSettings::default() },
-            advector: Advector::new(),
-            height_work: HeightWork::new(),
-            face_velocity: FaceVelocity::zeros(&grid, Boundary::Closed),
-            curvature: vec![f64::NAN; n],
+            interface: InterfaceStep::new(&grid, scheme, vof),
             volume_flux: [vec![0.0; l.faces(0)], vec![0.0; l.faces(1)], vec![0.0; l.faces(2)]],
         })
     }
@@ -119,18 +102,9 @@ impl MeltFlow {
             phase_s[i] += (now - clock).as_secs_f64();
             clock = now;
         };
-        self.alpha_old.copy_from_slice(self.thermal.alpha());
         self.alpha_new.copy_from_slice(self.thermal.alpha());
-        self.face_velocity.u.copy_from_slice(&self.flow.velocity[0]);
-        self.face_velocity.v.copy_from_slice(&self.flow.velocity[1]);
-        if grid.nz > 1 {
-            self.face_velocity.w.copy_from_slice(&self.flow.velocity[2]);
-        }
         // 1. Interface.
-        let vof = self
-            .advector
-            .advect(self.scheme, &grid, &mut self.alpha_new, &self.face_velocity, dt, &self.vof, self.thermal.steps)
-            .map_err(FlowError::Vof)?;
+        let vof = self.interface.advance(&grid, &mut self.alpha_new, &self.flow.velocity, dt, self.thermal.steps)?;
         lap(0);
         // 2. Energy: advection with the same fluxes, then conduction and sources.
         for (d, phi) in self.volume_flux.iter_mut().enumerate() {
@@ -138,31 +112,28 @@ impl MeltFlow {
                 *p = u * dt / h;
             }
         }
-        let [fx, fy, fz] = self.advector.fluxes();
         self.thermal.advect(
             &self.alpha_new,
             &AdvectionFluxes {
                 volume: [&self.volume_flux[0], &self.volume_flux[1], &self.volume_flux[2]],
-                metal: [fx, fy, fz],
+                metal: self.interface.fluxes(),
             },
         )?;
         let ledger = self.thermal.step(dt, beam)?;
         lap(1);
         // 3. Curvature of the new interface.
         if self.flow.terms().surface_tension {
-            self.height_work
-                .curvature(&grid, &self.alpha_new, Boundary::Closed, &self.heights, &mut self.curvature)
-                .map_err(FlowError::Vof)?;
+            self.interface.update_curvature(&grid, &self.alpha_new)?;
         }
         lap(2);
         // 4. Momentum.
-        let [fx, fy, fz] = self.advector.fluxes();
+        let i = &self.interface;
         let flow = self.flow.step(&FlowInput {
-            alpha_old: &self.alpha_old,
+            alpha_old: &i.alpha_old,
             alpha_new: &self.alpha_new,
-            metal_flux: [fx, fy, fz],
+            metal_flux: i.fluxes(),
             temperature: self.thermal.temperature(),
-            curvature: &self.curvature,
+            curvature: &i.curvature,
             dt,
         })?;
         lap(3);

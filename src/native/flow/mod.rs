@@ -14,10 +14,12 @@
 //! - [`forces`]: surface tension, Marangoni, gravity, Darcy, one function each;
 //! - [`poisson`]: the multigrid-preconditioned CG pressure solver;
 //! - [`step`]: one projection step;
+//! - [`interface`]: the interface half of a step (VOF, fluxes, curvature);
 //! - [`two_phase`]: the isothermal interface + momentum step;
 //! - [`melt`]: the step coupled with the energy equation.
 
 pub mod forces;
+pub mod interface;
 pub mod law;
 pub mod layout;
 pub mod melt;

@@ -5,12 +5,12 @@
 //! The thermal coupling drives the same three calls with the temperature
 //! field of the energy equation.
 
+use super::interface::InterfaceStep;
 use super::law::FlowLaw;
 use super::layout::Side;
 use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
 use super::FlowError;
-use crate::native::vof::height::{HeightSettings, HeightWork};
-use crate::native::vof::{Advector, Boundary, FaceVelocity, Scheme, Settings};
+use crate::native::vof::{Scheme, Settings};
 use crate::native::Grid;
 
 /// A metal/gas system at a given temperature field.
@@ -22,17 +22,8 @@ pub struct TwoPhase {
     pub temperature: Vec<f64>,
     /// Velocity, pressure and their solver.
     pub flow: FlowSolver,
-    /// Interface scheme.
-    pub scheme: Scheme,
-    /// Interface scheme tolerances.
-    pub vof: Settings,
-    /// Height-function tolerances.
-    pub heights: HeightSettings,
-    advector: Advector,
-    height_work: HeightWork,
-    face_velocity: FaceVelocity,
-    alpha_old: Vec<f64>,
-    curvature: Vec<f64>,
+    /// The interface step (scheme, tolerances, buffers).
+    pub interface: InterfaceStep,
     /// Simulated time, s.
     pub time: f64,
     /// Steps taken.
@@ -72,17 +63,10 @@ impl TwoPhase {
         let flow = FlowSolver::new(grid, law, terms, sides)?;
         Ok(TwoPhase {
             grid: *grid,
-            alpha_old: alpha.clone(),
             alpha,
             temperature,
             flow,
-            scheme,
-            vof: Settings::default(),
-            heights: HeightSettings::default(),
-            advector: Advector::new(),
-            height_work: HeightWork::new(),
-            face_velocity: FaceVelocity::zeros(grid, Boundary::Closed),
-            curvature: vec![f64::NAN; n],
+            interface: InterfaceStep::new(grid, scheme, Settings::default()),
             time: 0.0,
             steps: 0,
         })
@@ -95,36 +79,23 @@ impl TwoPhase {
 
     /// The curvature of the last step, 1/m (NaN off the interface).
     pub fn curvature(&self) -> &[f64] {
-        &self.curvature
+        &self.interface.curvature
     }
 
     /// Advance by `dt`: interface, curvature, momentum.
     pub fn step(&mut self, dt: f64) -> Result<TwoPhaseStats, FlowError> {
-        self.alpha_old.copy_from_slice(&self.alpha);
-        self.face_velocity.u.copy_from_slice(&self.flow.velocity[0]);
-        self.face_velocity.v.copy_from_slice(&self.flow.velocity[1]);
-        if self.grid.nz > 1 {
-            self.face_velocity.w.copy_from_slice(&self.flow.velocity[2]);
-        }
-        let vof = self
-            .advector
-            .advect(self.scheme, &self.grid, &mut self.alpha, &self.face_velocity, dt, &self.vof, self.steps)
-            .map_err(FlowError::Vof)?;
+        let vof = self.interface.advance(&self.grid, &mut self.alpha, &self.flow.velocity, dt, self.steps)?;
         let mut fallbacks = 0;
         if self.flow.terms().surface_tension {
-            let st = self
-                .height_work
-                .curvature(&self.grid, &self.alpha, Boundary::Closed, &self.heights, &mut self.curvature)
-                .map_err(FlowError::Vof)?;
-            fallbacks = st.fallbacks();
+            fallbacks = self.interface.update_curvature(&self.grid, &self.alpha)?;
         }
-        let [fx, fy, fz] = self.advector.fluxes();
+        let i = &self.interface;
         let stats = self.flow.step(&FlowInput {
-            alpha_old: &self.alpha_old,
+            alpha_old: &i.alpha_old,
             alpha_new: &self.alpha,
-            metal_flux: [fx, fy, fz],
+            metal_flux: i.fluxes(),
             temperature: &self.temperature,
-            curvature: &self.curvature,
+            curvature: &i.curvature,
             dt,
         })?;
         self.time += dt;

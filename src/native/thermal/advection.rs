@@ -14,6 +14,19 @@
 use super::{ThermalError, ThermalSolver};
 use crate::native::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
 
+/// Reusable buffers of [`ThermalSolver::advect`].
+#[derive(Debug, Clone, Default)]
+pub(super) struct AdvectionWork {
+    h: Vec<f64>,
+    faces: Vec<(Option<usize>, Option<usize>, usize, f64)>,
+    t_lo: Vec<f64>,
+    t_hi: Vec<f64>,
+    floor: Vec<f64>,
+    ceiling: Vec<f64>,
+    out: Vec<f64>,
+    scale: Vec<f64>,
+}
+
 /// Face flux arrays (cell volumes per step) in the layout of
 /// [`crate::native::vof::FaceVelocity`].
 pub struct AdvectionFluxes<'a> {
@@ -41,12 +54,31 @@ impl ThermalSolver {
                 return Err(ThermalError::Setup(format!("advection fluxes along axis {d} do not match the grid")));
             }
         }
+        let mut w = std::mem::take(&mut self.advection);
+        let result = self.advect_with(alpha_new, fluxes, &mut w);
+        self.advection = w;
+        result
+    }
+
+    fn advect_with(
+        &mut self,
+        alpha_new: &[f64],
+        fluxes: &AdvectionFluxes<'_>,
+        w: &mut AdvectionWork,
+    ) -> Result<f64, ThermalError> {
+        let g = self.grid;
+        let n = g.cells();
+        let (nx, ny, nz) = (g.nx, g.ny, g.nz);
+        let dims = if nz == 1 { 2 } else { 3 };
         let law = self.law;
-        let mut h: Vec<f64> = self.alpha.iter().zip(&self.temperature).map(|(&a, &t)| law.enthalpy(a, t)).collect();
+        let h = &mut w.h;
+        h.clear();
+        h.extend(self.alpha.iter().zip(&self.temperature).map(|(&a, &t)| law.enthalpy(a, t)));
         let n3 = [nx, ny, nz];
         // Every face with a flow: (cell below, cell above, donor, energy
         // flux along +axis per cell volume).
-        let mut faces: Vec<(Option<usize>, Option<usize>, usize, f64)> = Vec::new();
+        let faces = &mut w.faces;
+        faces.clear();
         for d in 0..dims {
             let mut fd = n3;
             fd[d] += 1;
@@ -86,8 +118,8 @@ impl ThermalSolver {
                 h[b] += flux;
             }
         };
-        for face in &faces {
-            apply(&mut h, face, face.3);
+        for face in faces.iter() {
+            apply(h, face, face.3);
         }
         // Local bounds: the donor-cell flux assumes the metal leaving a cell
         // is at the cell's temperature, which fails where more metal passes
@@ -96,9 +128,12 @@ impl ThermalSolver {
         // scales its outflow (flux form: every change is a face flux, shared,
         // so energy stays exact) until it ends within the temperatures of its
         // neighbourhood; repeated since the neighbours' inflow changes.
-        let mut t_lo = self.temperature.clone();
-        let mut t_hi = self.temperature.clone();
-        for &(a, b, _, _) in &faces {
+        let (t_lo, t_hi) = (&mut w.t_lo, &mut w.t_hi);
+        t_lo.clear();
+        t_lo.extend_from_slice(&self.temperature);
+        t_hi.clear();
+        t_hi.extend_from_slice(&self.temperature);
+        for &(a, b, _, _) in faces.iter() {
             if let (Some(a), Some(b)) = (a, b) {
                 let (ta, tb) = (self.temperature[a], self.temperature[b]);
                 t_lo[a] = t_lo[a].min(tb);
@@ -107,13 +142,19 @@ impl ThermalSolver {
                 t_hi[b] = t_hi[b].max(ta);
             }
         }
-        let floor: Vec<f64> = (0..n).map(|c| law.enthalpy(alpha_new[c], t_lo[c])).collect();
-        let ceiling: Vec<f64> = (0..n).map(|c| law.enthalpy(alpha_new[c], t_hi[c])).collect();
-        let mut out = vec![0.0; n];
-        let mut scale = vec![1.0; n];
+        let (floor, ceiling) = (&mut w.floor, &mut w.ceiling);
+        floor.clear();
+        floor.extend((0..n).map(|c| law.enthalpy(alpha_new[c], t_lo[c])));
+        ceiling.clear();
+        ceiling.extend((0..n).map(|c| law.enthalpy(alpha_new[c], t_hi[c])));
+        let (out, scale) = (&mut w.out, &mut w.scale);
+        out.clear();
+        out.resize(n, 0.0);
+        scale.clear();
+        scale.resize(n, 1.0);
         for _ in 0..20 {
             out.iter_mut().for_each(|o| *o = 0.0);
-            for &(a, _, donor, flux) in &faces {
+            for &(a, _, donor, flux) in faces.iter() {
                 // Energy leaving the donor through this face.
                 out[donor] += if Some(donor) == a { flux } else { -flux };
             }
@@ -136,13 +177,13 @@ impl ThermalSolver {
                 let s = scale[face.2];
                 if s != 1.0 {
                     let change = face.3 * (s - 1.0);
-                    apply(&mut h, face, change);
+                    apply(h, face, change);
                     face.3 *= s;
                 }
             }
         }
         let mut boundary_in = 0.0;
-        for &(a, b, _, flux) in &faces {
+        for &(a, b, _, flux) in faces.iter() {
             match (a, b) {
                 (Some(_), None) => boundary_in -= flux,
                 (None, Some(_)) => boundary_in += flux,

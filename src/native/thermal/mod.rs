@@ -173,6 +173,7 @@ pub struct ThermalSolver {
     /// Energy booked since the start.
     pub ledger: Ledger,
     initial_enthalpy_j: f64,
+    advection: advection::AdvectionWork,
 }
 
 #[inline]
@@ -238,6 +239,7 @@ impl ThermalSolver {
             steps: 0,
             ledger: Ledger::default(),
             initial_enthalpy_j: 0.0,
+            advection: advection::AdvectionWork::default(),
         };
         s.initial_enthalpy_j = s.stored_enthalpy_j();
         s.update_face_conductances();
