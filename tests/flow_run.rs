@@ -59,6 +59,28 @@ fn flow_track_melts_moves_solidifies_and_resumes_bit_for_bit() {
     .expect("json");
     let width = layer["tracks"][0]["width_mean_m"].as_f64().expect("track width");
     assert!(width > 3.0 * 8e-6, "solidified track {width} m wide");
+    // The end state's flow opens in meshio (an independent VTK reader).
+    let vtk = reference.join("layer-01/melt/fields.vtk");
+    let probe = Command::new("python3")
+        .args([
+            "-c",
+            "import sys, meshio; m = meshio.read(sys.argv[1]); d = m.cell_data; \
+             print(' '.join(sorted(d)), max(abs(x) for x in d['speed_m_s'][0].ravel()))",
+        ])
+        .arg(&vtk)
+        .output()
+        .expect("python3 runs");
+    if probe.status.success() {
+        let text = String::from_utf8_lossy(&probe.stdout);
+        for name in ["velocity_x_m_s", "velocity_y_m_s", "velocity_z_m_s", "speed_m_s", "pressure_rgh_pa"] {
+            assert!(text.contains(name), "{name} missing from fields.vtk: {text}");
+        }
+        println!("meshio reads fields.vtk: {}", text.trim());
+    } else if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("meshio could not read {vtk:?}: {}", String::from_utf8_lossy(&probe.stderr));
+    } else {
+        println!("skipping the meshio check: {}", String::from_utf8_lossy(&probe.stderr).trim());
+    }
 
     // Killed after its first checkpoint, resumed: the same final fields.
     let out = tmp.path().join("killed");

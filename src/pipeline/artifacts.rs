@@ -38,6 +38,17 @@ pub struct MeltResult {
     pub peak_temperature: Vec<f64>,
     pub alpha: Vec<f64>,
     pub summary: MeltSummary,
+    /// The flow at the end, when the scene names `flow`.
+    pub flow: Option<FlowFields>,
+}
+
+/// Cell-centred flow fields at the end of a melt stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlowFields {
+    /// Velocity per cell (mean of the two face values per axis), m/s.
+    pub velocity: [Vec<f64>; 3],
+    /// Modified pressure p_rgh = p - rho g . x per cell, Pa.
+    pub pressure_rgh: Vec<f64>,
 }
 
 /// The numbers of a finished melt stage.

@@ -1,7 +1,9 @@
 //! The native conduction melt stage as the pipeline runs it: time loop,
 //! melt-pool history, checkpoints, cancellation and resume.
 
-use super::artifacts::{read_fields, write_fields, AlphaField, ArtifactError, FlowSummary, MeltResult, MeltSummary};
+use super::artifacts::{
+    read_fields, write_fields, AlphaField, ArtifactError, FlowFields, FlowSummary, MeltResult, MeltSummary,
+};
 use super::melt_flow::{stepper, Stepper};
 use super::plan::Plan;
 use crate::native::enthalpy::ThermalLaw;
@@ -429,7 +431,27 @@ pub fn run_melt(
         temperature: solver.temperature().to_vec(),
         laser: path.beam_at(solver.time).position,
     });
+    let flow = stepper.flow().map(|f| {
+        let l = f.flow.layout();
+        let mut velocity: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; g.cells()]);
+        for (d, v) in velocity.iter_mut().enumerate().take(l.dims) {
+            for k in 0..g.nz {
+                for j in 0..g.ny {
+                    for i in 0..g.nx {
+                        let q = [i, j, k];
+                        let mut up = q;
+                        up[d] += 1;
+                        v[g.index(i, j, k)] =
+                            0.5 * (f.flow.velocity[d][l.face(d, q)] + f.flow.velocity[d][l.face(d, up)]);
+                    }
+                }
+            }
+        }
+        FlowFields { velocity, pressure_rgh: f.flow.pressure.clone() }
+    });
+    let solver = stepper.solver();
     let result = MeltResult {
+        flow,
         grid: g,
         temperature: solver.temperature().to_vec(),
         peak_temperature: solver.peak_temperature().to_vec(),

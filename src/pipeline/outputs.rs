@@ -56,8 +56,9 @@ pub fn write_melt_outputs(
     files.push(summary);
     let law = ThermalLaw::new(&scene.material, scene.spec.physics.has(PhysicsModel::LatentHeat));
     if scene.spec.output.vtk {
-        files.push(write_vtk(&dir.join("fields.vtk"), r, &law, &r.temperature)?);
-        files.push(write_vtk(&dir.join("fields_scan_end.vtk"), r, &law, &run.scan_end.temperature)?);
+        files.push(write_vtk(&dir.join("fields.vtk"), r, &law, &r.temperature, true)?);
+        // The flow is kept at the end of the stage only.
+        files.push(write_vtk(&dir.join("fields_scan_end.vtk"), r, &law, &run.scan_end.temperature, false)?);
     }
     if scene.spec.output.plots {
         files.extend(write_plots(dir, scene, run, surface_height, path)?);
@@ -65,20 +66,34 @@ pub fn write_melt_outputs(
     Ok(files)
 }
 
-fn write_vtk(path: &Path, r: &MeltResult, law: &ThermalLaw, temperature: &[f64]) -> Result<PathBuf, OutputError> {
+fn write_vtk(
+    path: &Path,
+    r: &MeltResult,
+    law: &ThermalLaw,
+    temperature: &[f64],
+    with_flow: bool,
+) -> Result<PathBuf, OutputError> {
     let melt: Vec<f64> = r.alpha.iter().zip(temperature).map(|(&a, &t)| a * law.liquid_fraction(t)).collect();
     let h = r.grid.cell_size;
-    let img = ImageData {
-        cells: [r.grid.nx, r.grid.ny, r.grid.nz],
-        origin: [0.0; 3],
-        spacing: [h; 3],
-        fields: vec![
-            ("temperature_k", temperature),
-            ("alpha", &r.alpha),
-            ("melt_fraction", &melt),
-            ("peak_temperature_k", &r.peak_temperature),
-        ],
-    };
+    let mut fields: Vec<(&str, &[f64])> = vec![
+        ("temperature_k", temperature),
+        ("alpha", &r.alpha),
+        ("melt_fraction", &melt),
+        ("peak_temperature_k", &r.peak_temperature),
+    ];
+    let speed: Vec<f64>;
+    if let Some(f) = r.flow.as_ref().filter(|_| with_flow) {
+        let [u, v, w] = &f.velocity;
+        speed = (0..u.len()).map(|c| (u[c] * u[c] + v[c] * v[c] + w[c] * w[c]).sqrt()).collect();
+        fields.extend([
+            ("velocity_x_m_s", u.as_slice()),
+            ("velocity_y_m_s", v.as_slice()),
+            ("velocity_z_m_s", w.as_slice()),
+            ("speed_m_s", speed.as_slice()),
+            ("pressure_rgh_pa", f.pressure_rgh.as_slice()),
+        ]);
+    }
+    let img = ImageData { cells: [r.grid.nx, r.grid.ny, r.grid.nz], origin: [0.0; 3], spacing: [h; 3], fields };
     let tmp = path.with_extension("partial");
     let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(|e| err(path, e))?);
     img.write(&mut f).map_err(|e| err(path, e))?;
