@@ -149,14 +149,7 @@ impl Stepper {
             }
             Stepper::Flow(f) => {
                 let h = f.thermal.grid().cell_size;
-                let speed = f.flow.max_speed();
                 let time = f.thermal.time;
-                if !speed.is_finite() || speed > SPEED_CEILING_M_S {
-                    return Err(StepperError::BlowUp {
-                        time_s: time,
-                        what: format!("|U| = {speed:e} m/s exceeds the sane bound {SPEED_CEILING_M_S} m/s"),
-                    });
-                }
                 // Sub-steps, each re-checked against the current speed (the
                 // flow can speed up within a stage step), at 0.8 of the limit.
                 let limit = f.interface.vof.max_courant;

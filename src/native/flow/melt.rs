@@ -20,11 +20,10 @@ use super::interface::InterfaceStep;
 use super::law::FlowLaw;
 use super::layout::Side;
 use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
-use super::FlowError;
+use super::{FlowError, PhaseClock};
 use crate::native::thermal::{AdvectionFluxes, Ledger, ThermalError, ThermalSolver};
 use crate::native::vof::{Scheme, Settings};
 use crate::scene::scan::BeamState;
-use std::time::Instant;
 
 /// Why a coupled step failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -86,26 +85,15 @@ impl MeltFlow {
         })
     }
 
-    /// Total metal volume, m3.
-    pub fn metal_volume_m3(&self) -> f64 {
-        crate::native::vof::metrics::pairwise_sum(self.thermal.alpha()) * self.thermal.grid().cell_volume()
-    }
-
     /// Advance by `dt` with the beam in state `beam` (mid-step).
     pub fn step(&mut self, dt: f64, beam: &BeamState) -> Result<MeltFlowStats, MeltFlowError> {
         let grid = *self.thermal.grid();
         let h = grid.cell_size;
-        let mut phase_s = [0.0; 4];
-        let mut clock = Instant::now();
-        let mut lap = |i: usize| {
-            let now = Instant::now();
-            phase_s[i] += (now - clock).as_secs_f64();
-            clock = now;
-        };
+        let mut clock = PhaseClock::start();
         self.alpha_new.copy_from_slice(self.thermal.alpha());
         // 1. Interface.
         let vof = self.interface.advance(&grid, &mut self.alpha_new, &self.flow.velocity, dt, self.thermal.steps)?;
-        lap(0);
+        clock.lap(0);
         // 2. Energy: advection with the same fluxes, then conduction and sources.
         for (d, phi) in self.volume_flux.iter_mut().enumerate() {
             for (p, &u) in phi.iter_mut().zip(&self.flow.velocity[d]) {
@@ -120,12 +108,12 @@ impl MeltFlow {
             },
         )?;
         let ledger = self.thermal.step(dt, beam)?;
-        lap(1);
+        clock.lap(1);
         // 3. Curvature of the new interface.
         if self.flow.terms().surface_tension {
             self.interface.update_curvature(&grid, &self.alpha_new)?;
         }
-        lap(2);
+        clock.lap(2);
         // 4. Momentum.
         let i = &self.interface;
         let flow = self.flow.step(&FlowInput {
@@ -136,7 +124,7 @@ impl MeltFlow {
             curvature: &i.curvature,
             dt,
         })?;
-        lap(3);
-        Ok(MeltFlowStats { flow, ledger, courant: vof.courant, phase_s })
+        clock.lap(3);
+        Ok(MeltFlowStats { flow, ledger, courant: vof.courant, phase_s: clock.phase_s })
     }
 }

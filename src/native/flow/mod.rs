@@ -29,6 +29,27 @@ pub mod step;
 pub mod two_phase;
 
 pub use layout::Side;
+
+/// Wall time of the phases of one step (no I/O: a clock read per phase).
+pub(crate) struct PhaseClock {
+    last: std::time::Instant,
+    /// Seconds per phase.
+    pub phase_s: [f64; 4],
+}
+
+impl PhaseClock {
+    /// Start timing.
+    pub fn start() -> PhaseClock {
+        PhaseClock { last: std::time::Instant::now(), phase_s: [0.0; 4] }
+    }
+
+    /// Book the time since the last lap to phase `i`.
+    pub fn lap(&mut self, i: usize) {
+        let now = std::time::Instant::now();
+        self.phase_s[i] += (now - self.last).as_secs_f64();
+        self.last = now;
+    }
+}
 pub use poisson::{apply_operator, CoarseAveraging, PoissonSolver, SolveStats};
 
 /// Errors of the native flow solver.

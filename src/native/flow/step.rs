@@ -26,11 +26,10 @@ use super::law::FlowLaw;
 use super::layout::{positions, Layout, Side};
 use super::momentum::{par_fill, predict, PredictorInput};
 use super::poisson::{PoissonSolver, Side as PressureSide};
-use super::FlowError;
+use super::{FlowError, PhaseClock};
 use crate::native::Grid;
 use crate::scene::schema::{Physics, PhysicsModel};
 use rayon::prelude::*;
-use std::time::Instant;
 
 /// The momentum terms switched on by a scene's `physics.models`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -255,13 +254,7 @@ impl FlowSolver {
         }
         let dt = inp.dt;
         let law = self.law;
-        let mut phase_s = [0.0; 4];
-        let mut clock = Instant::now();
-        let mut lap = |i: usize| {
-            let now = Instant::now();
-            phase_s[i] += (now - clock).as_secs_f64();
-            clock = now;
-        };
+        let mut clock = PhaseClock::start();
         let viscous = self.terms.viscosity;
         // Cell densities and viscosities, in parallel. In the gas (alpha =
         // 0) the mixture viscosity is exactly mu_2, and below `t_cold` the
@@ -317,7 +310,7 @@ impl FlowSolver {
             };
             predict(&l, &pin, muts(&mut self.star));
         }
-        lap(0);
+        clock.lap(0);
         for f in self.force.iter_mut() {
             f.fill(0.0);
         }
@@ -351,10 +344,10 @@ impl FlowSolver {
                 *out = div / l.h;
             });
         }
-        lap(1);
+        clock.lap(1);
         self.poisson.set_coefficients(&self.beta[0], &self.beta[1], &self.beta[2])?;
         let solve = self.poisson.solve(&self.divergence, &mut self.pressure, self.tolerance, self.max_iterations)?;
-        lap(2);
+        clock.lap(2);
         self.correct();
         let max_speed = self.max_speed();
         if !max_speed.is_finite() {
@@ -380,13 +373,13 @@ impl FlowSolver {
                 m
             })
             .reduce(|| 0.0f64, f64::max);
-        lap(3);
+        clock.lap(3);
         Ok(FlowStepStats {
             pressure_iterations: solve.iterations,
             pressure_residual: solve.residual_rel,
             max_speed_m_s: max_speed,
             divergence_rel: if max_speed > 0.0 { div_max / max_speed } else { div_max },
-            phase_s,
+            phase_s: clock.phase_s,
         })
     }
 

@@ -605,8 +605,8 @@ fn bound(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, periodic: bool, st:
 
 /// The upwind (donor) cell index along one axis of face `face` (0..=n) for
 /// a flux `c`: the cell below for c > 0, above for c < 0, wrapping when
-/// periodic; none for no flux or a closed box face.
-fn upwind_cell(c: f64, face: usize, n: usize, periodic: bool) -> Option<usize> {
+/// periodic; none for no flux or a closed box face (also the 3-D scheme's).
+pub(super) fn upwind_cell(c: f64, face: usize, n: usize, periodic: bool) -> Option<usize> {
     if c > 0.0 {
         if face > 0 {
             Some(face - 1)

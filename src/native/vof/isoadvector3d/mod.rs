@@ -66,6 +66,7 @@ pub mod cut;
 
 pub use cut::{cube_cut, iso_face3, iso_value, CubeCut, IsoFace3};
 
+use super::isoadvector::upwind_cell;
 use super::plic3d::{box_volume, Padded3};
 use super::velocity::{Boundary, FaceVelocity};
 use super::{Settings, VofError};
@@ -196,32 +197,6 @@ fn face_fraction(iso: &[f64; 7], axis: usize, side: f64) -> f64 {
     let n = [iso[3], iso[4], iso[5]];
     let d0 = n[0] * iso[0] + n[1] * iso[1] + n[2] * iso[2] - n[axis] * side;
     box_volume([n[a1], n[a2], -iso[6]], d0, [0.0; 3], [1.0; 3])
-}
-
-/// The upwind (donor) cell index along one axis of face `face` (0..=n) for a
-/// flux `c`: below for c > 0, above for c < 0, wrapping when periodic; none
-/// for no flux or a closed box face.
-#[inline]
-fn upwind_cell(c: f64, face: usize, n: usize, periodic: bool) -> Option<usize> {
-    if c > 0.0 {
-        if face > 0 {
-            Some(face - 1)
-        } else if periodic {
-            Some(n - 1)
-        } else {
-            None
-        }
-    } else if c < 0.0 {
-        if face < n {
-            Some(face)
-        } else if periodic {
-            Some(0)
-        } else {
-            None
-        }
-    } else {
-        None
-    }
 }
 
 /// One isoAdvector step of a 3-D field (`nz >= 3`); returns (cell
