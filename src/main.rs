@@ -155,6 +155,10 @@ enum Bench {
         /// Untimed steps first.
         #[arg(long, default_value_t = 3)]
         warmup: usize,
+        /// Run the same case again with the flow solved only in the active
+        /// region (default margin) and compare: speed-up and result change.
+        #[arg(long)]
+        active_region: bool,
         #[arg(long)]
         json: bool,
     },
@@ -181,9 +185,9 @@ fn main() -> ExitCode {
                 bench_advect(case, grid, scheme, np, courant, &out, json)
             }
         }
-        Command::Bench { which: Bench::Melt { n, cell_size, steps, warmup, json } } => {
+        Command::Bench { which: Bench::Melt { n, cell_size, steps, warmup, active_region, json } } => {
             init_stderr_logging();
-            match bench_melt(n, cell_size, steps, warmup, json) {
+            match bench_melt(n, cell_size, steps, warmup, active_region, json) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) => {
                     eprintln!("error: {e:#}");
@@ -282,6 +286,15 @@ fn check(path: &Path, json: bool) -> ExitCode {
             "interface           {v} (max Courant {}, surface tolerance {:e})",
             scene.spec.vof.max_courant, scene.spec.vof.surface_tolerance
         );
+        let f = &scene.spec.flow;
+        if f.active_region {
+            println!(
+                "flow region         active: molten or moving metal + {} cells, up to the top (quiet below {:e} m/s)",
+                f.active_margin_cells, f.quiet_speed
+            );
+        } else {
+            println!("flow region         the whole domain (flow.active_region = false)");
+        }
     }
     println!("scan path           {} segments, ends at {:e} s", scene.scan.segments.len(), plan.scan_end_s);
     println!("end time            {:e} s", plan.end_time_s);
@@ -591,23 +604,37 @@ fn bench_conduction(
     Ok(())
 }
 
-fn bench_melt(n: usize, cell_size: f64, steps: usize, warmup: usize, json: bool) -> anyhow::Result<()> {
+fn bench_melt(n: usize, cell_size: f64, steps: usize, warmup: usize, active: bool, json: bool) -> anyhow::Result<()> {
+    use slmsim::studies::melt_bench::{melt, MeltBench, MeltBenchSetup};
     if !(cell_size.is_finite() && cell_size > 0.0) {
         anyhow::bail!("--cell-size must be positive, got {cell_size}");
     }
-    let setup = slmsim::studies::melt_bench::MeltBenchSetup {
-        cells: [n, n / 2, n / 2],
-        cell_size,
-        steps,
-        warmup,
-        ..Default::default()
-    };
-    let r = slmsim::studies::melt_bench::melt(&setup)?;
-    if json {
-        println!("{}", serde_json::to_string(&r)?);
+    let setup = MeltBenchSetup { cells: [n, n / 2, n / 2], cell_size, steps, warmup, ..Default::default() };
+    let r = melt(&setup)?;
+    let a = if active {
+        let region = slmsim::native::flow::active::ActiveRegion::default();
+        Some(melt(&MeltBenchSetup { active_region: Some(region), ..setup })?)
     } else {
+        None
+    };
+    let rel = |x: f64, y: f64| (y - x) / x.abs().max(f64::MIN_POSITIVE);
+    if json {
+        let mut v = serde_json::to_value(&r)?;
+        if let (Some(a), Some(o)) = (&a, v.as_object_mut()) {
+            let mut av = serde_json::to_value(a)?;
+            if let Some(ao) = av.as_object_mut() {
+                ao.insert("speedup".into(), (r.wall_time_s / a.wall_time_s).into());
+                ao.insert("kinetic_energy_rel_diff".into(), rel(r.kinetic_energy_j, a.kinetic_energy_j).into());
+                ao.insert("peak_temperature_rel_diff".into(), rel(r.peak_temperature_k, a.peak_temperature_k).into());
+            }
+            o.insert("active_region".into(), av);
+        }
+        println!("{}", serde_json::to_string(&v)?);
+        return Ok(());
+    }
+    let show = |what: &str, r: &MeltBench| {
         println!(
-            "melt step (full physics), {} x {} x {} = {} cells, {} steps, dt {:.3e} s, {} threads",
+            "melt step (full physics, {what}), {} x {} x {} = {} cells, {} steps, dt {:.3e} s, {} threads",
             setup.cells[0], setup.cells[1], setup.cells[2], r.cells, r.steps, r.dt_s, r.threads
         );
         println!(
@@ -615,8 +642,12 @@ fn bench_melt(n: usize, cell_size: f64, steps: usize, warmup: usize, json: bool)
             r.wall_time_s, r.cell_updates_per_s, r.per_core_cell_updates_per_s, r.pressure_iterations_per_step
         );
         println!(
-            "  max speed {:.6e} m/s, kinetic energy {:.12e} J, {} liquid cells",
-            r.max_speed_m_s, r.kinetic_energy_j, r.liquid_cells
+            "  max speed {:.6e} m/s, kinetic energy {:.12e} J, {} liquid cells, peak T {:.1} K, flow in {:.1} % of the cells",
+            r.max_speed_m_s,
+            r.kinetic_energy_j,
+            r.liquid_cells,
+            r.peak_temperature_k,
+            100.0 * r.region_fraction_mean
         );
         let p = &r.profile;
         for (name, s) in [
@@ -630,6 +661,16 @@ fn bench_melt(n: usize, cell_size: f64, steps: usize, warmup: usize, json: bool)
         ] {
             println!("  {name:<18} {s:>8.3} s  {:>5.1} %", 100.0 * s / r.wall_time_s);
         }
+    };
+    show("whole domain", &r);
+    if let Some(a) = &a {
+        show("active region", a);
+        println!(
+            "active region: {:.2}x faster; kinetic energy {:+.2e}, peak T {:+.2e} relative to the whole domain",
+            r.wall_time_s / a.wall_time_s,
+            rel(r.kinetic_energy_j, a.kinetic_energy_j),
+            rel(r.peak_temperature_k, a.peak_temperature_k)
+        );
     }
     Ok(())
 }

@@ -70,7 +70,7 @@ fn particle_melts_flows_and_freezes_with_energy_and_metal_conserved() {
     // sets it, halved; the viscosity cap keeps the explicit viscous step
     // stable at that dt, the Darcy term holds what it caps.
     let dt = 2.5e-8;
-    sim.flow.law_mut().viscosity_cap = 0.5 * m.density * h * h / (6.0 * dt);
+    sim.law_mut().viscosity_cap = 0.5 * m.density * h * h / (6.0 * dt);
     let beam_on = BeamState { position: [50e-6, 40e-6], power, direction: [1.0, 0.0], speed: 0.0 };
     let beam_off = BeamState { power: 0.0, ..beam_on };
     let (mut peak_melt, mut max_speed, mut max_t) = (0.0f64, 0.0f64, 0.0f64);

@@ -13,4 +13,4 @@ pub mod stability;
 pub mod thermal;
 pub mod vof;
 
-pub use grid::Grid;
+pub use grid::{CellBox, Grid};

@@ -94,6 +94,13 @@ pub struct FlowSummary {
     pub pressure_iterations_per_step: f64,
     /// Largest face speed seen, m/s.
     pub max_speed_m_s: f64,
+    /// Mean share of the domain's cells the flow was solved in per coupled
+    /// step (1 without an active region; 0 while nothing flowed).
+    #[serde(default)]
+    pub region_fraction_mean: f64,
+    /// Times the active region was rebuilt.
+    #[serde(default)]
+    pub region_rebuilds: u64,
 }
 
 /// A triangulated surface (the solidified top), SI.

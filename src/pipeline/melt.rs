@@ -10,6 +10,7 @@ use crate::native::enthalpy::ThermalLaw;
 use crate::native::laser::Beam;
 use crate::native::pool::{isotherm_extents, pool_size, PoolSize};
 use crate::native::thermal::{Boundary, Ledger, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
+use crate::native::CellBox;
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec, TimeScheme};
 use crate::scene::Scene;
@@ -191,19 +192,22 @@ fn write_checkpoint(
         "history": history,
         "wall_time_s": wall,
         "scan_end": scan_end.map(|s| serde_json::json!({"time_s": s.time_s, "laser": s.laser})),
+        "flow_region": stepper.flow().map(|f| f.region()),
     });
     let mut fields: Vec<(&str, &[f64])> =
         vec![("temperature", solver.temperature()), ("peak_temperature", solver.peak_temperature())];
     if let Some(s) = scan_end {
         fields.push(("scan_end_temperature", &s.temperature));
     }
-    if let Some(f) = stepper.flow() {
-        // The interface moved: alpha, the face velocities and p_rgh resume.
+    let saved_flow = stepper.flow().map(|f| (f.velocity_full(), f.pressure_full()));
+    if let Some((velocity, pressure)) = &saved_flow {
+        // The interface moved: alpha, the face velocities and p_rgh resume
+        // (whole grid, zero outside the flow's region, which the header holds).
         fields.push(("alpha", solver.alpha()));
-        for (name, v) in ["velocity_x", "velocity_y", "velocity_z"].into_iter().zip(&f.flow.velocity) {
+        for (name, v) in ["velocity_x", "velocity_y", "velocity_z"].into_iter().zip(velocity) {
             fields.push((name, v));
         }
-        fields.push(("pressure_rgh", &f.flow.pressure));
+        fields.push(("pressure_rgh", pressure));
     }
     write_fields(path, &header, &fields)
 }
@@ -235,18 +239,14 @@ fn read_checkpoint(path: &Path, stepper: &mut Stepper, inputs_hash: &str) -> Res
     if let Some(f) = stepper.flow_mut() {
         let a = get("alpha").ok_or_else(|| bad("no alpha (flow checkpoint)"))?;
         f.thermal.set_alpha(&a).map_err(|e| bad(&e.to_string()))?;
-        for (d, name) in ["velocity_x", "velocity_y", "velocity_z"].into_iter().enumerate() {
-            let v = get(name).ok_or_else(|| bad(&format!("no {name}")))?;
-            if v.len() != f.flow.velocity[d].len() {
-                return Err(bad(&format!("{name} does not match the grid")));
-            }
-            f.flow.velocity[d] = v;
+        let mut velocity: [Vec<f64>; 3] = Default::default();
+        for (v, name) in velocity.iter_mut().zip(["velocity_x", "velocity_y", "velocity_z"]) {
+            *v = get(name).ok_or_else(|| bad(&format!("no {name}")))?;
         }
-        let pr = get("pressure_rgh").ok_or_else(|| bad("no pressure_rgh"))?;
-        if pr.len() != f.flow.pressure.len() {
-            return Err(bad("pressure_rgh does not match the grid"));
-        }
-        f.flow.pressure = pr;
+        let pressure = get("pressure_rgh").ok_or_else(|| bad("no pressure_rgh"))?;
+        let region: Option<CellBox> =
+            serde_json::from_value(h["flow_region"].clone()).map_err(|_| bad("no flow_region"))?;
+        f.restore_flow(region, &velocity, &pressure).map_err(|e| bad(&e.to_string()))?;
     }
     let solver = stepper.solver_mut();
     solver.restore(t, p, time, steps, ledger, e0).map_err(|e| bad(&e.to_string()))?;
@@ -341,6 +341,7 @@ pub fn run_melt(
     let implicit = crate::native::thermal::ImplicitSettings::default();
     let (mut newton_iterations, mut cg_iterations) = (0u64, 0u64);
     let (mut pressure_iterations, mut substeps, mut max_speed) = (0u64, 0u64, 0.0f64);
+    let mut region_cells = 0u64;
     while stepper.solver().steps < steps {
         let beam = path.beam_at(stepper.solver().time + 0.5 * dt);
         let step_no = stepper.solver().steps + 1;
@@ -366,6 +367,7 @@ pub fn run_melt(
         }
         pressure_iterations += info.pressure_iterations as u64;
         substeps += info.substeps as u64;
+        region_cells += info.region_cells;
         max_speed = max_speed.max(info.max_speed_m_s);
         let solver = stepper.solver();
         let t = solver.time;
@@ -424,6 +426,8 @@ pub fn run_melt(
             substeps,
             pressure_iterations_per_step: pressure_iterations as f64 / substeps.max(1) as f64,
             max_speed_m_s: max_speed,
+            region_fraction_mean: region_cells as f64 / (substeps.max(1) as f64 * g.cells() as f64),
+            region_rebuilds: stepper.flow().map_or(0, |f| f.rebuilds),
         }),
     };
     let scan_end = scan_end.unwrap_or_else(|| Snapshot {
@@ -431,24 +435,7 @@ pub fn run_melt(
         temperature: solver.temperature().to_vec(),
         laser: path.beam_at(solver.time).position,
     });
-    let flow = stepper.flow().map(|f| {
-        let l = f.flow.layout();
-        let mut velocity: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; g.cells()]);
-        for (d, v) in velocity.iter_mut().enumerate().take(l.dims) {
-            for k in 0..g.nz {
-                for j in 0..g.ny {
-                    for i in 0..g.nx {
-                        let q = [i, j, k];
-                        let mut up = q;
-                        up[d] += 1;
-                        v[g.index(i, j, k)] =
-                            0.5 * (f.flow.velocity[d][l.face(d, q)] + f.flow.velocity[d][l.face(d, up)]);
-                    }
-                }
-            }
-        }
-        FlowFields { velocity, pressure_rgh: f.flow.pressure.clone() }
-    });
+    let flow = stepper.flow().map(|f| FlowFields { velocity: f.cell_velocity(), pressure_rgh: f.pressure_full() });
     let solver = stepper.solver();
     let result = MeltResult {
         flow,

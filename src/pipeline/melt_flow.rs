@@ -9,6 +9,7 @@
 //! run with the limit that was broken named (the state written is the last
 //! good one).
 
+use crate::native::flow::active::ActiveRegion;
 use crate::native::flow::law::FlowLaw;
 use crate::native::flow::melt::{MeltFlow, MeltFlowError};
 use crate::native::flow::step::FlowTerms;
@@ -79,7 +80,12 @@ pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper
         },
         ..Settings::default()
     };
-    let sim = MeltFlow::new(thermal, law, terms, sides, scheme, vof).map_err(MeltFlowError::Flow)?;
+    let mut sim = MeltFlow::new(thermal, law, terms, sides, scheme, vof).map_err(MeltFlowError::Flow)?;
+    if s.flow.active_region {
+        let active =
+            ActiveRegion { margin_cells: s.flow.active_margin_cells as usize, quiet_speed_m_s: s.flow.quiet_speed };
+        sim = sim.with_active_region(active).map_err(MeltFlowError::Flow)?;
+    }
     Ok(Stepper::Flow(Box::new(sim)))
 }
 
@@ -90,6 +96,8 @@ pub struct StepInfo {
     pub substeps: u32,
     pub pressure_iterations: usize,
     pub max_speed_m_s: f64,
+    /// Cells of the flow's region, summed over the sub-steps.
+    pub region_cells: u64,
 }
 
 impl Stepper {
@@ -152,13 +160,15 @@ impl Stepper {
                 let time = f.thermal.time;
                 // Sub-steps, each re-checked against the current speed (the
                 // flow can speed up within a stage step), at 0.8 of the limit.
-                let limit = f.interface.vof.max_courant;
+                let limit = f.vof.max_courant;
+                // The active region follows the melt pool, once per stage step.
+                f.update_region().map_err(MeltFlowError::Flow)?;
                 let stage_step = f.thermal.steps;
                 let end = time + dt;
                 let mut info = StepInfo::default();
                 let mut remaining = dt;
                 while remaining > 1e-12 * dt {
-                    let speed = f.flow.max_speed();
+                    let speed = f.max_speed();
                     if !speed.is_finite() || speed > SPEED_CEILING_M_S {
                         return Err(StepperError::BlowUp {
                             time_s: f.thermal.time,
@@ -182,6 +192,7 @@ impl Stepper {
                     info.substeps += 1;
                     info.pressure_iterations += st.flow.pressure_iterations;
                     info.max_speed_m_s = info.max_speed_m_s.max(st.flow.max_speed_m_s);
+                    info.region_cells += st.region_cells as u64;
                     remaining -= sub;
                 }
                 f.thermal.time = end;

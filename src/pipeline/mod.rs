@@ -323,13 +323,8 @@ fn melt_stage(
         return Ok((artifacts::MeltState::load(&state_file).map_err(art)?, product));
     }
     let t0 = Instant::now();
-    tracing::info!(
-        layer,
-        cells = plan.cells,
-        steps = plan.steps,
-        dt_s = plan.dt_s,
-        "melt stage (native conduction) starts"
-    );
+    let solver = if plan.vof_scheme.is_some() { "native flow" } else { "native conduction" };
+    tracing::info!(layer, cells = plan.cells, steps = plan.steps, dt_s = plan.dt_s, solver, "melt stage starts");
     let checkpoint = melt_dir.join("checkpoint.bin");
     let job =
         melt::MeltJob { scene, plan, alpha, path, checkpoint: &checkpoint, inputs_hash: hash, initial_temperature };

@@ -2,6 +2,7 @@
 //! resolved [`Scene`] that every stage and backend reads.
 
 pub mod deposit;
+pub mod flow;
 pub mod locate;
 pub mod material;
 pub mod scan;

@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 pub use super::deposit::*;
+pub use super::flow::FlowSpec;
 
 impl SceneFile {
     /// `native` or `liggghts`.
@@ -42,6 +43,8 @@ pub struct SceneFile {
     pub physics: Physics,
     #[serde(default)]
     pub vof: Vof,
+    #[serde(default)]
+    pub flow: FlowSpec,
     #[serde(default)]
     pub backend: Backend,
     #[serde(default)]

@@ -70,6 +70,7 @@ pub fn validate(s: &SceneFile, m: &Material, base: &Path) -> Result<ScanPath, Bo
     layers(s)?;
     physics(&s.physics)?;
     vof(&s.vof)?;
+    flow(&s.flow)?;
     if s.physics.has(PhysicsModel::Flow) && s.time.scheme == TimeScheme::Implicit {
         return Err(bad(
             "time.scheme",
@@ -448,6 +449,18 @@ fn physics(p: &Physics) -> Check {
 fn vof(v: &Vof) -> Check {
     open_closed("vof.max_courant", v.max_courant, 0.0, 1.0, "")?;
     open_closed("vof.surface_tolerance", v.surface_tolerance, 0.0, 1.0e-3, "")
+}
+
+fn flow(f: &FlowSpec) -> Check {
+    if !(2..=64).contains(&f.active_margin_cells) {
+        return Err(bad(
+            "flow.active_margin_cells",
+            f.active_margin_cells,
+            "2 to 64",
+            "the height-function stencil needs 2 cells; more than 64 is the whole domain",
+        ));
+    }
+    open_closed("flow.quiet_speed", f.quiet_speed, 0.0, 1.0, "m/s")
 }
 
 fn boundary(b: &BoundarySpec) -> Check {

@@ -21,6 +21,7 @@
 
 use crate::geometry::substrate_alpha;
 use crate::native::enthalpy::ThermalLaw;
+use crate::native::flow::active::ActiveRegion;
 use crate::native::flow::law::FlowLaw;
 use crate::native::flow::melt::{MeltFlow, MeltFlowError};
 use crate::native::flow::step::FlowTerms;
@@ -74,13 +75,24 @@ pub struct MeltBenchSetup {
     pub power: f64,
     /// Scan speed along +x, m/s.
     pub speed: f64,
+    /// Solve the flow only in the active region ([`ActiveRegion`]) instead
+    /// of the whole domain.
+    pub active_region: Option<ActiveRegion>,
 }
 
 impl Default for MeltBenchSetup {
     /// 160 x 80 x 80 cells (1.02 M) at 2.5 um, 3 warm-up and 10 timed steps,
     /// 200 W at 1 m/s.
     fn default() -> MeltBenchSetup {
-        MeltBenchSetup { cells: [160, 80, 80], cell_size: 2.5e-6, warmup: 3, steps: 10, power: 200.0, speed: 1.0 }
+        MeltBenchSetup {
+            cells: [160, 80, 80],
+            cell_size: 2.5e-6,
+            warmup: 3,
+            steps: 10,
+            power: 200.0,
+            speed: 1.0,
+            active_region: None,
+        }
     }
 }
 
@@ -128,6 +140,10 @@ pub struct MeltBench {
     pub kinetic_energy_j: f64,
     /// Cells at or above the liquidus after the last step.
     pub liquid_cells: usize,
+    /// Mean share of the cells the flow was solved in (1: whole domain).
+    pub region_fraction_mean: f64,
+    /// Peak temperature after the last step, K.
+    pub peak_temperature_k: f64,
 }
 
 /// Build the case and its time step.
@@ -193,7 +209,10 @@ fn build(s: &MeltBenchSetup) -> Result<(MeltFlow, f64, f64), MeltBenchError> {
     let mut flow_law = FlowLaw::new(&m);
     flow_law.viscosity_cap = 0.5 * m.density * h * h / (6.0 * dt);
     let sides = [Side::Wall, Side::Wall, Side::Wall, Side::Wall, Side::Wall, Side::Open];
-    let melt = MeltFlow::new(thermal, flow_law, FlowTerms::all(), sides, Scheme::IsoAdvector, Settings::default())?;
+    let mut melt = MeltFlow::new(thermal, flow_law, FlowTerms::all(), sides, Scheme::IsoAdvector, Settings::default())?;
+    if let Some(a) = s.active_region {
+        melt = melt.with_active_region(a)?;
+    }
     Ok((melt, dt, centre[0]))
 }
 
@@ -203,17 +222,24 @@ pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
     let y0 = 0.5 * s.cells[1] as f64 * s.cell_size;
     let beam =
         |t: f64| BeamState { position: [x0 + s.speed * t, y0], power: s.power, direction: [1.0, 0.0], speed: s.speed };
+    let region_step = |melt: &mut MeltFlow, step: usize| {
+        melt.update_region().map_err(|e| MeltBenchError::Step { step, source: MeltFlowError::Flow(e) })
+    };
     for step in 0..s.warmup {
+        region_step(&mut melt, step)?;
         let t = melt.thermal.time + 0.5 * dt;
         melt.step(dt, &beam(t)).map_err(|source| MeltBenchError::Step { step, source })?;
     }
+    let mut region_cells = 0usize;
     let mut phase = [0.0; 7];
     let mut iterations = 0usize;
     let mut max_speed = 0.0;
     let start = Instant::now();
     for step in s.warmup..s.warmup + s.steps {
+        region_step(&mut melt, step)?;
         let t = melt.thermal.time + 0.5 * dt;
         let st = melt.step(dt, &beam(t)).map_err(|source| MeltBenchError::Step { step, source })?;
+        region_cells += st.region_cells;
         iterations += st.flow.pressure_iterations;
         max_speed = st.flow.max_speed_m_s;
         let [vof, thermal, curvature, _] = st.phase_s;
@@ -248,7 +274,9 @@ pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
             pressure_s: phase[5],
             other_s: phase[6],
         },
-        kinetic_energy_j: melt.flow.kinetic_energy(melt.thermal.alpha()),
+        kinetic_energy_j: melt.kinetic_energy(),
         liquid_cells,
+        region_fraction_mean: region_cells as f64 / (cells * s.steps.max(1)) as f64,
+        peak_temperature_k: melt.thermal.temperature().iter().cloned().fold(0.0, f64::max),
     })
 }

@@ -25,12 +25,22 @@ pub struct Layout {
     pub h: f64,
     /// Number of active directions: 2 for `nz = 1`, else 3.
     pub dims: usize,
+    /// Position of this grid's lowest cell in the whole domain, cells (zero
+    /// unless the grid is an active region: [`crate::native::CellBox`]);
+    /// face centres are measured from the domain's origin, so gravity's
+    /// `g . x` and with it p_rgh do not depend on the region.
+    pub origin: [usize; 3],
 }
 
 impl Layout {
     /// The layout of `grid`.
     pub fn new(grid: &Grid) -> Layout {
-        Layout { n: [grid.nx, grid.ny, grid.nz], h: grid.cell_size, dims: if grid.nz == 1 { 2 } else { 3 } }
+        Layout {
+            n: [grid.nx, grid.ny, grid.nz],
+            h: grid.cell_size,
+            dims: if grid.nz == 1 { 2 } else { 3 },
+            origin: [0; 3],
+        }
     }
 
     /// Number of cells.
@@ -74,8 +84,9 @@ impl Layout {
     /// Centre of the face normal to `d` at `q`, m.
     #[inline]
     pub fn face_centre(&self, d: usize, q: [usize; 3]) -> [f64; 3] {
-        let mut x = [(q[0] as f64 + 0.5) * self.h, (q[1] as f64 + 0.5) * self.h, (q[2] as f64 + 0.5) * self.h];
-        x[d] = q[d] as f64 * self.h;
+        let o = self.origin;
+        let mut x: [f64; 3] = std::array::from_fn(|a| ((o[a] + q[a]) as f64 + 0.5) * self.h);
+        x[d] = (o[d] + q[d]) as f64 * self.h;
         x
     }
 }

@@ -12,17 +12,25 @@
 //! 4. the momentum step with the new temperature: surface tension sigma(T),
 //!    Marangoni, Darcy, gravity ([`FlowSolver::step`]).
 //!
+//! Steps 1, 3 and 4 and the advection of step 2 run in the flow's region:
+//! the whole domain, or with [`MeltFlow::with_active_region`] the box of
+//! [`super::active`] around the molten and moving metal (none at all while
+//! nothing is molten); conduction and the laser always cover the whole
+//! domain.
+//!
 //! Energy is conserved to round-off (every transfer is a face flux) apart
 //! from what the ledger books; metal is conserved to round-off by the
-//! interface scheme.
+//! interface scheme (the region's inner sides are walls).
 
+use super::active::{needed_box, next_region, ActiveRegion, Needs};
 use super::interface::InterfaceStep;
 use super::law::FlowLaw;
-use super::layout::Side;
+use super::layout::{positions, Layout, Side};
 use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
 use super::{FlowError, PhaseClock};
 use crate::native::thermal::{AdvectionFluxes, Ledger, ThermalError, ThermalSolver};
 use crate::native::vof::{Scheme, Settings};
+use crate::native::{CellBox, Grid};
 use crate::scene::scan::BeamState;
 
 /// Why a coupled step failed.
@@ -39,7 +47,7 @@ pub enum MeltFlowError {
 /// What one coupled step did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MeltFlowStats {
-    /// The momentum step.
+    /// The momentum step (zero while nothing flows).
     pub flow: FlowStepStats,
     /// The energy booked by the thermal step.
     pub ledger: Ledger,
@@ -48,23 +56,41 @@ pub struct MeltFlowStats {
     /// Wall time of the phases, s: interface, energy (advection and
     /// step), curvature, momentum ([`FlowStepStats::phase_s`] splits it).
     pub phase_s: [f64; 4],
+    /// Cells of the flow's region in this step (0 while nothing flows).
+    pub region_cells: usize,
+}
+
+/// The flow on its region: solver, interface step and buffers.
+struct Region {
+    cells: CellBox,
+    grid: Grid,
+    flow: FlowSolver,
+    interface: InterfaceStep,
+    alpha: Vec<f64>,
+    temperature: Vec<f64>,
+    volume_flux: [Vec<f64>; 3],
 }
 
 /// Thermal two-phase flow with melting.
 pub struct MeltFlow {
-    /// The energy equation (owns alpha and T).
+    /// The energy equation (owns alpha and T of the whole domain).
     pub thermal: ThermalSolver,
-    /// Velocity and pressure.
-    pub flow: FlowSolver,
-    /// The interface step (scheme, tolerances, buffers).
-    pub interface: InterfaceStep,
-    alpha_new: Vec<f64>,
-    volume_flux: [Vec<f64>; 3],
+    /// Interface scheme tolerances (`max_courant` bounds the sub-steps).
+    pub vof: Settings,
+    law: FlowLaw,
+    terms: FlowTerms,
+    sides: [Side; 6],
+    scheme: Scheme,
+    active: Option<ActiveRegion>,
+    region: Option<Region>,
+    alpha_full: Vec<f64>,
+    /// Times the region was rebuilt (moved, grown, shrunk or dropped).
+    pub rebuilds: u64,
 }
 
 impl MeltFlow {
     /// Couple a thermal solver (its alpha and T are the start) with a fluid
-    /// at rest.
+    /// at rest, solved on the whole domain.
     pub fn new(
         thermal: ThermalSolver,
         law: FlowLaw,
@@ -74,57 +100,286 @@ impl MeltFlow {
         vof: Settings,
     ) -> Result<MeltFlow, FlowError> {
         let grid = *thermal.grid();
-        let flow = FlowSolver::new(&grid, law, terms, sides)?;
-        let l = *flow.layout();
-        Ok(MeltFlow {
-            alpha_new: thermal.alpha().to_vec(),
+        let mut m = MeltFlow {
+            alpha_full: thermal.alpha().to_vec(),
             thermal,
+            vof,
+            law,
+            terms,
+            sides,
+            scheme,
+            active: None,
+            region: None,
+            rebuilds: 0,
+        };
+        m.region = Some(m.build(CellBox::whole(&grid))?);
+        Ok(m)
+    }
+
+    /// Solve the flow only in the active region (3-D grids; a 2-D grid
+    /// keeps the whole domain), chosen now from the current state.
+    pub fn with_active_region(mut self, active: ActiveRegion) -> Result<MeltFlow, FlowError> {
+        if self.thermal.grid().nz > 1 {
+            self.active = Some(active);
+            self.update_region()?;
+        }
+        Ok(self)
+    }
+
+    /// The active-region settings (`None`: the whole domain).
+    pub fn active_region(&self) -> Option<ActiveRegion> {
+        self.active
+    }
+
+    /// The cells the flow is solved in (`None`: nothing flows now).
+    pub fn region(&self) -> Option<CellBox> {
+        self.region.as_ref().map(|r| r.cells)
+    }
+
+    /// The momentum solver of the region.
+    pub fn flow(&self) -> Option<&FlowSolver> {
+        self.region.as_ref().map(|r| &r.flow)
+    }
+
+    /// The material law.
+    pub fn law(&self) -> &FlowLaw {
+        &self.law
+    }
+
+    /// Mutable material law (e.g. the viscosity cap for a dt); the region's
+    /// solver takes it at its next step.
+    pub fn law_mut(&mut self) -> &mut FlowLaw {
+        &mut self.law
+    }
+
+    /// The terms switched on.
+    pub fn terms(&self) -> FlowTerms {
+        self.terms
+    }
+
+    /// Largest |face velocity|, m/s (0 while nothing flows).
+    pub fn max_speed(&self) -> f64 {
+        self.region.as_ref().map_or(0.0, |r| r.flow.max_speed())
+    }
+
+    /// Kinetic energy of the flow, J.
+    pub fn kinetic_energy(&self) -> f64 {
+        self.region.as_ref().map_or(0.0, |r| {
+            let mut a = vec![0.0; r.cells.cells()];
+            r.cells.gather(self.thermal.grid(), self.thermal.alpha(), &mut a);
+            r.flow.kinetic_energy(&a)
+        })
+    }
+
+    /// The face velocities on the whole grid (zero outside the region), m/s.
+    pub fn velocity_full(&self) -> [Vec<f64>; 3] {
+        let g = *self.thermal.grid();
+        let l = Layout::new(&g);
+        let mut v: [Vec<f64>; 3] = std::array::from_fn(|d| vec![0.0; l.faces(d)]);
+        if let Some(r) = &self.region {
+            for (d, v_d) in v.iter_mut().enumerate().take(l.dims) {
+                r.cells.scatter_faces(&g, d, &r.flow.velocity[d], v_d);
+            }
+        }
+        v
+    }
+
+    /// p_rgh on the whole grid (zero outside the region), Pa.
+    pub fn pressure_full(&self) -> Vec<f64> {
+        let g = *self.thermal.grid();
+        let mut p = vec![0.0; g.cells()];
+        if let Some(r) = &self.region {
+            r.cells.scatter(&g, &r.flow.pressure, &mut p);
+        }
+        p
+    }
+
+    /// Cell-centred velocity on the whole grid (the mean of the two faces
+    /// per axis; zero outside the region), m/s.
+    pub fn cell_velocity(&self) -> [Vec<f64>; 3] {
+        let g = *self.thermal.grid();
+        let l = Layout::new(&g);
+        let faces = self.velocity_full();
+        let mut v: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; g.cells()]);
+        for (d, v_d) in v.iter_mut().enumerate().take(l.dims) {
+            for q in positions(l.n) {
+                let mut up = q;
+                up[d] += 1;
+                v_d[l.cell(q)] = 0.5 * (faces[d][l.face(d, q)] + faces[d][l.face(d, up)]);
+            }
+        }
+        v
+    }
+
+    /// Restore a saved flow (resume): its region and its whole-grid face
+    /// velocities and p_rgh ([`MeltFlow::velocity_full`],
+    /// [`MeltFlow::pressure_full`]).
+    pub fn restore_flow(
+        &mut self,
+        region: Option<CellBox>,
+        velocity: &[Vec<f64>; 3],
+        pressure: &[f64],
+    ) -> Result<(), FlowError> {
+        let g = *self.thermal.grid();
+        let l = Layout::new(&g);
+        if pressure.len() != g.cells() {
+            return Err(FlowError::SizeMismatch { what: "pressure_rgh", expected: g.cells(), got: pressure.len() });
+        }
+        for (d, v) in velocity.iter().enumerate().take(l.dims) {
+            if v.len() != l.faces(d) {
+                return Err(FlowError::SizeMismatch { what: "velocity", expected: l.faces(d), got: v.len() });
+            }
+        }
+        self.region = match region {
+            Some(b) => {
+                if !b.fits(&g) {
+                    return Err(FlowError::InvalidSetup(format!("the saved flow region {b:?} is not inside the grid")));
+                }
+                let mut r = self.build(b)?;
+                for (d, (v, full)) in r.flow.velocity.iter_mut().zip(velocity).enumerate().take(l.dims) {
+                    b.gather_faces(&g, d, full, v);
+                }
+                b.gather(&g, pressure, &mut r.flow.pressure);
+                Some(r)
+            }
+            None => None,
+        };
+        Ok(())
+    }
+
+    fn build(&self, cells: CellBox) -> Result<Region, FlowError> {
+        let whole = *self.thermal.grid();
+        let grid = cells.grid(whole.cell_size);
+        let hi = cells.hi();
+        let lim = [whole.nx, whole.ny, whole.nz];
+        // A side of the region on the domain's side is that side; inside, a wall.
+        let sides: [Side; 6] = std::array::from_fn(|s| {
+            let d = s / 2;
+            let on_domain = if s % 2 == 0 { cells.lo[d] == 0 } else { hi[d] == lim[d] };
+            if on_domain {
+                self.sides[s]
+            } else {
+                Side::Wall
+            }
+        });
+        let mut flow = FlowSolver::new(&grid, self.law, self.terms, sides)?;
+        flow.set_origin(cells.lo);
+        let l = *flow.layout();
+        Ok(Region {
+            cells,
+            grid,
             flow,
-            interface: InterfaceStep::new(&grid, scheme, vof),
+            interface: InterfaceStep::new(&grid, self.scheme, self.vof),
+            alpha: vec![0.0; cells.cells()],
+            temperature: vec![0.0; cells.cells()],
             volume_flux: [vec![0.0; l.faces(0)], vec![0.0; l.faces(1)], vec![0.0; l.faces(2)]],
         })
     }
 
+    /// Re-choose the active region from the current state ([`super::active`])
+    /// and rebuild it when it must change, carrying the velocity and p_rgh
+    /// over where the old and new regions overlap (zero elsewhere and on the
+    /// new region's inner walls). Returns whether it changed. Does nothing
+    /// without an active region.
+    pub fn update_region(&mut self) -> Result<bool, FlowError> {
+        let Some(active) = self.active else { return Ok(false) };
+        let g = *self.thermal.grid();
+        let speed: Option<Vec<f64>> = self.region.as_ref().map(|r| {
+            let l = r.flow.layout();
+            positions(l.n)
+                .map(|q| {
+                    (0..l.dims)
+                        .map(|d| {
+                            let mut up = q;
+                            up[d] += 1;
+                            let v = &r.flow.velocity[d];
+                            v[l.face(d, q)].abs().max(v[l.face(d, up)].abs())
+                        })
+                        .fold(0.0f64, f64::max)
+                })
+                .collect()
+        });
+        let needs = Needs {
+            grid: &g,
+            alpha: self.thermal.alpha(),
+            temperature: self.thermal.temperature(),
+            solidus: self.law.solidus,
+            metal_tolerance: self.vof.surface_tol,
+            moving: self.region.as_ref().zip(speed.as_deref()).map(|(r, s)| (r.cells, s)),
+        };
+        let needed = needed_box(&needs, active.quiet_speed_m_s);
+        let Some(next) = next_region(self.region(), needed, &active, &g) else { return Ok(false) };
+        let (velocity, pressure) = (self.velocity_full(), self.pressure_full());
+        self.restore_flow(next, &velocity, &pressure)?;
+        if let Some(r) = self.region.as_mut() {
+            // The region's inner sides are walls: nothing crosses them.
+            let l = *r.flow.layout();
+            for d in 0..l.dims {
+                for q in positions(l.face_dims(d)) {
+                    let on_side = q[d] == 0 || q[d] == l.n[d];
+                    let s = 2 * d + usize::from(q[d] != 0);
+                    if on_side && r.flow.sides()[s] == Side::Wall {
+                        r.flow.velocity[d][l.face(d, q)] = 0.0;
+                    }
+                }
+            }
+        }
+        self.rebuilds += 1;
+        Ok(true)
+    }
+
     /// Advance by `dt` with the beam in state `beam` (mid-step).
     pub fn step(&mut self, dt: f64, beam: &BeamState) -> Result<MeltFlowStats, MeltFlowError> {
-        let grid = *self.thermal.grid();
-        let h = grid.cell_size;
+        let whole = *self.thermal.grid();
+        let h = whole.cell_size;
         let mut clock = PhaseClock::start();
-        self.alpha_new.copy_from_slice(self.thermal.alpha());
+        let Some(r) = self.region.as_mut() else {
+            // Nothing molten, nothing moving: conduction only.
+            let ledger = self.thermal.step(dt, beam)?;
+            clock.lap(1);
+            return Ok(MeltFlowStats { ledger, phase_s: clock.phase_s, ..MeltFlowStats::default() });
+        };
+        *r.flow.law_mut() = self.law;
+        let grid = r.grid;
+        r.cells.gather(&whole, self.thermal.alpha(), &mut r.alpha);
         // 1. Interface.
-        let vof = self.interface.advance(&grid, &mut self.alpha_new, &self.flow.velocity, dt, self.thermal.steps)?;
+        let vof = r.interface.advance(&grid, &mut r.alpha, &r.flow.velocity, dt, self.thermal.steps)?;
         clock.lap(0);
         // 2. Energy: advection with the same fluxes, then conduction and sources.
-        for (d, phi) in self.volume_flux.iter_mut().enumerate() {
-            for (p, &u) in phi.iter_mut().zip(&self.flow.velocity[d]) {
+        for (phi, v) in r.volume_flux.iter_mut().zip(&r.flow.velocity) {
+            for (p, &u) in phi.iter_mut().zip(v) {
                 *p = u * dt / h;
             }
         }
+        self.alpha_full.copy_from_slice(self.thermal.alpha());
+        r.cells.scatter(&whole, &r.alpha, &mut self.alpha_full);
         self.thermal.advect(
-            &self.alpha_new,
+            &self.alpha_full,
             &AdvectionFluxes {
-                volume: [&self.volume_flux[0], &self.volume_flux[1], &self.volume_flux[2]],
-                metal: self.interface.fluxes(),
+                region: r.cells,
+                volume: [&r.volume_flux[0], &r.volume_flux[1], &r.volume_flux[2]],
+                metal: r.interface.fluxes(),
             },
         )?;
         let ledger = self.thermal.step(dt, beam)?;
         clock.lap(1);
         // 3. Curvature of the new interface.
-        if self.flow.terms().surface_tension {
-            self.interface.update_curvature(&grid, &self.alpha_new)?;
+        if self.terms.surface_tension {
+            r.interface.update_curvature(&grid, &r.alpha)?;
         }
         clock.lap(2);
         // 4. Momentum.
-        let i = &self.interface;
-        let flow = self.flow.step(&FlowInput {
+        r.cells.gather(&whole, self.thermal.temperature(), &mut r.temperature);
+        let i = &r.interface;
+        let flow = r.flow.step(&FlowInput {
             alpha_old: &i.alpha_old,
-            alpha_new: &self.alpha_new,
+            alpha_new: &r.alpha,
             metal_flux: i.fluxes(),
-            temperature: self.thermal.temperature(),
+            temperature: &r.temperature,
             curvature: &i.curvature,
             dt,
         })?;
         clock.lap(3);
-        Ok(MeltFlowStats { flow, ledger, courant: vof.courant, phase_s: clock.phase_s })
+        Ok(MeltFlowStats { flow, ledger, courant: vof.courant, phase_s: clock.phase_s, region_cells: r.cells.cells() })
     }
 }

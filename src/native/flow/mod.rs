@@ -16,8 +16,10 @@
 //! - [`step`]: one projection step;
 //! - [`interface`]: the interface half of a step (VOF, fluxes, curvature);
 //! - [`two_phase`]: the isothermal interface + momentum step;
-//! - [`melt`]: the step coupled with the energy equation.
+//! - [`melt`]: the step coupled with the energy equation;
+//! - [`active`]: the box of cells the coupled flow is solved in.
 
+pub mod active;
 pub mod forces;
 pub mod interface;
 pub mod law;

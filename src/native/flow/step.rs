@@ -179,6 +179,12 @@ impl FlowSolver {
         &self.layout
     }
 
+    /// Place this solver's grid at `origin` (cells) in the whole domain: an
+    /// active region ([`Layout::origin`]).
+    pub fn set_origin(&mut self, origin: [usize; 3]) {
+        self.layout.origin = origin;
+    }
+
     /// The material law.
     pub fn law(&self) -> &FlowLaw {
         &self.law
@@ -187,6 +193,11 @@ impl FlowSolver {
     /// Mutable material law (e.g. to set the viscosity cap for a dt).
     pub fn law_mut(&mut self) -> &mut FlowLaw {
         &mut self.law
+    }
+
+    /// What bounds the box on each side (x-, x+, y-, y+, z-, z+).
+    pub fn sides(&self) -> [Side; 6] {
+        self.sides
     }
 
     /// The terms switched on.

@@ -12,6 +12,7 @@
 //! recovered from the enthalpy with the new metal fraction.
 
 use super::{ThermalError, ThermalSolver};
+use crate::native::grid::CellBox;
 use crate::native::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
 
 /// Reusable buffers of [`ThermalSolver::advect`].
@@ -27,9 +28,12 @@ pub(super) struct AdvectionWork {
     scale: Vec<f64>,
 }
 
-/// Face flux arrays (cell volumes per step) in the layout of
-/// [`crate::native::vof::FaceVelocity`].
+/// Face flux arrays (cell volumes per step) of the box `region`, in the
+/// layout of [`crate::native::vof::FaceVelocity`] on the box's own grid
+/// ([`CellBox::grid`]); the whole grid when the flow is solved everywhere.
 pub struct AdvectionFluxes<'a> {
+    /// The cells the fluxes cover. Outside it nothing moves.
+    pub region: CellBox,
     /// Volume flux `U_f dt / h` through each face, cell volumes.
     pub volume: [&'a [f64]; 3],
     /// Metal volume moved through each face, cell volumes.
@@ -38,20 +42,26 @@ pub struct AdvectionFluxes<'a> {
 
 impl ThermalSolver {
     /// Carry the enthalpy along with the flow for one step, then take the
-    /// new metal fraction `alpha_new` (the VOF result of the same fluxes).
-    /// Returns the energy that entered through the box sides, J.
+    /// new metal fraction `alpha_new` (the whole grid: the VOF result of the
+    /// same fluxes inside the region, the old fraction outside). Only the
+    /// region and its neighbour cells are touched. Returns the energy that
+    /// entered through the domain's sides, J.
     pub fn advect(&mut self, alpha_new: &[f64], fluxes: &AdvectionFluxes<'_>) -> Result<f64, ThermalError> {
         let g = self.grid;
         let n = g.cells();
-        let (nx, ny, nz) = (g.nx, g.ny, g.nz);
+        let nz = g.nz;
         let dims = if nz == 1 { 2 } else { 3 };
-        let face_len = [(nx + 1) * ny * nz, nx * (ny + 1) * nz, nx * ny * (nz + 1)];
+        let r = fluxes.region;
+        if !r.fits(&g) {
+            return Err(ThermalError::Setup(format!("the advection region {r:?} is not inside the grid")));
+        }
+        let face_len = [(r.n[0] + 1) * r.n[1] * r.n[2], r.n[0] * (r.n[1] + 1) * r.n[2], r.n[0] * r.n[1] * (r.n[2] + 1)];
         if alpha_new.len() != n {
             return Err(ThermalError::Setup(format!("alpha_new has {} values for {n} cells", alpha_new.len())));
         }
         for (d, &len) in face_len.iter().enumerate().take(dims) {
             if fluxes.volume[d].len() != len || fluxes.metal[d].len() != len {
-                return Err(ThermalError::Setup(format!("advection fluxes along axis {d} do not match the grid")));
+                return Err(ThermalError::Setup(format!("advection fluxes along axis {d} do not match the region")));
             }
         }
         let mut w = std::mem::take(&mut self.advection);
@@ -71,16 +81,23 @@ impl ThermalSolver {
         let (nx, ny, nz) = (g.nx, g.ny, g.nz);
         let dims = if nz == 1 { 2 } else { 3 };
         let law = self.law;
+        let region = fluxes.region;
+        // The cells a face of the region can change: the region and one
+        // layer around it.
+        let touched = region.grown([1, 1, usize::from(dims == 3)], &g);
+        let cells: Vec<usize> = touched.cell_indices(&g).collect();
         let h = &mut w.h;
-        h.clear();
-        h.extend(self.alpha.iter().zip(&self.temperature).map(|(&a, &t)| law.enthalpy(a, t)));
+        h.resize(n, 0.0);
+        for &c in &cells {
+            h[c] = law.enthalpy(self.alpha[c], self.temperature[c]);
+        }
         let n3 = [nx, ny, nz];
         // Every face with a flow: (cell below, cell above, donor, energy
         // flux along +axis per cell volume).
         let faces = &mut w.faces;
         faces.clear();
         for d in 0..dims {
-            let mut fd = n3;
+            let mut fd = region.n;
             fd[d] += 1;
             for k in 0..fd[2] {
                 for j in 0..fd[1] {
@@ -90,7 +107,7 @@ impl ThermalSolver {
                         if phi == 0.0 {
                             continue;
                         }
-                        let q = [i, j, k];
+                        let q = [i + region.lo[0], j + region.lo[1], k + region.lo[2]];
                         let pos = q[d];
                         let lower = (pos > 0).then(|| {
                             let mut c = q;
@@ -129,10 +146,12 @@ impl ThermalSolver {
         // so energy stays exact) until it ends within the temperatures of its
         // neighbourhood; repeated since the neighbours' inflow changes.
         let (t_lo, t_hi) = (&mut w.t_lo, &mut w.t_hi);
-        t_lo.clear();
-        t_lo.extend_from_slice(&self.temperature);
-        t_hi.clear();
-        t_hi.extend_from_slice(&self.temperature);
+        t_lo.resize(n, 0.0);
+        t_hi.resize(n, 0.0);
+        for &c in &cells {
+            t_lo[c] = self.temperature[c];
+            t_hi[c] = self.temperature[c];
+        }
         for &(a, b, _, _) in faces.iter() {
             if let (Some(a), Some(b)) = (a, b) {
                 let (ta, tb) = (self.temperature[a], self.temperature[b]);
@@ -143,23 +162,25 @@ impl ThermalSolver {
             }
         }
         let (floor, ceiling) = (&mut w.floor, &mut w.ceiling);
-        floor.clear();
-        floor.extend((0..n).map(|c| law.enthalpy(alpha_new[c], t_lo[c])));
-        ceiling.clear();
-        ceiling.extend((0..n).map(|c| law.enthalpy(alpha_new[c], t_hi[c])));
+        floor.resize(n, 0.0);
+        ceiling.resize(n, 0.0);
+        for &c in &cells {
+            floor[c] = law.enthalpy(alpha_new[c], t_lo[c]);
+            ceiling[c] = law.enthalpy(alpha_new[c], t_hi[c]);
+        }
         let (out, scale) = (&mut w.out, &mut w.scale);
-        out.clear();
         out.resize(n, 0.0);
-        scale.clear();
         scale.resize(n, 1.0);
         for _ in 0..20 {
-            out.iter_mut().for_each(|o| *o = 0.0);
+            for &c in &cells {
+                out[c] = 0.0;
+            }
             for &(a, _, donor, flux) in faces.iter() {
                 // Energy leaving the donor through this face.
                 out[donor] += if Some(donor) == a { flux } else { -flux };
             }
             let mut any = false;
-            for c in 0..n {
+            for &c in &cells {
                 scale[c] = 1.0;
                 let tol = 1e-12 * (floor[c].abs() + ceiling[c].abs());
                 if out[c] > 0.0 && h[c] < floor[c] - tol {
@@ -190,7 +211,7 @@ impl ThermalSolver {
                 _ => {}
             }
         }
-        for c in 0..n {
+        for &c in &cells {
             let a = alpha_new[c];
             let t_old = self.temperature[c];
             let delta = h[c] - law.enthalpy(a, t_old);
