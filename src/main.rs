@@ -288,10 +288,7 @@ fn check(path: &Path, json: bool) -> ExitCode {
         );
         let f = &scene.spec.flow;
         if f.active_region {
-            println!(
-                "flow region         active: molten or moving metal + {} cells, up to the top (quiet below {:e} m/s)",
-                f.active_margin_cells, f.quiet_speed
-            );
+            println!("flow region         active: the molten metal + {} cells, up to the top", f.active_margin_cells);
         } else {
             println!("flow region         the whole domain (flow.active_region = false)");
         }

@@ -3,14 +3,15 @@
 //! domain and in the active region (the default) gives the same track.
 //!
 //! Tolerances: the flow at 8 um cells is sensitive to small perturbations.
-//! Starting the flow one step later and otherwise solving the whole domain
-//! (margin 64 cells, so the region is the domain) moved the largest pool
-//! length by 4.2 %, the peak temperature by 1.0 %, the track width by
-//! 0.14 % and its depth by 0.4 %; the default margin (6 cells) moved them
-//! by 6.6 %, 0.9 %, 0.05 % and 0.2 %. The bounds below are about twice what
-//! that perturbation alone does (the pool length, from the 4 us history
-//! and a temperature tail, is the loosest). Metal and energy are held to
-//! the same bounds as every flow run.
+//! Raising the initial temperature by 0.01 K, whole domain both times,
+//! moved the largest pool length by 2.8 %, the peak temperature by 1.9 %,
+//! the track width by 0.07 % and its depth by 0.05 % (and the largest speed
+//! from 10.0 to 8.2 m/s, which is why it is not compared). The active
+//! region (6-cell margin, 87 % of the cells on average in so small a box)
+//! moved them by 6.4 %, 0.5 %, 0.15 % and 0.0 %. The bounds are about
+//! twice what the perturbation alone does, the pool length's wider (it is
+//! read from a 4 us history, and its tail is the temperature's). Metal and
+//! energy are held to the same bounds as every flow run.
 
 use std::path::PathBuf;
 use std::process::Command;

@@ -82,8 +82,7 @@ pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper
     };
     let mut sim = MeltFlow::new(thermal, law, terms, sides, scheme, vof).map_err(MeltFlowError::Flow)?;
     if s.flow.active_region {
-        let active =
-            ActiveRegion { margin_cells: s.flow.active_margin_cells as usize, quiet_speed_m_s: s.flow.quiet_speed };
+        let active = ActiveRegion { margin_cells: s.flow.active_margin_cells as usize };
         sim = sim.with_active_region(active).map_err(MeltFlowError::Flow)?;
     }
     Ok(Stepper::Flow(Box::new(sim)))

@@ -7,27 +7,22 @@ use serde::{Deserialize, Serialize};
 ///
 /// ```toml
 /// [flow]
-/// active_region = true        # solve only around molten / moving metal
+/// active_region = true        # solve only around the molten metal
 /// active_margin_cells = 6     # cells between that metal and the region's walls
-/// quiet_speed = 1e-4          # m/s: metal slower than this is at rest
 /// ```
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FlowSpec {
     /// Solve the flow (momentum, interface, enthalpy advection) only in a
-    /// box around the metal that is molten or still moving, plus a margin,
-    /// up to the open top; `false` solves the whole domain.
+    /// box around the molten metal, plus a margin, up to the open top;
+    /// `false` solves the whole domain.
     /// `active_region = true`
     #[serde(default = "default_active_region")]
     pub active_region: bool,
-    /// Cells between the molten or moving metal and the region's walls.
+    /// Cells between the molten metal and the region's walls.
     /// `active_margin_cells = 6`
     #[serde(default = "default_margin")]
     pub active_margin_cells: u32,
-    /// Metal slower than this is at rest and leaves the region, m/s.
-    /// `quiet_speed = 1e-4`
-    #[serde(default = "default_quiet_speed")]
-    pub quiet_speed: f64,
 }
 
 fn default_active_region() -> bool {
@@ -38,16 +33,8 @@ fn default_margin() -> u32 {
     6
 }
 
-fn default_quiet_speed() -> f64 {
-    1e-4
-}
-
 impl Default for FlowSpec {
     fn default() -> Self {
-        FlowSpec {
-            active_region: default_active_region(),
-            active_margin_cells: default_margin(),
-            quiet_speed: default_quiet_speed(),
-        }
+        FlowSpec { active_region: default_active_region(), active_margin_cells: default_margin() }
     }
 }

@@ -460,7 +460,7 @@ fn flow(f: &FlowSpec) -> Check {
             "the height-function stencil needs 2 cells; more than 64 is the whole domain",
         ));
     }
-    open_closed("flow.quiet_speed", f.quiet_speed, 0.0, 1.0, "m/s")
+    Ok(())
 }
 
 fn boundary(b: &BoundarySpec) -> Check {

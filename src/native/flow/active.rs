@@ -1,8 +1,17 @@
 //! The active region of the melt flow (issue 7, "model only what a scene
 //! requires"): the momentum, interface and enthalpy-advection equations are
-//! solved only in a box of whole cells around the metal that is molten or
-//! still moving, grown by a margin and reaching up to the open top; the
-//! rest of the domain is solid or still gas and only conducts heat.
+//! solved only in a box of whole cells around the metal that is molten,
+//! grown by a margin and reaching up to the open top; the rest of the
+//! domain is solid or still gas and only conducts heat. Metal that was
+//! molten recently stays in the box behind the pool for one to two margins
+//! of travel (the box is rebuilt only when the pool leaves it), which is
+//! where the Darcy term stops what still moves within a few steps (its
+//! decay time is rho / D).
+//!
+//! Moving metal is not a criterion of its own: partly filled cells on the
+//! cold powder surface carry the gas's velocity, so "metal that moves"
+//! would grow the box with the gas the pool drags along, step after step,
+//! up to the whole domain.
 //!
 //! The box's inner sides are no-slip walls. That is exact where the metal
 //! there is solid (the Darcy term holds it still anyway) and an
@@ -11,7 +20,8 @@
 //! the difference against the whole-domain solve.
 //!
 //! The box is re-chosen at every stage step and rebuilt only when the
-//! needed cells leave it or it has grown far larger than needed, with slack
+//! needed cells leave it or it is more than 1.5 times the size it needs
+//! (the pool shrank or moved to the next track), with slack
 //! of one more margin so that a moving pool rebuilds it once per `margin`
 //! cells of travel.
 
@@ -21,15 +31,13 @@ use rayon::prelude::*;
 /// How the active region is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActiveRegion {
-    /// Cells between the moving metal and the region's walls.
+    /// Cells between the molten metal and the region's walls.
     pub margin_cells: usize,
-    /// Metal slower than this is at rest, m/s.
-    pub quiet_speed_m_s: f64,
 }
 
 impl Default for ActiveRegion {
     fn default() -> Self {
-        ActiveRegion { margin_cells: 6, quiet_speed_m_s: 1e-4 }
+        ActiveRegion { margin_cells: 6 }
     }
 }
 
@@ -45,20 +53,16 @@ pub struct Needs<'a> {
     pub solidus: f64,
     /// Metal fraction below which a cell holds no metal.
     pub metal_tolerance: f64,
-    /// The current region and its cell-centred speed, m/s (`None`: nothing
-    /// flows).
-    pub moving: Option<(CellBox, &'a [f64])>,
 }
 
 /// The smallest box holding every metal cell that is molten (T at or
-/// above the solidus) or moves faster than `quiet` (m/s); `None` when there
-/// is none.
-pub fn needed_box(n: &Needs<'_>, quiet: f64) -> Option<CellBox> {
+/// above the solidus); `None` when there is none.
+pub fn needed_box(n: &Needs<'_>) -> Option<CellBox> {
     let g = n.grid;
     let plane = g.plane();
     let tol = n.metal_tolerance;
     // Bounds per z-plane, in parallel: [lo x, lo y, hi x, hi y] (hi exclusive).
-    let molten = (0..g.nz)
+    (0..g.nz)
         .into_par_iter()
         .filter_map(|k| {
             let mut b: Option<[usize; 4]> = None;
@@ -77,23 +81,7 @@ pub fn needed_box(n: &Needs<'_>, quiet: f64) -> Option<CellBox> {
             }
             b.map(|b| CellBox { lo: [b[0], b[1], k], n: [b[2] - b[0], b[3] - b[1], 1] })
         })
-        .reduce_with(union);
-    let moving = n.moving.and_then(|(r, speed)| {
-        let rg = r.grid(g.cell_size);
-        let mut b: Option<CellBox> = None;
-        for (local, c) in r.cell_indices(g).enumerate() {
-            if n.alpha[c] > tol && speed[local] > quiet {
-                let (i, j, k) = (local % rg.nx, (local / rg.nx) % rg.ny, local / rg.plane());
-                let one = CellBox { lo: [r.lo[0] + i, r.lo[1] + j, r.lo[2] + k], n: [1; 3] };
-                b = Some(b.map_or(one, |b| union(b, one)));
-            }
-        }
-        b
-    });
-    match (molten, moving) {
-        (Some(a), Some(b)) => Some(union(a, b)),
-        (a, b) => a.or(b),
-    }
+        .reduce_with(union)
 }
 
 /// The smallest box holding both.
@@ -115,8 +103,7 @@ pub fn padded(b: CellBox, margin: usize, grid: &Grid) -> CellBox {
 }
 
 /// The region to use next, given the current one; `None` keeps the
-/// current region (also when nothing is needed but something still
-/// moves), `Some(None)` drops the flow (nothing molten, nothing moving),
+/// current region, `Some(None)` drops the flow (nothing molten),
 /// `Some(Some(b))` rebuilds on `b`.
 pub fn next_region(
     current: Option<CellBox>,
@@ -130,7 +117,7 @@ pub fn next_region(
     let required = padded(needed, a.margin_cells, grid);
     let target = padded(needed, 2 * a.margin_cells, grid);
     match current {
-        Some(c) if c.contains(&required) && c.cells() <= 2 * target.cells() => None,
+        Some(c) if c.contains(&required) && 2 * c.cells() <= 3 * target.cells() => None,
         _ => Some(Some(target)),
     }
 }
@@ -142,7 +129,7 @@ mod tests {
     #[test]
     fn a_region_is_rebuilt_when_the_pool_leaves_it_and_dropped_when_all_is_still() {
         let g = Grid { nx: 100, ny: 40, nz: 30, cell_size: 1e-6 };
-        let a = ActiveRegion { margin_cells: 4, quiet_speed_m_s: 1e-4 };
+        let a = ActiveRegion { margin_cells: 4 };
         let pool = CellBox { lo: [20, 15, 18], n: [10, 10, 6] };
         let first = next_region(None, Some(pool), &a, &g).expect("built").expect("a box");
         assert_eq!(first, CellBox { lo: [12, 7, 10], n: [26, 26, 20] });
@@ -157,7 +144,7 @@ mod tests {
     }
 
     #[test]
-    fn the_needed_box_holds_the_molten_and_the_moving_metal() {
+    fn the_needed_box_holds_the_molten_metal_only() {
         let g = Grid { nx: 8, ny: 6, nz: 5, cell_size: 1e-6 };
         let mut alpha = vec![0.0; g.cells()];
         let mut t = vec![300.0; g.cells()];
@@ -168,17 +155,14 @@ mod tests {
                 }
             }
         }
+        let needs = |t: &[f64]| {
+            needed_box(&Needs { grid: &g, alpha: &alpha, temperature: t, solidus: 1600.0, metal_tolerance: 1e-8 })
+        };
+        assert_eq!(needs(&t), None);
         t[g.index(2, 3, 2)] = 2000.0;
+        t[g.index(5, 1, 0)] = 1600.0;
         // A hot gas cell does not count.
         t[g.index(6, 1, 4)] = 3000.0;
-        let needs =
-            Needs { grid: &g, alpha: &alpha, temperature: &t, solidus: 1600.0, metal_tolerance: 1e-8, moving: None };
-        assert_eq!(needed_box(&needs, 1e-4), Some(CellBox { lo: [2, 3, 2], n: [1, 1, 1] }));
-        let region = CellBox { lo: [4, 0, 0], n: [4, 6, 5] };
-        let mut speed = vec![0.0; region.cells()];
-        // Cell (1, 2, 1) of the region: global (5, 2, 1).
-        speed[1 + 4 * (2 + 6)] = 1e-2;
-        let needs = Needs { moving: Some((region, &speed)), ..needs };
-        assert_eq!(needed_box(&needs, 1e-4), Some(CellBox { lo: [2, 2, 1], n: [4, 2, 2] }));
+        assert_eq!(needs(&t), Some(CellBox { lo: [2, 1, 0], n: [4, 3, 3] }));
     }
 }

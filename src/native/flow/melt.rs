@@ -14,7 +14,7 @@
 //!
 //! Steps 1, 3 and 4 and the advection of step 2 run in the flow's region:
 //! the whole domain, or with [`MeltFlow::with_active_region`] the box of
-//! [`super::active`] around the molten and moving metal (none at all while
+//! [`super::active`] around the molten metal (none at all while
 //! nothing is molten); conduction and the laser always cover the whole
 //! domain.
 //!
@@ -284,30 +284,14 @@ impl MeltFlow {
     pub fn update_region(&mut self) -> Result<bool, FlowError> {
         let Some(active) = self.active else { return Ok(false) };
         let g = *self.thermal.grid();
-        let speed: Option<Vec<f64>> = self.region.as_ref().map(|r| {
-            let l = r.flow.layout();
-            positions(l.n)
-                .map(|q| {
-                    (0..l.dims)
-                        .map(|d| {
-                            let mut up = q;
-                            up[d] += 1;
-                            let v = &r.flow.velocity[d];
-                            v[l.face(d, q)].abs().max(v[l.face(d, up)].abs())
-                        })
-                        .fold(0.0f64, f64::max)
-                })
-                .collect()
-        });
         let needs = Needs {
             grid: &g,
             alpha: self.thermal.alpha(),
             temperature: self.thermal.temperature(),
             solidus: self.law.solidus,
             metal_tolerance: self.vof.surface_tol,
-            moving: self.region.as_ref().zip(speed.as_deref()).map(|(r, s)| (r.cells, s)),
         };
-        let needed = needed_box(&needs, active.quiet_speed_m_s);
+        let needed = needed_box(&needs);
         let Some(next) = next_region(self.region(), needed, &active, &g) else { return Ok(false) };
         let (velocity, pressure) = (self.velocity_full(), self.pressure_full());
         self.restore_flow(next, &velocity, &pressure)?;
