@@ -289,12 +289,20 @@ impl ThermalLaw {
             return None;
         }
         // H is increasing: keep a bracket [lo, hi] (hi unknown at first).
+        // Newton alone can cycle across the steep mushy range (seen: a cell
+        // with alpha 1e-3 between 1867 and 1916 K, the bracket shrinking by
+        // 0.4 K per cycle, 200 iterations ending 15 % of the latent heat
+        // off), so a step that did not halve the bracket within two
+        // iterations is replaced by bisection (as rtsafe, Press et al.,
+        // Numerical Recipes 9.4), which bounds the iterations by the bits
+        // of the bracket.
         let (mut lo, mut hi) = (0.0_f64, f64::INFINITY);
+        let mut width = [f64::INFINITY; 2];
         let mut t = t_old + delta / dh0;
         if !(t > 0.0 && t.is_finite()) {
             t = 0.5 * t_old;
         }
-        for _ in 0..200 {
+        for _ in 0..300 {
             let (h, dh) = eval(t);
             let g = h - target;
             if g == 0.0 {
@@ -305,17 +313,20 @@ impl ThermalLaw {
             } else {
                 lo = t;
             }
+            let slow = hi.is_finite() && hi - lo > 0.5 * width[0];
+            width = [width[1], hi - lo];
             let mut next = t - g / dh;
-            if !(next > lo && next < hi) {
+            if slow || !(next > lo && next < hi) {
                 next = if hi.is_finite() { 0.5 * (lo + hi) } else { 2.0 * t.max(1.0) };
             }
             let moved = (next - t).abs();
             t = next;
-            if moved <= 1e-12 * t {
+            if moved <= 1e-12 * t || hi - lo <= 1e-12 * t {
                 return (t.is_finite() && t < 1.0e9).then_some(t);
             }
         }
-        (t.is_finite() && t < 1.0e9).then_some(t)
+        // No convergence: an unstable step, not a silently wrong temperature.
+        None
     }
 }
 
@@ -369,6 +380,33 @@ pub fn half_erf_table(x: f64) -> (f64, f64) {
 mod tests {
     use super::*;
     use crate::scene::material::{TI64_LITERATURE, TI64_PAPER};
+
+    #[test]
+    fn a_nearly_empty_cell_heated_into_the_mushy_range_gets_its_enthalpy() {
+        // From a flow run: a cell with alpha 1e-3 heated from below the
+        // freezing range into it. Plain safeguarded Newton cycled between
+        // 1867 and 1916 K and stopped 1.2e6 J/m3 (15 %) off after 200
+        // iterations.
+        let law = ThermalLaw::new(&TI64_LITERATURE, true);
+        let (alpha, t_old, delta) = (1.0570657609069727e-3, 1.5168127495416754e3, 1.8322210204583984e6);
+        let target = law.enthalpy(alpha, t_old) + delta;
+        let t = law.solve(alpha, t_old, delta, 0.0).expect("a temperature");
+        let miss = (law.enthalpy(alpha, t) - target) / target;
+        assert!(miss.abs() < 1e-12, "T = {t} K misses the enthalpy by {miss:e} relative");
+        assert!(t > 1867.0 && t < 1900.0, "T = {t} K");
+        // And across the whole range of fractions and steps.
+        for &alpha in &[1e-8, 1e-5, 1e-3, 0.05, 0.5, 1.0] {
+            for &t_old in &[300.0f64, 1500.0, 1850.0, 1903.0, 1950.0, 2500.0] {
+                for &dt in &[-400.0f64, -50.0, -1.0, 1.0, 50.0, 400.0, 3000.0] {
+                    let target = law.enthalpy(alpha, (t_old + dt).max(1.0));
+                    let delta = target - law.enthalpy(alpha, t_old);
+                    let t = law.solve(alpha, t_old, delta, 0.0).expect("a temperature");
+                    let miss = (law.enthalpy(alpha, t) - target) / target;
+                    assert!(miss.abs() < 1e-11, "alpha {alpha} T {t_old} + {dt}: miss {miss:e}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn inversion_recovers_enthalpy_everywhere() {
