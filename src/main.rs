@@ -60,6 +60,57 @@ enum Command {
         #[command(subcommand)]
         which: Bench,
     },
+    /// Speed against accuracy: grid convergence and stress cases.
+    Study {
+        #[command(subcommand)]
+        which: Study,
+    },
+}
+
+#[derive(Subcommand)]
+enum Study {
+    /// Run a scene at several cell sizes: melt pool metrics, contours, wall
+    /// time and memory per grid; observed order, Richardson values and GCI.
+    Convergence {
+        scene: PathBuf,
+        /// Cell sizes, m, comma separated (run coarse to fine).
+        #[arg(long, default_value = "2.8e-6,2.4e-6,2.0e-6,1.6e-6")]
+        cell_sizes: String,
+        /// Time step: a fixed value in s for every grid, or `auto` (the
+        /// tightest stability limit times time.safety at each cell size);
+        /// default: the scene's own time.dt rule.
+        #[arg(long)]
+        dt: Option<String>,
+        /// Height of the temperature profile along the track, m (default: half the box height).
+        #[arg(long)]
+        profile_height: Option<f64>,
+        /// Study directory (default: runs/study-convergence-<scene name>); a
+        /// complete run already there is reused.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Show a progress bar.
+        #[arg(long)]
+        progress: bool,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The built-in matrix of stress cases: each runs sane, is refused by
+    /// the checks naming the limit, or stops itself naming it.
+    Extremes {
+        /// Only the reduced CI matrix (fewer, smaller cases).
+        #[arg(long)]
+        reduced: bool,
+        /// Only the cases whose name contains this text.
+        #[arg(long)]
+        only: Option<String>,
+        /// Where the case runs go (default: runs/study-extremes).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -190,6 +241,14 @@ fn main() -> ExitCode {
                     ExitCode::from(EXIT_FAILURE)
                 }
             }
+        }
+        Command::Study { which: Study::Convergence { scene, cell_sizes, dt, profile_height, out, progress, json } } => {
+            init_stderr_logging();
+            study_convergence(&scene, &cell_sizes, dt.as_deref(), profile_height, out, progress, json)
+        }
+        Command::Study { which: Study::Extremes { reduced, only, out, json } } => {
+            init_stderr_logging();
+            study_extremes(reduced, only.as_deref(), out, json)
         }
         Command::Bench { which: Bench::Conduction { n, steps, no_openfoam, work_dir, json } } => {
             init_stderr_logging();
@@ -771,4 +830,224 @@ fn bench_advect_prepare(courant: f64, out: &Path) -> Result<Arc<AtomicBool>, Exi
         tracing::warn!("no Ctrl-C handler: {e}");
     }
     Ok(cancel)
+}
+
+fn cancel_flag() -> Arc<AtomicBool> {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let c = cancel.clone();
+    if let Err(e) = ctrlc::set_handler(move || c.store(true, Ordering::SeqCst)) {
+        tracing::warn!("no Ctrl-C handler: {e}");
+    }
+    cancel
+}
+
+fn study_convergence(
+    path: &Path,
+    cell_sizes: &str,
+    dt: Option<&str>,
+    profile_height: Option<f64>,
+    out: Option<PathBuf>,
+    show_progress: bool,
+    json: bool,
+) -> ExitCode {
+    use slmsim::studies::convergence::{parse_cell_sizes, run_study, ConvergenceSetup, DtChoice, METRICS};
+    let scene = match load(path) {
+        Ok(s) => s,
+        Err(c) => return c,
+    };
+    let bad = |msg: String| {
+        eprintln!("error: {msg}");
+        ExitCode::from(EXIT_BAD_INPUT)
+    };
+    let cell_sizes = match parse_cell_sizes(cell_sizes) {
+        Ok(v) => v,
+        Err(e) => return bad(e.to_string()),
+    };
+    let dt = match dt {
+        None => DtChoice::Scene,
+        Some("auto") => DtChoice::Auto,
+        Some(t) => match t.parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 && v <= 1e-3 => DtChoice::Fixed(v),
+            _ => return bad(format!("--dt = {t}: allowed (0, 1e-3] s or \"auto\"")),
+        },
+    };
+    if let Some(z) = profile_height {
+        let top = scene.spec.domain.size[2];
+        if !(z.is_finite() && (0.0..=top).contains(&z)) {
+            return bad(format!("--profile-height = {z}: allowed [0, {top:e}] m (inside the box)"));
+        }
+    }
+    let stem = path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().to_string());
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("study-convergence-{stem}")));
+    let cancel = cancel_flag();
+    let bar = if show_progress { indicatif::ProgressBar::new(0) } else { indicatif::ProgressBar::hidden() };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} steps  {msg}  ETA {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let n = cell_sizes.len();
+    let mut progress = |k: usize, h: f64, p: pipeline::melt::StepProgress| {
+        bar.set_prefix(format!("grid {}/{n} ({:.2} um)", k + 1, h * 1e6));
+        bar.set_length(p.steps);
+        bar.set_position(p.step);
+        bar.set_message(format!("t = {:.3e} s", p.time_s));
+    };
+    let setup = ConvergenceSetup { cell_sizes, dt, out: out.clone(), profile_height };
+    let result = run_study(&scene, &setup, &cancel, &mut progress);
+    bar.finish_and_clear();
+    let report = match result {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(if e.is_interrupted() {
+                EXIT_INTERRUPTED
+            } else if e.is_bad_input() {
+                EXIT_BAD_INPUT
+            } else {
+                EXIT_FAILURE
+            });
+        }
+    };
+    if json {
+        println!("{}", serde_json::to_string(&report).unwrap_or_default());
+        return ExitCode::SUCCESS;
+    }
+    println!("convergence study of {} in {}", report.scene, out.display());
+    println!(
+        "{:>8} {:>10} {:>9} {:>7} {:>9} {:>9} {:>9} {:>8} {:>9} {:>9} {:>9} {:>10} {:>9} {:>9}",
+        "h [um]",
+        "dt [s]",
+        "cells",
+        "steps",
+        "L [um]",
+        "W [um]",
+        "D [um]",
+        "peak [K]",
+        "trkW [um]",
+        "trkD [um]",
+        "wall [s]",
+        "cell-up/s",
+        "RSS [MiB]",
+        "plan [MiB]"
+    );
+    let mib = |b: f64| b / (1024.0 * 1024.0);
+    for r in &report.runs {
+        println!(
+            "{:>8.3} {:>10.3e} {:>9} {:>7} {:>9.2} {:>9.2} {:>9.2} {:>8.0} {:>9.2} {:>9.2} {:>9.2} {:>10.3e} {:>9} {:>9.1}{}",
+            r.cell_size_m * 1e6,
+            r.dt_s,
+            r.cells,
+            r.steps,
+            r.melt_length_m * 1e6,
+            r.melt_width_m * 1e6,
+            r.melt_depth_m * 1e6,
+            r.peak_temperature_k,
+            r.track_width_m * 1e6,
+            r.track_depth_m * 1e6,
+            r.wall_time_s,
+            r.cell_updates_per_s,
+            r.peak_rss_bytes.map_or("-".to_string(), |b| format!("{:.1}", mib(b as f64))),
+            mib(r.planned_memory_bytes as f64),
+            if r.reused { "  (reused)" } else { "" }
+        );
+    }
+    match &report.summary {
+        None => println!("fewer than three grids: no observed order"),
+        Some(s) => {
+            println!(
+                "finest three grids (r21 = {:.3}, r32 = {:.3}):",
+                s.r21.unwrap_or(f64::NAN),
+                s.r32.unwrap_or(f64::NAN)
+            );
+            println!(
+                "{:<20} {:>8} {:>14} {:>9} {:>10} {:>14}",
+                "metric", "order p", "Richardson", "GCI [%]", "asym.", "behaviour"
+            );
+            let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
+            for m in METRICS {
+                let b = s.behaviour.get(m).map_or("-".into(), |b| format!("{b:?}").to_lowercase());
+                println!(
+                    "{:<20} {:>8} {:>14} {:>9} {:>10} {:>14}",
+                    m,
+                    f(s.observed_order.get(m).copied().flatten(), 2),
+                    s.extrapolated.get(m).copied().flatten().map_or("-".into(), |x| format!("{x:.5e}")),
+                    f(s.gci.get(m).copied().flatten().map(|g| g * 100.0), 2),
+                    f(s.asymptotic_ratio.get(m).copied().flatten(), 3),
+                    b
+                );
+            }
+        }
+    }
+    for f in &report.files {
+        println!("  {}", f.display());
+    }
+    ExitCode::SUCCESS
+}
+
+fn study_extremes(reduced: bool, only: Option<&str>, out: Option<PathBuf>, json: bool) -> ExitCode {
+    use slmsim::studies::extremes::{run_matrix, Verdict};
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join("study-extremes"));
+    let cancel = cancel_flag();
+    let mut each = |r: &slmsim::studies::extremes::CaseRow| {
+        if !json {
+            eprintln!("  {:<40} {:?}", r.case, r.verdict);
+        }
+    };
+    let report = match run_matrix(&out, reduced, only, &cancel, &mut each) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    if json {
+        println!("{}", serde_json::to_string(&report).unwrap_or_default());
+    } else {
+        println!(
+            "sanity: T finite and below {:e} K (peak above {} K noted: no evaporation), metal volume within {:e}, \
+             energy balance within {:e}, no NaN",
+            report.temperature_ceiling_k, report.boiling_k, report.metal_tolerance, report.energy_tolerance
+        );
+        println!(
+            "{:<36} {:<8} {:>8} {:>10} {:>12} {:>7} {:>9} {:>9} {:>10} {:>10} {:>8} {:>7}  reason",
+            "case",
+            "verdict",
+            "cells",
+            "dt [s]",
+            "set by",
+            "steps",
+            "peak [K]",
+            "|U| m/s",
+            "metal",
+            "energy",
+            "D [um]",
+            "wall s"
+        );
+        let f = |v: Option<f64>, w: usize, p: usize| v.map_or(format!("{:>w$}", "-"), |x| format!("{x:>w$.p$e}"));
+        for r in &report.rows {
+            println!(
+                "{:<36} {:<8} {:>8} {} {:>12} {:>7} {:>9} {} {} {} {:>8} {:>7.2}  {}",
+                r.case,
+                format!("{:?}", r.verdict).to_lowercase(),
+                r.cells.map_or("-".into(), |c| c.to_string()),
+                f(r.dt_s, 10, 2),
+                r.dt_set_by.as_deref().unwrap_or("-"),
+                r.steps.map_or("-".into(), |c| c.to_string()),
+                r.peak_temperature_k.map_or("-".into(), |t| format!("{t:.0}")),
+                f(r.max_speed_m_s, 9, 2),
+                f(r.metal_volume_change_rel, 10, 1),
+                f(r.energy_balance_error, 10, 1),
+                r.melt_depth_m.map_or("-".into(), |d| format!("{:.1}", d * 1e6)),
+                r.wall_time_s,
+                r.reason
+            );
+        }
+        println!("table: {}", out.join("extremes.json").display());
+    }
+    if report.rows.iter().any(|r| r.verdict == Verdict::Fail) {
+        ExitCode::from(EXIT_FAILURE)
+    } else {
+        ExitCode::SUCCESS
+    }
 }

@@ -56,6 +56,11 @@ pub enum MeltError {
     Thermal(#[from] ThermalError),
     #[error("melt stage, native flow, step {step}: {source}")]
     Flow { step: u64, source: super::melt_flow::StepperError },
+    #[error(
+        "melt stage, step {step}, t = {time_s:e} s: {what}; the run stopped there (lower time.dt or \
+         time.safety)"
+    )]
+    Unbounded { step: u64, time_s: f64, what: String },
     #[error("melt stage: interrupted at step {step} (t = {time_s:e} s); checkpoint written, rerun with --resume")]
     Interrupted { step: u64, time_s: f64 },
     #[error("melt stage: {0}")]
@@ -374,6 +379,14 @@ pub fn run_melt(
         }
         let last = solver.steps == steps;
         if t + eps_t >= next_history || last {
+            // The conduction path has no per-step bound (its dt is within
+            // the stability limit); a NaN or a runaway temperature still
+            // stops the run here, at every history row, never silently.
+            if stepper.flow().is_none() {
+                if let Some(what) = super::melt_flow::temperature_out_of_bounds(solver.temperature()) {
+                    return Err(MeltError::Unbounded { step: solver.steps, time_s: t, what });
+                }
+            }
             history.push(history_row(solver, scene, path, surface, wall(&start)));
             next_history = next_at(t, out.history_interval);
         }

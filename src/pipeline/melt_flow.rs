@@ -30,6 +30,27 @@ pub const SPEED_CEILING_M_S: f64 = 300.0;
 /// boiling point of any alloy: evaporation, not modelled, would cap it).
 pub const TEMPERATURE_CEILING_K: f64 = 5.0e4;
 
+/// What is wrong with a temperature field: a value that is not finite
+/// (`f64::max` would skip a NaN, so the scan counts them) or one above
+/// [`TEMPERATURE_CEILING_K`]; `None` when every value is sane.
+pub fn temperature_out_of_bounds(t: &[f64]) -> Option<String> {
+    let (mut max, mut bad) = (f64::NEG_INFINITY, 0usize);
+    for &v in t {
+        if v.is_finite() {
+            max = max.max(v);
+        } else {
+            bad += 1;
+        }
+    }
+    if bad > 0 {
+        Some(format!("{bad} cells have a temperature that is not finite (NaN or infinite)"))
+    } else if max > TEMPERATURE_CEILING_K {
+        Some(format!("T = {max:.0} K exceeds the sane bound {TEMPERATURE_CEILING_K} K"))
+    } else {
+        None
+    }
+}
+
 /// Why a stepper step failed.
 #[derive(Debug, thiserror::Error)]
 pub enum StepperError {
@@ -187,12 +208,8 @@ impl Stepper {
                 f.thermal.time = end;
                 // One stage step, however many sub-steps it took.
                 f.thermal.steps = stage_step + 1;
-                let t_max = f.thermal.temperature().iter().cloned().fold(0.0, f64::max);
-                if t_max > TEMPERATURE_CEILING_K {
-                    return Err(StepperError::BlowUp {
-                        time_s: f.thermal.time,
-                        what: format!("T = {t_max:.0} K exceeds the sane bound {TEMPERATURE_CEILING_K} K"),
-                    });
+                if let Some(what) = temperature_out_of_bounds(f.thermal.temperature()) {
+                    return Err(StepperError::BlowUp { time_s: f.thermal.time, what });
                 }
                 Ok(info)
             }

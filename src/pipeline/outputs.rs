@@ -41,11 +41,24 @@ pub fn write_melt_outputs(
     files.push(csv);
     // Final state (the next layer starts from it).
     let state = dir.join("state.bin");
-    let header = serde_json::json!({"kind": "melt-state", "grid": r.grid, "time_s": r.summary.end_time_s});
+    let header = serde_json::json!({
+        "kind": "melt-state",
+        "grid": r.grid,
+        "time_s": r.summary.end_time_s,
+        "scan_end_time_s": run.scan_end.time_s,
+        "scan_end_laser": run.scan_end.laser,
+    });
+    // The temperature at the end of the scan path too (the convergence
+    // study's temperature along the track, the paper's Fig. 7).
     write_fields(
         &state,
         &header,
-        &[("temperature", &r.temperature), ("peak_temperature", &r.peak_temperature), ("alpha", &r.alpha)],
+        &[
+            ("temperature", &r.temperature),
+            ("peak_temperature", &r.peak_temperature),
+            ("alpha", &r.alpha),
+            ("scan_end_temperature", &run.scan_end.temperature),
+        ],
     )
     .map_err(|e| err(&state, e))?;
     files.push(state);

@@ -138,7 +138,12 @@ impl Plan {
             })?;
         let (dt, set_by) = match s.time.dt {
             TimeStep::Fixed(dt) => {
-                if let Some(l) = limits.iter().find(|l| l.applies && l.name != "laser_travel" && dt > l.dt_s) {
+                // The tightest limit it breaks is the one named.
+                if let Some(l) = limits
+                    .iter()
+                    .filter(|l| l.applies && l.name != "laser_travel" && dt > l.dt_s)
+                    .min_by(|a, b| a.dt_s.total_cmp(&b.dt_s))
+                {
                     return Err(scene.invalid(
                         "time.dt",
                         format!("{dt:e}"),
