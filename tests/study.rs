@@ -190,6 +190,8 @@ fn convergence_study_on_the_tiny_scene() {
     let w: serde_json::Value = serde_json::from_slice(&again.stdout).expect("json");
     assert!(w["runs"].as_array().expect("runs").iter().all(|r| r["reused"] == true));
     assert_eq!(w["runs"][2]["melt_depth_m"], v["runs"][2]["melt_depth_m"]);
+    // ... and reports the memory it measured when it ran.
+    assert_eq!(w["runs"][2]["peak_rss_bytes"], v["runs"][2]["peak_rss_bytes"]);
 }
 
 #[test]
@@ -239,6 +241,12 @@ fn extremes_reduced_matrix_has_no_failure() {
     let dt = find("flow/dt-1.5x-limit");
     assert_eq!(dt["verdict"], "refused");
     assert!(dt["reason"].as_str().unwrap_or("").contains("capillary"), "{}", dt["reason"]);
+    // 1000 W melts the whole flow box and drives the metal out of its open
+    // top: the run stops on the metal-volume bound instead of finishing
+    // with metal missing (it finished with 16 % gone before the bound).
+    let hot = find("flow/power-1000W");
+    assert_eq!(hot["verdict"], "stopped", "{}", hot["reason"]);
+    assert!(hot["reason"].as_str().unwrap_or("").contains("metal volume"), "{}", hot["reason"]);
     let mu = find("flow/viscosity-ratio-1e15");
     assert!(mu["reason"].as_str().unwrap_or("").contains("material.solid_viscosity"));
 }

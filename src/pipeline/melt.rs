@@ -57,8 +57,8 @@ pub enum MeltError {
     #[error("melt stage, native flow, step {step}: {source}")]
     Flow { step: u64, source: super::melt_flow::StepperError },
     #[error(
-        "melt stage, step {step}, t = {time_s:e} s: {what}; the run stopped there (lower time.dt or \
-         time.safety)"
+        "melt stage, step {step}, t = {time_s:e} s: {what}; the run stopped there (see `slmsim study \
+         extremes` for where the model holds)"
     )]
     Unbounded { step: u64, time_s: f64, what: String },
     #[error("melt stage: interrupted at step {step} (t = {time_s:e} s); checkpoint written, rerun with --resume")]
@@ -343,6 +343,8 @@ pub fn run_melt(
     let mut next_history = next_at(stepper.solver().time, out.history_interval);
     let mut next_checkpoint = next_at(stepper.solver().time, out.checkpoint_interval);
     let scheme = scene.spec.time.scheme;
+    // Metal volume (in cells) the stage started from, resumed or not.
+    let metal_0: f64 = alpha.alpha.iter().sum();
     let implicit = crate::native::thermal::ImplicitSettings::default();
     let (mut newton_iterations, mut cg_iterations) = (0u64, 0u64);
     let (mut pressure_iterations, mut substeps, mut max_speed) = (0u64, 0u64, 0.0f64);
@@ -384,6 +386,19 @@ pub fn run_melt(
             // stops the run here, at every history row, never silently.
             if stepper.flow().is_none() {
                 if let Some(what) = super::melt_flow::temperature_out_of_bounds(solver.temperature()) {
+                    return Err(MeltError::Unbounded { step: solver.steps, time_s: t, what });
+                }
+            } else {
+                // The flow moves metal: it may not vanish (or leave through
+                // the open top) unnoticed.
+                let v: f64 = solver.alpha().iter().sum();
+                let change = (v - metal_0) / metal_0.max(f64::MIN_POSITIVE);
+                if change.is_nan() || change.abs() > super::melt_flow::METAL_VOLUME_TOLERANCE {
+                    let what = format!(
+                        "the metal volume changed by {change:.3e} relative (bound {:e}): metal left the box through \
+                         the open top or the interface scheme lost it",
+                        super::melt_flow::METAL_VOLUME_TOLERANCE
+                    );
                     return Err(MeltError::Unbounded { step: solver.steps, time_s: t, what });
                 }
             }

@@ -13,13 +13,13 @@
 //! time, memory and cell-updates/s. Over the runs, per metric, the observed
 //! order, the Richardson-extrapolated value and Roache's GCI of the finest
 //! three grids ([`super::gci`]; Celik et al. 2008, J. Fluids Eng. 130,
-//! 078001), and each run's error relative to the extrapolated value (the
-//! finest grid's where none can be extrapolated): `trade.png` plots it
-//! against wall time.
+//! 078001), and each run's error relative to the extrapolated value where
+//! the finest three converge monotonically (the finest grid's value
+//! otherwise): `trade.png` plots it against wall time.
 //!
 //! Memory is the process's peak resident set (Linux `VmHWM`, reset through
 //! `/proc/self/clear_refs` before each run), next to the planner's estimate
-//! (`pipeline::plan`); a run reused from an earlier study has no RSS.
+//! (`pipeline::plan`); a reused run reports the RSS it measured when it ran.
 
 use super::convergence_curves::{self as curves, Curves, TrackFrame};
 use super::gci::{three_grid, Behaviour, GciError, ThreeGrid};
@@ -127,7 +127,8 @@ pub struct ConvergenceRun {
     /// Wall time of the whole run (deposit, alpha, melt, outputs), s.
     pub run_wall_time_s: f64,
     pub cell_updates_per_s: f64,
-    /// Peak resident memory of the run, bytes (`None`: not measurable, or reused).
+    /// Peak resident memory of the run, bytes (`None`: not measurable); a
+    /// reused run reports what it measured when it ran (`study_run.json`).
     pub peak_rss_bytes: Option<u64>,
     /// The planner's estimate of the melt stage's memory, bytes.
     pub planned_memory_bytes: usize,
@@ -138,7 +139,8 @@ pub struct ConvergenceRun {
     pub track_edge_rms_diff_m: Option<f64>,
     pub section_depth_rms_diff_m: Option<f64>,
     pub temperature_profile_rms_diff_k: Option<f64>,
-    /// Relative error per metric, to the extrapolated value (else the finest grid's).
+    /// Relative error per metric, to the Richardson value where the finest
+    /// three grids converge monotonically, else to the finest grid's value.
     pub relative_error: BTreeMap<String, Option<f64>>,
     #[serde(skip)]
     pub curves: Curves,
@@ -296,7 +298,22 @@ pub fn run_study(
         )
         .map_err(|source| ConvergenceError::Run { cell_size_m: *h, source })?;
         let reused = report.stages_run.iter().all(|st| !st.ends_with("/melt")) && !fresh;
-        let rss = if rss_ok && !reused { peak_rss() } else { None };
+        // The measured peak RSS is kept beside the run, so a reused run
+        // reports what it measured when it ran.
+        let rss_file = dir.join("study_run.json");
+        let rss = if reused {
+            std::fs::read_to_string(&rss_file)
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .and_then(|v| v["peak_rss_bytes"].as_u64())
+        } else {
+            let rss = if rss_ok { peak_rss() } else { None };
+            let text = serde_json::json!({ "peak_rss_bytes": rss }).to_string();
+            if let Err(e) = crate::pipeline::rundir::write_atomic(&rss_file, text.as_bytes()) {
+                tracing::warn!("{e}");
+            }
+            rss
+        };
         let m = report.melt.first().cloned().ok_or_else(|| ConvergenceError::Fields {
             cell_size_m: *h,
             path: dir.clone(),
@@ -422,8 +439,12 @@ pub fn summarize(runs: &mut [ConvergenceRun]) -> Result<Option<Summary>, Converg
         None
     };
     for name in METRICS {
+        // The Richardson value where the finest three converge
+        // monotonically; the finest grid's value otherwise (an oscillating
+        // or order-less triplet has no trustworthy extrapolation).
         let reference = summary
             .as_ref()
+            .filter(|s| s.behaviour.get(name) == Some(&Behaviour::Monotone))
             .and_then(|s| s.extrapolated.get(name).copied().flatten())
             .unwrap_or_else(|| metric(&runs[n - 1], name));
         for r in runs.iter_mut() {

@@ -378,10 +378,11 @@ pub fn plot_trade(path: &Path, title: &str, wall: &[f64], series: &[(String, Vec
     if text {
         chart
             .configure_mesh()
+            .x_labels(6)
             .x_label_formatter(&|v| short(*v))
             .y_label_formatter(&|v| short(*v))
             .x_desc("wall time of the run [s]")
-            .y_desc("relative error [%] (to the Richardson value, else the finest grid)")
+            .y_desc("relative error [%] (to the Richardson value if monotone, else the finest grid)")
             .draw()
             .map_err(|x| e(x.to_string()))?;
     }

@@ -15,7 +15,7 @@
 //! - `refused`: validation or `check` (the plan's stability limits) refused
 //!   the scene, naming the field and the limit;
 //! - `stopped`: the run stopped itself naming the bound it broke (velocity,
-//!   temperature, sub-step count), the last good state checkpointed.
+//!   temperature or its NaN, sub-step count, metal volume with flow).
 //!
 //! `fail`: any other error, or a run that finished with NaN or beyond a
 //! bound (a silent blow-up).
@@ -208,7 +208,7 @@ pub fn matrix() -> Vec<Case> {
         case("fine/cells-1um", Fine, vec![("mesh.cell_size", f(1.0e-6))], false),
         case("flow/base", Flow, vec![], true),
         case("flow/power-50W", Flow, vec![("laser.power", f(50.0))], false),
-        case("flow/power-1000W", Flow, vec![("laser.power", f(1000.0))], false),
+        case("flow/power-1000W", Flow, vec![("laser.power", f(1000.0))], true),
         case("flow/speed-0.1m/s", Flow, vec![("scan.speed", f(0.1)), ("scan.track_length", f(24.0e-6))], false),
         case("flow/speed-5m/s", Flow, vec![("scan.speed", f(5.0))], false),
         case("flow/cells-4um", Flow, vec![("mesh.cell_size", f(4.0e-6))], false),
