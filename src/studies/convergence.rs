@@ -124,7 +124,8 @@ pub struct ConvergenceRun {
     pub energy_balance_error: f64,
     /// Wall time of the melt stage, s.
     pub wall_time_s: f64,
-    /// Wall time of the whole run (deposit, alpha, melt, outputs), s.
+    /// Wall time of the whole run (deposit, alpha, melt, outputs), s (a
+    /// reused run: as it ran, from `study_run.json`; NaN when unknown).
     pub run_wall_time_s: f64,
     pub cell_updates_per_s: f64,
     /// Peak resident memory of the run, bytes (`None`: not measurable); a
@@ -301,18 +302,19 @@ pub fn run_study(
         // The measured peak RSS is kept beside the run, so a reused run
         // reports what it measured when it ran.
         let rss_file = dir.join("study_run.json");
-        let rss = if reused {
-            std::fs::read_to_string(&rss_file)
+        let (rss, run_wall) = if reused {
+            let v = std::fs::read_to_string(&rss_file)
                 .ok()
                 .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                .and_then(|v| v["peak_rss_bytes"].as_u64())
+                .unwrap_or_default();
+            (v["peak_rss_bytes"].as_u64(), v["run_wall_time_s"].as_f64().unwrap_or(f64::NAN))
         } else {
             let rss = if rss_ok { peak_rss() } else { None };
-            let text = serde_json::json!({ "peak_rss_bytes": rss }).to_string();
+            let text = serde_json::json!({ "peak_rss_bytes": rss, "run_wall_time_s": report.wall_time_s }).to_string();
             if let Err(e) = crate::pipeline::rundir::write_atomic(&rss_file, text.as_bytes()) {
                 tracing::warn!("{e}");
             }
-            rss
+            (rss, report.wall_time_s)
         };
         let m = report.melt.first().cloned().ok_or_else(|| ConvergenceError::Fields {
             cell_size_m: *h,
@@ -348,7 +350,7 @@ pub fn run_study(
             track_depth_m: m.melted_track_depth_m,
             energy_balance_error: m.energy_balance_error,
             wall_time_s: m.wall_time_s,
-            run_wall_time_s: report.wall_time_s,
+            run_wall_time_s: run_wall,
             cell_updates_per_s: m.cell_updates_per_s,
             peak_rss_bytes: rss,
             planned_memory_bytes: plan.memory_bytes,
