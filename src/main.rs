@@ -74,6 +74,17 @@ enum Compare {
         #[arg(long)]
         json: bool,
     },
+    /// The native melt solver and OpenFOAM's icoReactingMultiphaseInterFoam
+    /// with laserDTRM on the same cells and the same physics subset: one table.
+    Melt {
+        scene: PathBuf,
+        /// Where both runs and the plots go (default: runs/compare-melt-<scene name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print a JSON array, one object per backend.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -168,6 +179,10 @@ fn main() -> ExitCode {
         Command::Compare { which: Compare::Deposit { scene, out, json } } => {
             init_stderr_logging();
             compare_deposit(&scene, out, json)
+        }
+        Command::Compare { which: Compare::Melt { scene, out, json } } => {
+            init_stderr_logging();
+            compare_melt(&scene, out, json)
         }
         Command::Bench { which: Bench::Alpha { size_x, size_y, layer, cell_size, repeats, json } } => {
             init_stderr_logging();
@@ -382,6 +397,120 @@ fn compare_deposit(path: &Path, out: Option<PathBuf>, json: bool) -> ExitCode {
                     );
                 }
                 println!("packing profiles: {}", out.join("packing_compare.png").display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+    }
+}
+
+fn compare_melt(path: &Path, out: Option<PathBuf>, json: bool) -> ExitCode {
+    let scene = match load(path) {
+        Ok(s) => s,
+        Err(c) => return c,
+    };
+    let stem = path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().to_string());
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("compare-melt-{stem}")));
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        let _ = ctrlc::set_handler(move || c.store(true, Ordering::SeqCst));
+    }
+    match slmsim::studies::compare_melt::compare_melt(&scene, &out, &cancel) {
+        Ok(c) => {
+            if json {
+                println!("{}", serde_json::to_string(&c.rows).unwrap_or_default());
+                return ExitCode::SUCCESS;
+            }
+            let r0 = &c.rows[0];
+            println!(
+                "same {} cells, dt = {:.3e} s; physics {:?} (switched off for both: {:?}); outputs in {}",
+                r0.cells,
+                r0.dt_s,
+                c.models,
+                c.dropped_models,
+                out.display()
+            );
+            println!("melt pool (T >= T_l) over time:");
+            println!(
+                "{:>10} | {:>8} {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} {:>8}",
+                "", "native", "", "", "", "openfoam", "", "", ""
+            );
+            println!(
+                "{:>10} | {:>8} {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} {:>8}",
+                "t [us]", "L [um]", "W [um]", "D [um]", "Tmax [K]", "L [um]", "W [um]", "D [um]", "Tmax [K]"
+            );
+            if let [a, b] = c.rows.as_slice() {
+                // The same instants in both (OpenFOAM names its time directories with
+                // its own rounding): the nearest sample within half an interval.
+                let gap = a.history.windows(2).map(|w| w[1].time_s - w[0].time_s).fold(f64::INFINITY, f64::min);
+                for sa in &a.history {
+                    let near = b
+                        .history
+                        .iter()
+                        .min_by(|x, y| (x.time_s - sa.time_s).abs().total_cmp(&(y.time_s - sa.time_s).abs()));
+                    let Some(sb) = near.filter(|s| (s.time_s - sa.time_s).abs() < 0.5 * gap) else {
+                        continue;
+                    };
+                    println!(
+                        "{:>10.2} | {:>8.1} {:>8.1} {:>8.1} {:>8.0} | {:>8.1} {:>8.1} {:>8.1} {:>8.0}",
+                        sa.time_s * 1e6,
+                        sa.melt_length_m * 1e6,
+                        sa.melt_width_m * 1e6,
+                        sa.melt_depth_m * 1e6,
+                        sa.peak_temperature_k,
+                        sb.melt_length_m * 1e6,
+                        sb.melt_width_m * 1e6,
+                        sb.melt_depth_m * 1e6,
+                        sb.peak_temperature_k
+                    );
+                }
+            }
+            println!(
+                "{:<9} {:>8} {:>8} {:>8} {:>9} {:>11} {:>11} {:>9} {:>7} {:>9} {:>11}",
+                "backend",
+                "L [um]",
+                "W [um]",
+                "D [um]",
+                "Tmax [K]",
+                "mass chg",
+                "E_abs [J]",
+                "|U|max",
+                "steps",
+                "wall [s]",
+                "cell-st/s"
+            );
+            for r in &c.rows {
+                println!(
+                    "{:<9} {:>8.1} {:>8.1} {:>8.1} {:>9.0} {:>11.3e} {:>11.4e} {:>9.3} {:>7} {:>9.2} {:>11.3e}",
+                    r.backend,
+                    r.melt_length_m * 1e6,
+                    r.melt_width_m * 1e6,
+                    r.melt_depth_m * 1e6,
+                    r.peak_temperature_k,
+                    r.metal_mass_change_rel,
+                    r.energy_absorbed_j,
+                    r.max_speed_m_s,
+                    r.steps,
+                    r.wall_time_s,
+                    r.cell_steps_per_s
+                );
+            }
+            if let [a, b] = c.rows.as_slice() {
+                println!(
+                    "openfoam / native: width {:+.1} %, depth {:+.1} %, length {:+.1} %, peak T {:+.1} %, speed {:.2}x",
+                    100.0 * (b.melt_width_m / a.melt_width_m - 1.0),
+                    100.0 * (b.melt_depth_m / a.melt_depth_m - 1.0),
+                    100.0 * (b.melt_length_m / a.melt_length_m - 1.0),
+                    100.0 * (b.peak_temperature_k / a.peak_temperature_k - 1.0),
+                    b.cell_steps_per_s / a.cell_steps_per_s
+                );
+            }
+            for f in &c.files {
+                println!("  {}", f.display());
             }
             ExitCode::SUCCESS
         }

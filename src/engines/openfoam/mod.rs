@@ -1,6 +1,7 @@
 pub mod env;
 pub mod isosurface;
 pub mod laplacian_bench;
+pub mod melt;
 pub mod parallel;
 
 /// Write case files from embedded templates into `dir`: each `(relative
