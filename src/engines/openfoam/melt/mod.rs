@@ -130,12 +130,34 @@ pub fn run_case(case: &MeltCase, dir: &Path, settings: &RunSettings) -> Result<F
     if let Some(t) = settings.timeout {
         solver = solver.timeout(t);
     }
-    let outcome = runner::run_blocking(&solver, &ctl)
-        .map_err(|source| OpenFoamMeltError::Engine { utility: "icoReactingMultiphaseInterFoam", source })?;
+    let outcome = runner::run_blocking(&solver, &ctl).map_err(solver_error)?;
     drop(ctl);
     let log = outcome.log_path.clone();
     let steps = steps.load(Ordering::Relaxed);
     results::read_run(case, &dir, &log, steps, outcome.wall_time.as_secs_f64())
+}
+
+/// The solver's failure: a crash on a signal (OpenFOAM's floating point
+/// trap `sigFpe`, a segmentation fault) is a divergence, reported with the
+/// log's last lines; an exit code (a dictionary error) stays an engine error.
+fn solver_error(source: EngineError) -> OpenFoamMeltError {
+    use std::os::unix::process::ExitStatusExt;
+    if let EngineError::Failed { status, report } = &source {
+        if let Some(sig) = status.signal() {
+            let tail = log_tail(&report.log_path, 30);
+            let fpe = tail.iter().any(|l| l.contains("sigFpe"));
+            return OpenFoamMeltError::Diverged {
+                reason: format!(
+                    "the solver stopped on signal {sig}{} ({})",
+                    if fpe { ", OpenFOAM's floating point trap (sigFpe)" } else { "" },
+                    runner::describe_status(*status)
+                ),
+                log: report.log_path.clone(),
+                tail,
+            };
+        }
+    }
+    OpenFoamMeltError::Engine { utility: "icoReactingMultiphaseInterFoam", source }
 }
 
 /// The last `n` lines of a log file (empty when it cannot be read).
