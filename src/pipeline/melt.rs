@@ -60,6 +60,8 @@ pub enum MeltError {
     Interrupted { step: u64, time_s: f64 },
     #[error("melt stage: {0}")]
     Artifact(#[from] ArtifactError),
+    #[error("melt stage, {0}")]
+    OpenFoam(#[from] crate::engines::openfoam::melt::OpenFoamMeltError),
     #[error(
         "melt stage: time.dt = {dt_s:e} s exceeds the explicit thermal limit {limit_s:e} s of this layer's powder \
          field (cells of little metal next to dense metal); lower time.dt or use dt = \"auto\""

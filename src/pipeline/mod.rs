@@ -10,6 +10,7 @@ pub mod layer_state;
 pub mod layers_table;
 pub mod melt;
 pub mod melt_flow;
+pub mod melt_openfoam;
 pub mod outputs;
 pub mod plan;
 pub mod rundir;
@@ -136,11 +137,15 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
         ));
     }
     if s.backend.melt == MeltBackend::Openfoam {
-        return Err(unsupported(
-            "backend.melt",
-            "the OpenFOAM melt backend",
-            "it lands with issue 8; use melt = \"native\"",
-        ));
+        let g = crate::native::Grid::covering(s.domain.size, s.mesh.cell_size);
+        if g.nx < 2 || g.ny < 2 || g.nz < 2 {
+            return Err(unsupported(
+                "backend.melt",
+                "the OpenFOAM melt backend on a 2-D grid",
+                "laserDTRM and icoReactingMultiphaseInterFoam are 3-D only; give every axis at least 2 cells or use \
+                 melt = \"native\"",
+            ));
+        }
     }
     Ok(())
 }
@@ -331,11 +336,30 @@ fn melt_stage(
         "melt stage (native conduction) starts"
     );
     let checkpoint = melt_dir.join("checkpoint.bin");
-    let job =
-        melt::MeltJob { scene, plan, alpha, path, checkpoint: &checkpoint, inputs_hash: hash, initial_temperature };
-    let progress = &mut *opts.progress;
-    let run = melt::run_melt(&job, opts.cancel, &mut |p| progress(layer, p))
+    let openfoam = scene.spec.backend.melt == MeltBackend::Openfoam;
+    let run = if openfoam {
+        let dir = melt_dir.join("openfoam");
+        let run = melt_openfoam::run_openfoam_melt(
+            scene,
+            plan,
+            alpha,
+            path,
+            initial_temperature,
+            &dir,
+            opts.cancel,
+            opts.deposit_bar.clone(),
+        )
         .map_err(|source| PipelineError::Melt { layer, source })?;
+        let s = &run.result.summary;
+        (opts.progress)(layer, StepProgress { step: s.steps, steps: s.steps, time_s: s.end_time_s });
+        run
+    } else {
+        let job =
+            melt::MeltJob { scene, plan, alpha, path, checkpoint: &checkpoint, inputs_hash: hash, initial_temperature };
+        let progress = &mut *opts.progress;
+        melt::run_melt(&job, opts.cancel, &mut |p| progress(layer, p))
+            .map_err(|source| PipelineError::Melt { layer, source })?
+    };
     let files = outputs::write_melt_outputs(&melt_dir, scene, &run, alpha.surface_height, path)
         .map_err(|source| PipelineError::Output { layer, stage: "melt", source })?;
     let summary = run.result.summary.clone();
@@ -349,7 +373,7 @@ fn melt_stage(
     let rec = StageRecord::finished(
         layer,
         "melt",
-        "native",
+        if openfoam { "openfoam" } else { "native" },
         hash,
         files.iter().map(|f| dir.relative(f)).collect(),
         t0.elapsed().as_secs_f64(),

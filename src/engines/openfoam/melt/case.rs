@@ -88,8 +88,11 @@ pub struct MeltCase {
     /// Metal fraction per cell (native order, x fastest): the initial
     /// `alpha.solid`; `alpha.gas = 1 - alpha.solid`, no liquid.
     pub metal: Vec<f64>,
-    /// Initial temperature, K (uniform).
+    /// Initial temperature, K (uniform; the reference for the solid fits).
     pub initial_temperature: f64,
+    /// Initial temperature per cell, K (a later layer starts from the one
+    /// below); `None`: uniform `initial_temperature`.
+    pub initial_temperature_field: Option<Vec<f64>>,
     /// Fixed temperature of the bottom face, K (`None`: zero gradient).
     pub bottom_temperature: Option<f64>,
     pub material: crate::scene::material::Material,
@@ -172,6 +175,7 @@ impl MeltCase {
             grid,
             metal,
             initial_temperature: s.domain.initial_temperature,
+            initial_temperature_field: None,
             bottom_temperature: match s.boundary.bottom {
                 ThermalBoundarySpec::Fixed { fixed_temperature } => Some(fixed_temperature),
                 ThermalBoundarySpec::Keyword(_) => None,
@@ -212,6 +216,15 @@ impl MeltCase {
         for (name, v) in [("dt", self.dt_s), ("end time", self.end_time_s), ("write interval", self.write_interval_s)] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(format!("{name} {v:e} s must be finite and > 0"));
+            }
+        }
+        if let Some(t) = &self.initial_temperature_field {
+            if t.len() != g.cells() || t.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                return bad(format!(
+                    "initial temperature field: {} values for {} cells, all must be > 0 K",
+                    t.len(),
+                    g.cells()
+                ));
             }
         }
         if self.path.segments.is_empty() {
@@ -366,7 +379,13 @@ impl MeltCase {
             ("@FOCAL_TABLE@", self.focal_table()),
             ("@POWER_TABLE@", self.power_table()),
             ("@A_METAL@", real(METAL_ABSORPTION)),
-            ("@T0@", real(self.initial_temperature)),
+            (
+                "@T_INTERNAL@",
+                match &self.initial_temperature_field {
+                    Some(t) => scalar_list(t),
+                    None => format!("uniform {}", real(self.initial_temperature)),
+                },
+            ),
             (
                 "@T_BOTTOM@",
                 match self.bottom_temperature {
@@ -471,6 +490,86 @@ mod tests {
         let back = f.c0 * (1000.0 / f.t_ref).powf(f.n);
         assert!((back - 3.0 * 2f64.powf(0.7)).abs() < 1e-9, "{f:?}");
         assert!((f.n - 0.7).abs() < 1e-12 && f.max_rel_error < 1e-12);
+    }
+
+    fn small_case(path: ScanPath) -> MeltCase {
+        let grid = Grid { nx: 4, ny: 3, nz: 3, cell_size: 1e-5 };
+        MeltCase {
+            grid,
+            metal: crate::geometry::substrate_alpha(&grid, 1.5e-5),
+            initial_temperature: 300.0,
+            initial_temperature_field: None,
+            bottom_temperature: Some(300.0),
+            material: crate::scene::material::TI64_LITERATURE,
+            beam_radius: 2e-5,
+            absorptivity: 0.5,
+            path,
+            dt_s: 1e-7,
+            end_time_s: 2e-5,
+            write_interval_s: 5e-6,
+            surface_tension: true,
+            darcy: true,
+            latent_heat: true,
+            gravity: false,
+            lee_coefficient: LEE_COEFFICIENT,
+            max_courant: None,
+        }
+    }
+
+    fn two_tracks() -> ScanPath {
+        use crate::scene::scan::Segment;
+        ScanPath {
+            segments: vec![
+                Segment { from: [0.0, 1e-5], to: [3e-5, 1e-5], power: 100.0, t_start: 0.0, duration: 1e-5 },
+                Segment { from: [3e-5, 1e-5], to: [0.0, 2e-5], power: 0.0, t_start: 1e-5, duration: 0.0 },
+                Segment { from: [0.0, 2e-5], to: [3e-5, 2e-5], power: 100.0, t_start: 1e-5, duration: 1e-5 },
+            ],
+        }
+    }
+
+    #[test]
+    fn every_template_renders_without_leftover_placeholders() {
+        let case = small_case(two_tracks());
+        let subs = case.substitutions();
+        for (rel, template) in TEMPLATES {
+            let text = render(rel, template, &subs).unwrap();
+            assert!(!text.contains('@'), "{rel}");
+        }
+    }
+
+    #[test]
+    fn tables_switch_the_beam_off_for_the_jump_and_keep_time_increasing() {
+        let case = small_case(two_tracks());
+        let nums = |s: String| -> Vec<Vec<f64>> {
+            s.lines()
+                .map(|l| l.replace(['(', ')'], " ").split_whitespace().map(|v| v.parse().unwrap()).collect())
+                .collect()
+        };
+        let power = nums(case.power_table());
+        let focal = nums(case.focal_table());
+        for t in [&power, &focal] {
+            assert!(t.windows(2).all(|w| w[1][0] > w[0][0]), "{t:?}");
+        }
+        // 50 W absorbed on both tracks, 0 after the end.
+        let at = |t: f64| {
+            let i = power.iter().rposition(|p| p[0] <= t).unwrap();
+            power[i][1]
+        };
+        assert_eq!(at(5e-6), 50.0);
+        assert_eq!(at(1.5e-5), 50.0);
+        assert_eq!(at(2.5e-5), 0.0);
+        // The focal point jumps to the second track's start right after 1e-5 s.
+        let after = focal.iter().find(|p| p[0] > 1e-5).unwrap();
+        assert_eq!((after[1], after[2]), (0.0, 2e-5));
+        assert!(after[0] - 1e-5 <= 1e-9);
+    }
+
+    #[test]
+    fn a_2d_grid_is_refused() {
+        let mut case = small_case(two_tracks());
+        case.grid.ny = 1;
+        case.metal = crate::geometry::substrate_alpha(&case.grid, 1.5e-5);
+        assert!(matches!(case.validate(), Err(OpenFoamMeltError::InvalidInput(m)) if m.contains("3-D")));
     }
 
     #[test]

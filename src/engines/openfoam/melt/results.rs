@@ -61,6 +61,11 @@ pub struct FoamMeltRun {
     pub frames: Vec<FrameMetrics>,
     /// The last written time.
     pub last: FoamFrame,
+    /// `p_rgh` at the last written time, Pa.
+    pub last_pressure_rgh: Vec<f64>,
+    /// The first written time at or after the end of the scan path, and T
+    /// there.
+    pub scan_end: (f64, Vec<f64>),
     /// Largest T of every cell over the written times, K (a sampled
     /// maximum: only written times are seen).
     pub peak_temperature: Vec<f64>,
@@ -194,8 +199,13 @@ pub fn read_run(
     let mut frames = Vec::new();
     let mut peak = vec![case.initial_temperature; n];
     let mut last = None;
+    let scan_end_t = case.path.end_time().min(case.end_time_s) - 0.5 * case.dt_s;
+    let mut scan_end: Option<(f64, Vec<f64>)> = None;
     for (t, d) in &dirs {
         let frame = read_frame(*t, d, n)?;
+        if scan_end.is_none() && *t >= scan_end_t {
+            scan_end = Some((*t, frame.temperature.clone()));
+        }
         if let Some(c) = frame.temperature.iter().position(|v| !v.is_finite() || *v > DIVERGED_TEMPERATURE_K) {
             return Err(diverged(format!("T = {} K in cell {c} at t = {t:e} s", frame.temperature[c])));
         }
@@ -208,7 +218,10 @@ pub fn read_run(
         frames.push(measure(case, &frame));
         last = Some(frame);
     }
-    let last = last.ok_or_else(|| diverged("no time was written".into()))?;
+    let last: FoamFrame = last.ok_or_else(|| diverged("no time was written".into()))?;
+    let last_dir = dirs.last().map(|d| d.1.clone()).unwrap_or_default();
+    let last_pressure_rgh = scalars(&last_dir, "p_rgh", n, false)?;
+    let scan_end = scan_end.unwrap_or_else(|| (last.time_s, last.temperature.clone()));
     let absorbed_energy_j = frames
         .windows(2)
         .map(|w| 0.5 * (w[0].absorbed_power_w + w[1].absorbed_power_w) * (w[1].time_s - w[0].time_s))
@@ -222,6 +235,8 @@ pub fn read_run(
         wall_time_s,
         frames,
         last,
+        last_pressure_rgh,
+        scan_end,
         peak_temperature: peak,
         absorbed_energy_j,
         metal_mass_change_rel: if v0 > 0.0 { (v1 - v0) / v0 } else { 0.0 },

@@ -1,0 +1,152 @@
+//! The melt stage on the OpenFOAM reference (`backend.melt = "openfoam"`):
+//! the case of [`crate::engines::openfoam::melt`] on the alpha stage's
+//! field (the substrate, the previous layers and the powder particles), run
+//! in `melt/openfoam/`, read back into the same [`MeltRun`] the native
+//! stage produces, so the melt outputs, the surface stage and the next
+//! layer take it unchanged.
+//!
+//! What the reference lacks is named in a warning and left out: Marangoni,
+//! radiative and convective losses (the stock laserDTRM emits nothing and
+//! the box has no convective boundary). History rows are the written times
+//! (every `output.history_interval`, rounded so the end is one of them);
+//! the energy columns the reference does not book are NaN.
+
+use super::artifacts::{AlphaField, FlowFields, FlowSummary, MeltResult, MeltSummary};
+use super::melt::{MeltError, MeltRun, Snapshot};
+use super::plan::Plan;
+use crate::engines::openfoam::melt::{self, MeltCase, RunSettings};
+use crate::native::pool::{isotherm_extents, pool_size, PoolSize};
+use crate::native::thermal::Ledger;
+use crate::scene::scan::ScanPath;
+use crate::scene::schema::PhysicsModel;
+use crate::scene::Scene;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+/// Scene models the stock reference has no counterpart for.
+pub const NOT_IN_REFERENCE: [PhysicsModel; 3] =
+    [PhysicsModel::Marangoni, PhysicsModel::Radiation, PhysicsModel::Convection];
+
+/// Run the stage on OpenFOAM in `dir` (the case goes to `dir/case`).
+#[allow(clippy::too_many_arguments)]
+pub fn run_openfoam_melt(
+    scene: &Scene,
+    plan: &Plan,
+    alpha: &AlphaField,
+    path: &ScanPath,
+    initial_temperature: Option<&[f64]>,
+    dir: &Path,
+    cancel: &AtomicBool,
+    bar: Option<indicatif::ProgressBar>,
+) -> Result<MeltRun, MeltError> {
+    let ignored: Vec<&str> =
+        scene.spec.physics.models.iter().filter(|m| NOT_IN_REFERENCE.contains(m)).map(|m| m.name()).collect();
+    if !ignored.is_empty() {
+        tracing::warn!(?ignored, "the OpenFOAM melt reference has no counterpart for these models; they are left out");
+    }
+    let mut case = MeltCase::from_scene(scene, alpha.grid, alpha.alpha.clone(), path, plan.dt_s, plan.end_time_s);
+    case.initial_temperature_field = initial_temperature.map(<[f64]>::to_vec);
+    let case_dir = dir.join("case");
+    let _ = std::fs::remove_dir_all(&case_dir);
+    let run = melt::run_case(&case, &case_dir, &RunSettings { cancel: Some(cancel), progress: bar, timeout: None })?;
+    let g = alpha.grid;
+    let m = &scene.material;
+    let direction = path.beam_at(0.0).direction;
+    let surface = alpha.surface_height;
+    let mut absorbed = 0.0;
+    let mut history = Vec::with_capacity(run.frames.len());
+    for (i, f) in run.frames.iter().enumerate() {
+        if i > 0 {
+            let p = &run.frames[i - 1];
+            absorbed += 0.5 * (p.absorbed_power_w + f.absorbed_power_w) * (f.time_s - p.time_s);
+        }
+        let beam = path.beam_at(f.time_s);
+        history.push(vec![
+            f.time_s,
+            beam.position[0],
+            beam.position[1],
+            beam.power,
+            f.peak_temperature_k,
+            f.melt.length_m,
+            f.melt.width_m,
+            f.melt.depth_m,
+            f.mushy.length_m,
+            f.mushy.width_m,
+            f.mushy.depth_m,
+            absorbed,
+            f64::NAN,
+            f64::NAN,
+            0.0,
+            0.0,
+            f64::NAN,
+            f64::NAN,
+            (f.time_s / plan.dt_s).round(),
+            f64::NAN,
+        ]);
+    }
+    // MULES keeps each fraction within round-off of [0, 1]; the surface stage wants it exact.
+    let metal: Vec<f64> = run.last.metal().iter().map(|a| a.clamp(0.0, 1.0)).collect();
+    let track = isotherm_extents(&g, &run.peak_temperature, &metal, m.liquidus);
+    let track_size = pool_size(track, direction, surface);
+    let largest = |sel: fn(&melt::FrameMetrics) -> PoolSize| {
+        run.frames.iter().map(sel).fold(PoolSize::default(), |a, b| PoolSize {
+            length_m: a.length_m.max(b.length_m),
+            width_m: a.width_m.max(b.width_m),
+            depth_m: a.depth_m.max(b.depth_m),
+        })
+    };
+    let max_speed = run.frames.iter().map(|f| f.max_speed_m_s).fold(0.0, f64::max);
+    let summary = MeltSummary {
+        steps: run.steps,
+        dt_s: plan.dt_s,
+        end_time_s: plan.end_time_s,
+        cells: g.cells(),
+        wall_time_s: run.wall_time_s,
+        cell_updates_per_s: g.cells() as f64 * run.steps as f64 / run.wall_time_s.max(1e-12),
+        peak_temperature_k: run.peak_temperature.iter().cloned().fold(0.0, f64::max),
+        max_melt: largest(|f| f.melt),
+        max_mushy: largest(|f| f.mushy),
+        melted_track_width_m: track_size.width_m,
+        melted_track_depth_m: track_size.depth_m,
+        ledger: Ledger { absorbed_j: run.absorbed_energy_j, ..Ledger::default() },
+        // Not booked by the reference.
+        stored_enthalpy_change_j: f64::NAN,
+        energy_balance_error: f64::NAN,
+        time_scheme: "openfoam".into(),
+        newton_iterations: 0,
+        cg_iterations: 0,
+        flow: Some(FlowSummary {
+            substeps: run.steps,
+            pressure_iterations_per_step: f64::NAN,
+            max_speed_m_s: max_speed,
+        }),
+    };
+    let n = g.cells();
+    let mut velocity: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n]);
+    for (c, u) in run.last.velocity.iter().enumerate() {
+        for d in 0..3 {
+            velocity[d][c] = u[d];
+        }
+    }
+    tracing::info!(
+        steps = run.steps,
+        wall_time_s = run.wall_time_s,
+        metal_mass_change_rel = run.metal_mass_change_rel,
+        absorbed_energy_j = run.absorbed_energy_j,
+        "OpenFOAM melt stage read back"
+    );
+    let scan_end = Snapshot {
+        time_s: run.scan_end.0,
+        temperature: run.scan_end.1.clone(),
+        laser: path.beam_at(run.scan_end.0).position,
+    };
+    let result = MeltResult {
+        grid: g,
+        temperature: run.last.temperature.clone(),
+        peak_temperature: run.peak_temperature.clone(),
+        alpha: metal,
+        summary,
+        flow: Some(FlowFields { velocity, pressure_rgh: run.last_pressure_rgh.clone() }),
+    };
+    Ok(MeltRun { result, history, scan_end })
+}
