@@ -8,9 +8,10 @@
 //!
 //! Modelling choices made here (each is a difference from the native solver
 //! that the comparison reports):
-//! - the absorbed power `eta P` is the laser power (no reflection model, an
-//!   optically thick metal: `aCoeff` = [`METAL_ABSORPTION`]), so the beam is
-//!   absorbed in the first metal cell it meets, like the native
+//! - the absorbed power `eta P` is the laser power (no reflection model; the
+//!   metal's `aCoeff` gives an optical depth of
+//!   [`METAL_OPTICAL_DEPTH_PER_CELL`] per cell), so the beam is absorbed in
+//!   the first one or two metal cells it meets, close to the native
 //!   `first_hit` deposition;
 //! - the beam is a Gaussian of standard deviation `R0 / 2` (the native beam's
 //!   1/e^2 radius is `R0`, PHYSICS.md Eq. 12), traced as `nr x nTheta` rays
@@ -39,10 +40,16 @@ use crate::scene::Scene;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Absorption coefficient of the metal phases, 1/m: optically thick on any
-/// cell of a micrometre or more (`a h >= 10`), so a ray is absorbed in the
-/// first metal cell it enters.
-pub const METAL_ABSORPTION: f64 = 1.0e7;
+/// Optical depth of one cell of pure metal (`aCoeff h`). The local-density
+/// absorption model weights `aCoeff` by the metal fraction, so a cell of
+/// metal fraction `a` absorbs about `aCoeff h a` of the beam while its heat
+/// capacity is `a` times a metal cell's: it heats `aCoeff h` times faster
+/// than a full metal cell would. With `aCoeff h = 80` (an "optically thick"
+/// 1e7 /m at 8 um) the thin metal MULES leaves above a re-melted track ran
+/// away to 4e4 K and stopped the solver on sigFpe in the second track; with
+/// 3 the first metal cell still takes 95 % of the beam (1 - e^-3) and the
+/// next one most of the rest, close to the native `first_hit`.
+pub const METAL_OPTICAL_DEPTH_PER_CELL: f64 = 3.0;
 
 /// Lee coefficient `C`, 1/s, both directions. With `C = 1e7` a cell 10 K
 /// past its activation temperature changes phase at about 5e4 / s, i.e. in
@@ -378,7 +385,7 @@ impl MeltCase {
             ("@NTHETA@", RAY_SECTORS.to_string()),
             ("@FOCAL_TABLE@", self.focal_table()),
             ("@POWER_TABLE@", self.power_table()),
-            ("@A_METAL@", real(METAL_ABSORPTION)),
+            ("@A_METAL@", real(METAL_OPTICAL_DEPTH_PER_CELL / g.cell_size)),
             (
                 "@T_INTERNAL@",
                 match &self.initial_temperature_field {
