@@ -70,16 +70,11 @@ pub enum OpenFoamMeltError {
 }
 
 impl OpenFoamMeltError {
-    /// Whether the engine reported a divergence (the solver crashed with a
-    /// signal or wrote non-physical fields).
+    /// Whether the solver diverged (stopped on a signal such as OpenFOAM's
+    /// floating point trap, or wrote non-physical fields). A dictionary error
+    /// (an exit code) is not a divergence.
     pub fn is_divergence(&self) -> bool {
-        match self {
-            OpenFoamMeltError::Diverged { .. } => true,
-            OpenFoamMeltError::Engine { utility: "icoReactingMultiphaseInterFoam", source } => {
-                matches!(source, EngineError::Failed { .. })
-            }
-            _ => false,
-        }
+        matches!(self, OpenFoamMeltError::Diverged { .. })
     }
 }
 
