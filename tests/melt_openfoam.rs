@@ -113,3 +113,41 @@ fn a_far_too_large_time_step_is_reported_as_divergence() {
     assert!(err.is_divergence(), "{msg}");
     assert!(msg.contains("diverged") && msg.contains("last lines of the log"), "{msg}");
 }
+
+#[test]
+fn the_pipeline_runs_its_melt_stage_on_openfoam() {
+    if !have_openfoam() {
+        return;
+    }
+    let mut s = scene();
+    s.spec.backend.melt = slmsim::scene::schema::MeltBackend::Openfoam;
+    let tmp = tempfile::tempdir().expect("tmp");
+    let out = tmp.path().join("run");
+    let cancel = AtomicBool::new(false);
+    let mut seen = 0u64;
+    let mut progress = |_: u32, p: slmsim::pipeline::melt::StepProgress| seen = seen.max(p.step);
+    let report = slmsim::pipeline::run_scene(
+        &s,
+        slmsim::pipeline::RunOptions {
+            out: out.clone(),
+            resume: false,
+            cancel: &cancel,
+            progress: &mut progress,
+            deposit_bar: None,
+            until: None,
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let plan = slmsim::pipeline::plan::Plan::new(&s).expect("plan");
+    let m = &report.melt[0];
+    println!("pipeline on OpenFOAM: {} steps, melt pool {:?}, {:.1} s", m.steps, m.max_melt, m.wall_time_s);
+    assert_eq!(m.steps, plan.steps);
+    assert_eq!(seen, plan.steps);
+    assert!(m.max_melt.depth_m > 2.0 * 8e-6 && m.max_melt.width_m > 50e-6, "{:?}", m.max_melt);
+    assert!(m.ledger.absorbed_j > 0.0);
+    let melt = out.join("layer-01/melt");
+    for f in ["state.bin", "history.csv", "result.json", "openfoam/case/log.icoReactingMultiphaseInterFoam"] {
+        assert!(melt.join(f).is_file(), "{f} missing");
+    }
+    assert_eq!(report.layers.len(), 1, "the surface stage ran on the reference's fields");
+}
