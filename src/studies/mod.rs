@@ -4,6 +4,7 @@ pub mod advect;
 pub mod alpha_bench;
 pub mod bench;
 pub mod compare_deposit;
+pub mod compare_melt;
 pub mod convergence;
 pub mod convergence_curves;
 pub mod extremes;
