@@ -241,12 +241,15 @@ fn extremes_reduced_matrix_has_no_failure() {
     let dt = find("flow/dt-1.5x-limit");
     assert_eq!(dt["verdict"], "refused");
     assert!(dt["reason"].as_str().unwrap_or("").contains("capillary"), "{}", dt["reason"]);
-    // 1000 W melts the whole flow box and drives the metal out of its open
-    // top: the run stops on the metal-volume bound instead of finishing
-    // with metal missing (it finished with 16 % gone before the bound).
+    // 1000 W melts the whole flow box and, with no evaporation to cap T,
+    // drives the metal out of its open top at hundreds of m/s: the run
+    // stops on a named bound (the speed ceiling, or the metal volume beyond
+    // the booked spatter) instead of finishing with metal missing (it
+    // finished with 16 % gone before the bounds).
     let hot = find("flow/power-1000W");
     assert_eq!(hot["verdict"], "stopped", "{}", hot["reason"]);
-    assert!(hot["reason"].as_str().unwrap_or("").contains("metal volume"), "{}", hot["reason"]);
+    let why = hot["reason"].as_str().unwrap_or("");
+    assert!(why.contains("sane bound") || why.contains("metal volume"), "{why}");
     let mu = find("flow/viscosity-ratio-1e15");
     assert!(mu["reason"].as_str().unwrap_or("").contains("material.solid_viscosity"));
 }

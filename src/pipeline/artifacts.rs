@@ -101,6 +101,10 @@ pub struct FlowSummary {
     /// Times the active region was rebuilt.
     #[serde(default)]
     pub region_rebuilds: u64,
+    /// Metal that left through the open top (spatter), relative to the
+    /// metal at the start.
+    #[serde(default)]
+    pub metal_left_rel: f64,
 }
 
 /// A triangulated surface (the solidified top), SI.

@@ -200,6 +200,7 @@ fn write_checkpoint(
         "wall_time_s": wall,
         "scan_end": scan_end.map(|s| serde_json::json!({"time_s": s.time_s, "laser": s.laser})),
         "flow_region": stepper.flow().map(|f| f.region()),
+        "flow_metal_left": stepper.flow().map(|f| f.metal_left),
     });
     let mut fields: Vec<(&str, &[f64])> =
         vec![("temperature", solver.temperature()), ("peak_temperature", solver.peak_temperature())];
@@ -254,6 +255,7 @@ fn read_checkpoint(path: &Path, stepper: &mut Stepper, inputs_hash: &str) -> Res
         let region: Option<CellBox> =
             serde_json::from_value(h["flow_region"].clone()).map_err(|_| bad("no flow_region"))?;
         f.restore_flow(region, &velocity, &pressure).map_err(|e| bad(&e.to_string()))?;
+        f.metal_left = h["flow_metal_left"].as_f64().unwrap_or(0.0);
     }
     let solver = stepper.solver_mut();
     solver.restore(t, p, time, steps, ledger, e0).map_err(|e| bad(&e.to_string()))?;
@@ -393,14 +395,16 @@ pub fn run_melt(
                     return Err(MeltError::Unbounded { step: solver.steps, time_s: t, what });
                 }
             } else {
-                // The flow moves metal: it may not vanish (or leave through
-                // the open top) unnoticed.
+                // The flow moves metal: it may not vanish unnoticed.
+                // Metal that left through the open top (spatter) is booked,
+                // not lost.
+                let left = stepper.flow().map_or(0.0, |f| f.metal_left);
                 let v: f64 = solver.alpha().iter().sum();
-                let change = (v - metal_0) / metal_0.max(f64::MIN_POSITIVE);
+                let change = (v + left - metal_0) / metal_0.max(f64::MIN_POSITIVE);
                 if change.is_nan() || change.abs() > super::melt_flow::METAL_VOLUME_TOLERANCE {
                     let what = format!(
-                        "the metal volume changed by {change:.3e} relative (bound {:e}): metal left the box through \
-                         the open top or the interface scheme lost it",
+                        "the metal volume changed by {change:.3e} relative (bound {:e}), beyond what left through \
+                         the open top: the interface scheme lost it",
                         super::melt_flow::METAL_VOLUME_TOLERANCE
                     );
                     return Err(MeltError::Unbounded { step: solver.steps, time_s: t, what });
@@ -458,6 +462,7 @@ pub fn run_melt(
             max_speed_m_s: max_speed,
             region_fraction_mean: region_cells as f64 / (substeps.max(1) as f64 * g.cells() as f64),
             region_rebuilds: stepper.flow().map_or(0, |f| f.rebuilds),
+            metal_left_rel: stepper.flow().map_or(0.0, |f| f.metal_left) / metal_0.max(f64::MIN_POSITIVE),
         }),
     };
     let scan_end = scan_end.unwrap_or_else(|| Snapshot {

@@ -32,9 +32,10 @@ pub const SPEED_CEILING_M_S: f64 = 300.0;
 pub const TEMPERATURE_CEILING_K: f64 = 5.0e4;
 
 /// Largest relative change of the metal volume in the box a flow run
-/// accepts (checked at every history row; the native flow conserves it to
-/// ~1e-12 in the tests, so this catches metal leaving through the open top
-/// or lost by the interface scheme).
+/// accepts beyond what left through the open top (booked as spatter,
+/// [`crate::native::flow::melt::MeltFlow::metal_left`]); checked at every
+/// history row. The native flow conserves it to ~1e-12 in the tests, so
+/// this catches metal lost by the interface scheme.
 pub const METAL_VOLUME_TOLERANCE: f64 = 1.0e-6;
 
 /// What is wrong with a temperature field: a value that is not finite

@@ -122,6 +122,8 @@ pub fn run_openfoam_melt(
             // The reference solves the whole domain.
             region_fraction_mean: 1.0,
             region_rebuilds: 0,
+            // The reference's top is a closed lid.
+            metal_left_rel: 0.0,
         }),
     };
     let n = g.cells();

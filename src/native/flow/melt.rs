@@ -86,6 +86,9 @@ pub struct MeltFlow {
     alpha_full: Vec<f64>,
     /// Times the region was rebuilt (moved, grown, shrunk or dropped).
     pub rebuilds: u64,
+    /// Metal volume that left through the open sides (spatter through the
+    /// top), cell volumes; what the box lost that is not a numerical loss.
+    pub metal_left: f64,
 }
 
 impl MeltFlow {
@@ -111,6 +114,7 @@ impl MeltFlow {
             active: None,
             region: None,
             rebuilds: 0,
+            metal_left: 0.0,
         };
         m.region = Some(m.build(CellBox::whole(&grid))?);
         Ok(m)
@@ -328,6 +332,7 @@ impl MeltFlow {
         r.cells.gather(&whole, self.thermal.alpha(), &mut r.alpha);
         // 1. Interface.
         let vof = r.interface.advance(&grid, &mut r.alpha, &r.flow.velocity, dt, self.thermal.steps)?;
+        self.metal_left += open_side_outflow(r);
         clock.lap(0);
         // 2. Energy: advection with the same fluxes, then conduction and sources.
         for (phi, v) in r.volume_flux.iter_mut().zip(&r.flow.velocity) {
@@ -366,4 +371,33 @@ impl MeltFlow {
         clock.lap(3);
         Ok(MeltFlowStats { flow, ledger, courant: vof.courant, phase_s: clock.phase_s, region_cells: r.cells.cells() })
     }
+}
+
+/// Metal volume the last interface step moved out through the region's
+/// open sides (positive out), cell volumes.
+fn open_side_outflow(r: &Region) -> f64 {
+    let l = *r.flow.layout();
+    let fluxes = r.interface.fluxes();
+    let sides = r.flow.sides();
+    let mut out = 0.0;
+    for d in 0..l.dims {
+        let fdim = l.face_dims(d);
+        let (a, b) = ((d + 1) % 3, (d + 2) % 3);
+        for hi in [false, true] {
+            if sides[2 * d + usize::from(hi)] != Side::Open {
+                continue;
+            }
+            let sign = if hi { 1.0 } else { -1.0 };
+            for ib in 0..fdim[b] {
+                for ia in 0..fdim[a] {
+                    let mut q = [0; 3];
+                    q[a] = ia;
+                    q[b] = ib;
+                    q[d] = if hi { l.n[d] } else { 0 };
+                    out += sign * fluxes[d][l.face(d, q)];
+                }
+            }
+        }
+    }
+    out
 }
