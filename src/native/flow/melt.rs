@@ -322,7 +322,7 @@ impl MeltFlow {
         let h = whole.cell_size;
         let mut clock = PhaseClock::start();
         let Some(r) = self.region.as_mut() else {
-            // Nothing molten, nothing moving: conduction only.
+            // Nothing molten: conduction only.
             let ledger = self.thermal.step(dt, beam)?;
             clock.lap(1);
             return Ok(MeltFlowStats { ledger, phase_s: clock.phase_s, ..MeltFlowStats::default() });

@@ -18,6 +18,7 @@ use crate::native::interface::{first_metal_from_top, surface_density, ColumnSurf
 /// Reusable buffers of [`ThermalSolver::advect`].
 #[derive(Debug, Clone, Default)]
 pub(super) struct AdvectionWork {
+    cells: Vec<usize>,
     h: Vec<f64>,
     faces: Vec<(Option<usize>, Option<usize>, usize, f64)>,
     t_lo: Vec<f64>,
@@ -85,10 +86,12 @@ impl ThermalSolver {
         // The cells a face of the region can change: the region and one
         // layer around it.
         let touched = region.grown([1, 1, usize::from(dims == 3)], &g);
-        let cells: Vec<usize> = touched.cell_indices(&g).collect();
+        w.cells.clear();
+        w.cells.extend(touched.cell_indices(&g));
+        let cells = w.cells.as_slice();
         let h = &mut w.h;
         h.resize(n, 0.0);
-        for &c in &cells {
+        for &c in cells {
             h[c] = law.enthalpy(self.alpha[c], self.temperature[c]);
         }
         let n3 = [nx, ny, nz];
@@ -148,7 +151,7 @@ impl ThermalSolver {
         let (t_lo, t_hi) = (&mut w.t_lo, &mut w.t_hi);
         t_lo.resize(n, 0.0);
         t_hi.resize(n, 0.0);
-        for &c in &cells {
+        for &c in cells {
             t_lo[c] = self.temperature[c];
             t_hi[c] = self.temperature[c];
         }
@@ -164,7 +167,7 @@ impl ThermalSolver {
         let (floor, ceiling) = (&mut w.floor, &mut w.ceiling);
         floor.resize(n, 0.0);
         ceiling.resize(n, 0.0);
-        for &c in &cells {
+        for &c in cells {
             floor[c] = law.enthalpy(alpha_new[c], t_lo[c]);
             ceiling[c] = law.enthalpy(alpha_new[c], t_hi[c]);
         }
@@ -172,7 +175,7 @@ impl ThermalSolver {
         out.resize(n, 0.0);
         scale.resize(n, 1.0);
         for _ in 0..20 {
-            for &c in &cells {
+            for &c in cells {
                 out[c] = 0.0;
             }
             for &(a, _, donor, flux) in faces.iter() {
@@ -180,7 +183,7 @@ impl ThermalSolver {
                 out[donor] += if Some(donor) == a { flux } else { -flux };
             }
             let mut any = false;
-            for &c in &cells {
+            for &c in cells {
                 scale[c] = 1.0;
                 let tol = 1e-12 * (floor[c].abs() + ceiling[c].abs());
                 if out[c] > 0.0 && h[c] < floor[c] - tol {
@@ -211,7 +214,7 @@ impl ThermalSolver {
                 _ => {}
             }
         }
-        for &c in &cells {
+        for &c in cells {
             let a = alpha_new[c];
             let t_old = self.temperature[c];
             let delta = h[c] - law.enthalpy(a, t_old);
