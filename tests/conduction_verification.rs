@@ -14,7 +14,7 @@ use slmsim::scene::schema::Deposition;
 use slmsim::scene::Material;
 
 fn no_losses() -> SurfaceLosses {
-    SurfaceLosses { emissivity: 0.0, convection_coefficient: 0.0, ambient_temperature: 300.0 }
+    SurfaceLosses { emissivity: 0.0, convection_coefficient: 0.0, ambient_temperature: 300.0, evaporation: None }
 }
 
 fn adiabatic() -> [Boundary; 6] {
@@ -47,7 +47,12 @@ fn melting_bed(
         alpha,
         law,
         beam: Beam { radius: 20e-6, absorptivity: 0.5, wavelength: 1.07e-6, focus_height: 13.3 * h, deposition },
-        losses: SurfaceLosses { emissivity: 0.8, convection_coefficient: 1.0e4, ambient_temperature: 300.0 },
+        losses: SurfaceLosses {
+            emissivity: 0.8,
+            convection_coefficient: 1.0e4,
+            ambient_temperature: 300.0,
+            evaporation: None,
+        },
         boundaries,
     };
     let path = ScanPath::from_tracks(&Tracks {

@@ -30,7 +30,7 @@ fn fluids(rho_drop: f64, rho_out: f64, mu_drop: f64, mu_out: f64, sigma: f64) ->
 }
 
 fn terms() -> FlowTerms {
-    FlowTerms { surface_tension: true, marangoni: false, darcy: false, buoyancy: false, viscosity: true }
+    FlowTerms { surface_tension: true, marangoni: false, darcy: false, buoyancy: false, recoil: false, viscosity: true }
 }
 
 /// The stable step: capillary (Brackbill et al. 1992) and explicit viscous.

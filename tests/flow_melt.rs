@@ -54,6 +54,7 @@ fn particle_melts_flows_and_freezes_with_energy_and_metal_conserved() {
             emissivity: m.emissivity,
             convection_coefficient: m.convection_coefficient,
             ambient_temperature: m.ambient_temperature,
+            evaporation: None,
         },
         boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
     })

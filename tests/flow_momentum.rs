@@ -28,7 +28,14 @@ fn metal_layer_under_gas_stays_at_rest_under_gravity() {
         }
     }
     let t = vec![2500.0; grid.cells()];
-    let terms = FlowTerms { surface_tension: false, marangoni: false, darcy: true, buoyancy: true, viscosity: true };
+    let terms = FlowTerms {
+        surface_tension: false,
+        marangoni: false,
+        darcy: true,
+        buoyancy: true,
+        recoil: false,
+        viscosity: true,
+    };
     let mut sides = [Side::Wall; 6];
     sides[5] = Side::Open;
     let mut flow = FlowSolver::new(&grid, law, terms, sides).expect("setup");
@@ -88,7 +95,14 @@ fn thermocapillary_flat_layer_matches_the_return_flow_profile() {
             t[idx(i, k)] = 2200.0 + gradient * (i as f64 + 0.5) * h;
         }
     }
-    let terms = FlowTerms { surface_tension: true, marangoni: true, darcy: false, buoyancy: false, viscosity: true };
+    let terms = FlowTerms {
+        surface_tension: true,
+        marangoni: true,
+        darcy: false,
+        buoyancy: false,
+        recoil: false,
+        viscosity: true,
+    };
     let mut sys =
         TwoPhase::new(&grid, law, terms, [Side::Wall; 6], alpha.clone(), t, Scheme::IsoAdvector).expect("setup");
     let mu = law.liquid_viscosity;

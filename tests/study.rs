@@ -93,7 +93,12 @@ fn decayed_amplitude(n: usize) -> f64 {
             focus_height: 0.0,
             deposition: Deposition::FirstHit,
         },
-        losses: SurfaceLosses { emissivity: 0.0, convection_coefficient: 0.0, ambient_temperature: 300.0 },
+        losses: SurfaceLosses {
+            emissivity: 0.0,
+            convection_coefficient: 0.0,
+            ambient_temperature: 300.0,
+            evaporation: None,
+        },
         boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
     };
     let mut s = ThermalSolver::new(setup).expect("setup");

@@ -4,6 +4,7 @@
 pub mod consolidate;
 pub mod dem;
 pub mod enthalpy;
+pub mod evaporation;
 pub mod flow;
 pub mod grid;
 pub mod interface;

@@ -19,7 +19,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Columns of `history.csv`.
-pub const HISTORY_COLUMNS: [&str; 20] = [
+pub const HISTORY_COLUMNS: [&str; 21] = [
     "time_s",
     "laser_x_m",
     "laser_y_m",
@@ -37,6 +37,7 @@ pub const HISTORY_COLUMNS: [&str; 20] = [
     "radiated_j",
     "convected_j",
     "boundary_in_j",
+    "evaporated_j",
     "energy_balance_error",
     "step",
     "wall_time_s",
@@ -127,6 +128,7 @@ pub fn build_solver(
             emissivity: if p.has(PhysicsModel::Radiation) { m.emissivity } else { 0.0 },
             convection_coefficient: if p.has(PhysicsModel::Convection) { m.convection_coefficient } else { 0.0 },
             ambient_temperature: m.ambient_temperature,
+            evaporation: p.has(PhysicsModel::Evaporation).then(|| m.vapour()),
         },
         boundaries: [
             sides.clone(),
@@ -173,6 +175,7 @@ fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: 
         l.radiated_j,
         l.convected_j,
         l.boundary_in_j,
+        l.evaporated_j,
         solver.balance_error_at(stored),
         solver.steps as f64,
         wall,

@@ -24,8 +24,13 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 /// Scene models the stock reference has no counterpart for.
-pub const NOT_IN_REFERENCE: [PhysicsModel; 3] =
-    [PhysicsModel::Marangoni, PhysicsModel::Radiation, PhysicsModel::Convection];
+pub const NOT_IN_REFERENCE: [PhysicsModel; 5] = [
+    PhysicsModel::Marangoni,
+    PhysicsModel::Radiation,
+    PhysicsModel::Convection,
+    PhysicsModel::Evaporation,
+    PhysicsModel::Recoil,
+];
 
 /// Run the stage on OpenFOAM in `dir` (the case goes to `dir/case`).
 #[allow(clippy::too_many_arguments)]
@@ -79,6 +84,7 @@ pub fn run_openfoam_melt(
             0.0,
             0.0,
             f64::NAN,
+            0.0,
             f64::NAN,
             (f.time_s / plan.dt_s).round(),
             f64::NAN,

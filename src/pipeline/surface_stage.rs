@@ -295,6 +295,7 @@ pub fn run(
             convected_j: l.convected_j - before.convected_j,
             boundary_in_j: l.boundary_in_j - before.boundary_in_j,
             advected_in_j: l.advected_in_j - before.advected_in_j,
+            evaporated_j: l.evaporated_j - before.evaporated_j,
         };
         dwell_out = -spent.net_in_j();
         temperature = solver.temperature().to_vec();

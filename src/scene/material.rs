@@ -1,6 +1,7 @@
 //! Material presets and the resolved material (preset + overrides).
 
 use super::schema::{MaterialPreset, MaterialSpec};
+use crate::native::evaporation::Vapour;
 use serde::Serialize;
 
 /// The shielding gas, constant properties.
@@ -50,6 +51,14 @@ pub struct Material {
     pub ambient_temperature: f64,
     /// Darcy constant Dc, kg/(m3 s).
     pub darcy_constant: f64,
+    /// T_b at `ambient_pressure`, K (evaporation and recoil).
+    pub boiling_temperature: f64,
+    /// Heat of vaporisation L_v, J/kg.
+    pub vaporization_heat: f64,
+    /// Molar mass of the vapour M, kg/mol.
+    pub molar_mass: f64,
+    /// Ambient pressure p_a, Pa.
+    pub ambient_pressure: f64,
     /// The gas phase.
     pub gas: Gas,
 }
@@ -58,7 +67,9 @@ pub struct Material {
 const PAPER_GAS: Gas = Gas { density: 1.0, specific_heat: 1164.0, conductivity: 0.026, viscosity: 1.5e-5 };
 
 /// Ti-6Al-4V as printed in the paper's Appendix A (Wang et al. 2018), with
-/// PHYSICS.md's unit fixes. T_s = 1200 C and T_l = 1659 C as printed.
+/// PHYSICS.md's unit fixes. T_s = 1200 C and T_l = 1659 C as printed. The
+/// paper has no vapour data (it runs without evaporation); the vapour
+/// numbers are the literature preset's.
 pub const TI64_PAPER: Material = Material {
     preset: "ti64-paper",
     density: 4510.0,
@@ -75,6 +86,10 @@ pub const TI64_PAPER: Material = Material {
     convection_coefficient: 19.0,
     ambient_temperature: 393.15,
     darcy_constant: 1.0e9,
+    boiling_temperature: 3315.0,
+    vaporization_heat: 9.83e6,
+    molar_mass: 0.0446,
+    ambient_pressure: 101_325.0,
     gas: PAPER_GAS,
 };
 
@@ -83,7 +98,8 @@ pub const TI64_PAPER: Material = Material {
 /// quadratics over 300-1900 K (C: 544 J/(kg K) at 300 K rising to ~750 at the
 /// liquidus; k: 6.3 W/(m K) at 300 K rising to ~28 at the liquidus), T_s 1878 K,
 /// T_l 1928 K, L 2.86e5 J/kg, sigma_l 1.52 N/m, dsigma/dT -2.8e-4 N/(m K),
-/// emissivity 0.4, liquid viscosity 4e-3 Pa s.
+/// emissivity 0.4, liquid viscosity 4e-3 Pa s; vapour (Mills 2002): T_b 3315 K
+/// at 1 atm, L_v 9.83e6 J/kg, M 0.0446 kg/mol (the alloy's mean).
 pub const TI64_LITERATURE: Material = Material {
     preset: "ti64-literature",
     density: 4420.0,
@@ -100,6 +116,10 @@ pub const TI64_LITERATURE: Material = Material {
     convection_coefficient: 19.0,
     ambient_temperature: 393.15,
     darcy_constant: 1.0e9,
+    boiling_temperature: 3315.0,
+    vaporization_heat: 9.83e6,
+    molar_mass: 0.0446,
+    ambient_pressure: 101_325.0,
     gas: PAPER_GAS,
 };
 
@@ -127,7 +147,11 @@ impl Material {
             emissivity,
             convection_coefficient,
             ambient_temperature,
-            darcy_constant
+            darcy_constant,
+            boiling_temperature,
+            vaporization_heat,
+            molar_mass,
+            ambient_pressure
         );
         let g = &spec.gas;
         if let Some(v) = g.density {
@@ -143,6 +167,16 @@ impl Material {
             m.gas.viscosity = v;
         }
         m
+    }
+
+    /// The vapour properties evaporation and recoil use.
+    pub fn vapour(&self) -> Vapour {
+        Vapour {
+            boiling_temperature: self.boiling_temperature,
+            vaporization_heat: self.vaporization_heat,
+            molar_mass: self.molar_mass,
+            ambient_pressure: self.ambient_pressure,
+        }
     }
 
     /// C1(T), J/(kg K) (Eq. 13).

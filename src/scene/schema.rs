@@ -228,6 +228,15 @@ pub struct MaterialSpec {
     pub ambient_temperature: Option<f64>,
     /// Darcy constant Dc, kg/(m3 s). `darcy_constant = 1.0e9`
     pub darcy_constant: Option<f64>,
+    /// Boiling temperature at `ambient_pressure`, K (`evaporation`,
+    /// `recoil`). `boiling_temperature = 3315.0`
+    pub boiling_temperature: Option<f64>,
+    /// Heat of vaporisation L_v, J/kg. `vaporization_heat = 9.83e6`
+    pub vaporization_heat: Option<f64>,
+    /// Molar mass of the vapour, kg/mol. `molar_mass = 0.0446`
+    pub molar_mass: Option<f64>,
+    /// Ambient gas pressure, Pa. `ambient_pressure = 101325.0`
+    pub ambient_pressure: Option<f64>,
     /// `[material.gas]`
     #[serde(default)]
     pub gas: GasSpec,
@@ -434,6 +443,12 @@ pub enum PhysicsModel {
     /// Conduction-only shrinkage of molten powder (see
     /// `pipeline::consolidate`); the flow solve moves metal itself.
     Consolidation,
+    /// Evaporative heat loss at the metal surface (`native::evaporation`;
+    /// not in the paper).
+    Evaporation,
+    /// Recoil pressure of the vapour on the liquid surface (needs `flow`;
+    /// not in the paper).
+    Recoil,
 }
 
 impl PhysicsModel {
@@ -450,6 +465,8 @@ impl PhysicsModel {
             PhysicsModel::Darcy => "darcy",
             PhysicsModel::Buoyancy => "buoyancy",
             PhysicsModel::Consolidation => "consolidation",
+            PhysicsModel::Evaporation => "evaporation",
+            PhysicsModel::Recoil => "recoil",
         }
     }
 }

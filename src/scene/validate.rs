@@ -220,6 +220,17 @@ fn material(m: &Material, spec: &MaterialSpec, d: &Domain) -> Check {
     closed("material.convection_coefficient", m.convection_coefficient, 0.0, 1.0e6, "W/(m2 K)")?;
     open_closed("material.ambient_temperature", m.ambient_temperature, 0.0, 1.0e4, "K")?;
     closed("material.darcy_constant", m.darcy_constant, 0.0, 1.0e14, "kg/(m3 s)")?;
+    if !(m.boiling_temperature.is_finite() && m.boiling_temperature > m.liquidus && m.boiling_temperature <= 1.0e4) {
+        return Err(bad(
+            "material.boiling_temperature",
+            m.boiling_temperature,
+            &format!("({}, 1e4] K (above material.liquidus)", m.liquidus),
+            "out of range",
+        ));
+    }
+    open_closed("material.vaporization_heat", m.vaporization_heat, 0.0, 1.0e8, "J/kg")?;
+    open_closed("material.molar_mass", m.molar_mass, 0.0, 1.0, "kg/mol")?;
+    open_closed("material.ambient_pressure", m.ambient_pressure, 0.0, 1.0e8, "Pa")?;
     open_closed("material.gas.density", m.gas.density, 0.0, 1.0e3, "kg/m3")?;
     open_closed("material.gas.specific_heat", m.gas.specific_heat, 0.0, 1.0e5, "J/(kg K)")?;
     open_closed("material.gas.conductivity", m.gas.conductivity, 0.0, 1.0e3, "W/(m K)")?;
@@ -406,7 +417,8 @@ fn physics(p: &Physics) -> Check {
     if p.models.is_empty() {
         return Err(bad("physics.models", "[]", "at least \"conduction\"", "no model named"));
     }
-    let thermal = [PhysicsModel::LatentHeat, PhysicsModel::Radiation, PhysicsModel::Convection];
+    let thermal =
+        [PhysicsModel::LatentHeat, PhysicsModel::Radiation, PhysicsModel::Convection, PhysicsModel::Evaporation];
     if !p.has(PhysicsModel::Conduction) && p.models.iter().any(|m| thermal.contains(m)) {
         return Err(bad(
             "physics.models",
@@ -431,8 +443,13 @@ fn physics(p: &Physics) -> Check {
             "consolidation acts on the molten region the energy equation finds",
         ));
     }
-    let needs_flow =
-        [PhysicsModel::SurfaceTension, PhysicsModel::Marangoni, PhysicsModel::Darcy, PhysicsModel::Buoyancy];
+    let needs_flow = [
+        PhysicsModel::SurfaceTension,
+        PhysicsModel::Marangoni,
+        PhysicsModel::Darcy,
+        PhysicsModel::Buoyancy,
+        PhysicsModel::Recoil,
+    ];
     if !p.has(PhysicsModel::Flow) {
         if let Some((i, m)) = p.models.iter().enumerate().find(|(_, m)| needs_flow.contains(m)) {
             return Err(bad(

@@ -76,6 +76,7 @@ fn native_run(material: &Material, n: usize, steps: usize) -> (f64, f64) {
             emissivity: material.emissivity,
             convection_coefficient: material.convection_coefficient,
             ambient_temperature: 393.15,
+            evaporation: None,
         },
         boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
     };

@@ -203,6 +203,7 @@ fn build(s: &MeltBenchSetup) -> Result<(MeltFlow, f64, f64), MeltBenchError> {
             emissivity: m.emissivity,
             convection_coefficient: m.convection_coefficient,
             ambient_temperature: t_amb,
+            evaporation: None,
         },
         boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
     })?;

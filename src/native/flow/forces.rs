@@ -41,6 +41,32 @@ pub fn surface_tension_force(
     }
 }
 
+/// Recoil pressure of the vapour, `p_r(T) grad alpha` with `p_r = 0.54
+/// p_sat(T)` ([`crate::native::evaporation`]; Anisimov 1968, Knight 1979;
+/// not in the paper), N/m3, added to `force` on interior faces: a normal
+/// stress that pushes the liquid surface into the metal, on the same faces
+/// and with the same face gradient of alpha as the CSF term, so that a
+/// uniform recoil on a closed surface is balanced by the pressure
+/// (balanced force). `p_r` at the mean face temperature, like sigma.
+pub fn recoil_force(l: &Layout, law: &FlowLaw, alpha: &[f64], temperature: &[f64], force: [&mut [f64]; 3]) {
+    let vapour = law.vapour;
+    for (d, f_d) in force.into_iter().enumerate().take(l.dims) {
+        par_fill(l.face_dims(d), f_d, |q, f| {
+            if q[d] == 0 || q[d] == l.n[d] {
+                return;
+            }
+            let mut cm = q;
+            cm[d] -= 1;
+            let (a, b) = (l.cell(cm), l.cell(q));
+            let jump = alpha[b] - alpha[a];
+            if jump == 0.0 {
+                return;
+            }
+            *f += vapour.recoil_pressure(0.5 * (temperature[a] + temperature[b])) * jump / l.h;
+        });
+    }
+}
+
 /// Gravity in the p_rgh form of Eq. 9, `-(g . x_f) grad rho` on each
 /// interior face (x_f the face centre), N/m3, added to `force`. With
 /// `p = p_rgh + rho g . x` this balances hydrostatics exactly on the grid.

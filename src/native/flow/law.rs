@@ -1,6 +1,7 @@
 //! Material laws of the melt flow (Wang et al. 2018, Eq. 7, 15, 17, 18 and
 //! the Darcy term of Eq. 9, with the corrections of PHYSICS.md section 3).
 
+use crate::native::evaporation::Vapour;
 use crate::scene::Material;
 
 /// Default Darcy regularisation `Dcs` (PHYSICS.md: "Dcs ~ 1e-3").
@@ -39,6 +40,8 @@ pub struct FlowLaw {
     /// Metal viscosity is held at or below this, Pa s (see
     /// [`FlowLaw::metal_viscosity`]); `f64::INFINITY` applies Eq. 17 as is.
     pub viscosity_cap: f64,
+    /// The metal's vapour (recoil pressure).
+    pub vapour: Vapour,
 }
 
 impl FlowLaw {
@@ -58,6 +61,7 @@ impl FlowLaw {
             darcy_epsilon: DARCY_EPSILON,
             gravity: [0.0, 0.0, -GRAVITY],
             viscosity_cap: f64::INFINITY,
+            vapour: m.vapour(),
         }
     }
 

@@ -6,7 +6,8 @@
 //!    and the viscous stress, `U*`;
 //! 2. the face forces: [`forces::surface_tension_force`] (CSF with the
 //!    height-function curvature), [`forces::marangoni_force`],
-//!    [`forces::gravity_force`] (p_rgh form), each switched by its term;
+//!    [`forces::gravity_force`] (p_rgh form), and, beyond the paper,
+//!    [`forces::recoil_force`], each switched by its term;
 //! 3. implicit Darcy damping folded into the projection (Voller & Prakash
 //!    1987): `(rho_f + dt D_f) U^{n+1} = rho_f U* + dt f_f - dt grad p`, so
 //!    the pressure equation is `div(beta_f grad p) = div(U**)` with `beta_f =
@@ -21,7 +22,7 @@
 //! the face and lets the velocity leave with zero gradient (Fig. 1 of the
 //! paper: the top).
 
-use super::forces::{darcy_coefficient, gravity_force, marangoni_force, surface_tension_force};
+use super::forces::{darcy_coefficient, gravity_force, marangoni_force, recoil_force, surface_tension_force};
 use super::law::FlowLaw;
 use super::layout::{positions, Layout, Side};
 use super::momentum::{par_fill, predict, PredictorInput};
@@ -42,6 +43,9 @@ pub struct FlowTerms {
     pub darcy: bool,
     /// `buoyancy`: gravity (p_rgh form).
     pub buoyancy: bool,
+    /// `recoil`: the vapour's recoil pressure on the liquid surface (not in
+    /// the paper).
+    pub recoil: bool,
     /// The viscous stress (always on with `flow`; off only for inviscid
     /// verification cases).
     pub viscosity: bool,
@@ -55,13 +59,22 @@ impl FlowTerms {
             marangoni: p.has(PhysicsModel::Marangoni),
             darcy: p.has(PhysicsModel::Darcy),
             buoyancy: p.has(PhysicsModel::Buoyancy),
+            recoil: p.has(PhysicsModel::Recoil),
             viscosity: true,
         }
     }
 
-    /// Every term on.
+    /// Every term of the paper's Eq. 9 on (recoil, which the paper leaves
+    /// out, off).
     pub fn all() -> FlowTerms {
-        FlowTerms { surface_tension: true, marangoni: true, darcy: true, buoyancy: true, viscosity: true }
+        FlowTerms {
+            surface_tension: true,
+            marangoni: true,
+            darcy: true,
+            buoyancy: true,
+            recoil: false,
+            viscosity: true,
+        }
     }
 }
 
@@ -333,6 +346,9 @@ impl FlowSolver {
         }
         if self.terms.buoyancy {
             gravity_force(&l, &law, &self.rho_new, muts(&mut self.force));
+        }
+        if self.terms.recoil {
+            recoil_force(&l, &law, inp.alpha_new, inp.temperature, muts(&mut self.force));
         }
         if self.terms.darcy {
             darcy_coefficient(&l, &law, inp.alpha_new, inp.temperature, &mut self.darcy_cell, muts(&mut self.darcy));

@@ -113,13 +113,25 @@ impl ThermalSolver {
         let t_old = self.temperature.clone();
         let h_old: Vec<f64> = self.alpha.par_iter().zip(&t_old).map(|(&a, &t)| law.enthalpy(a, t)).collect();
         // loss(T) = beta T + loss0 per volume, linearised about T^n.
-        let beta: Vec<f64> =
-            self.surface.par_iter().zip(&t_old).map(|(&a, &to)| a * (4.0 * eps_sigma * to.powi(3) + hc)).collect();
+        let evaporation = self.losses.evaporation;
+        let evap = |a: f64, to: f64| match &evaporation {
+            Some(vap) if a > 0.0 => vap.heat_flux_and_slope(to),
+            _ => (0.0, 0.0),
+        };
+        let beta: Vec<f64> = self
+            .surface
+            .par_iter()
+            .zip(&t_old)
+            .map(|(&a, &to)| a * (4.0 * eps_sigma * to.powi(3) + hc + evap(a, to).1))
+            .collect();
         let loss0: Vec<f64> = self
             .surface
             .par_iter()
             .zip(&t_old)
-            .map(|(&a, &to)| a * (eps_sigma * (-3.0 * to.powi(4) - t_ref4) - hc * t_ref))
+            .map(|(&a, &to)| {
+                let (q, slope) = evap(a, to);
+                a * (eps_sigma * (-3.0 * to.powi(4) - t_ref4) - hc * t_ref + q - slope * to)
+            })
             .collect();
         let bnd = self.boundary_terms();
         let mut face_total = vec![0.0; n];
@@ -237,17 +249,23 @@ impl ThermalSolver {
         }
         // Book the energy at T^{n+1}, exactly as the equations used it.
         let mut ledger = Ledger { absorbed_j: absorbed_w * dt, ..Ledger::default() };
-        let (rad, conv) = self
+        let (rad, conv, evaporated) = self
             .surface
             .par_iter()
             .zip(t_old.par_iter().zip(t.par_iter()))
             .map(|(&a, (&to, &tn))| {
                 let to3 = to * to * to;
-                (dt * v * a * eps_sigma * (4.0 * to3 * tn - 3.0 * to3 * to - t_ref4), dt * v * a * hc * (tn - t_ref))
+                let (q, slope) = evap(a, to);
+                (
+                    dt * v * a * eps_sigma * (4.0 * to3 * tn - 3.0 * to3 * to - t_ref4),
+                    dt * v * a * hc * (tn - t_ref),
+                    dt * v * a * (q + slope * (tn - to)),
+                )
             })
-            .reduce(|| (0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1));
+            .reduce(|| (0.0, 0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1, x.2 + y.2));
         ledger.radiated_j = rad;
         ledger.convected_j = conv;
+        ledger.evaporated_j = evaporated;
         ledger.boundary_in_j = bnd.iter().map(|&(c, a, b)| dt * v * (b - a * t[c]) * inv_h2).sum();
         self.peak.par_iter_mut().zip(&t).for_each(|(pk, tc)| *pk = pk.max(*tc));
         self.temperature = t;

@@ -8,7 +8,8 @@
 //! Face conductivities are harmonic means of the cell values (Eq. 7 mixture
 //! k per cell), so metal/gas faces conduct in series. Radiation and
 //! convection are linearised about T^n and taken at T^{n+1}
-//! (semi-implicit, PHYSICS.md section 3). Every term is a face flux or a
+//! (semi-implicit, PHYSICS.md section 3), and so is the optional
+//! evaporative loss `|grad alpha| q_e(T)` ([`super::evaporation`]). Every term is a face flux or a
 //! cell source whose energy is booked, so the ledger closes to round-off.
 //!
 //! The explicit step is stable for `dt < min(H'(T) h^2 / (6 k))`; see
@@ -22,6 +23,7 @@ pub use advection::AdvectionFluxes;
 pub use implicit::{ImplicitSettings, ImplicitStats};
 
 use super::enthalpy::ThermalLaw;
+use super::evaporation::Vapour;
 use super::grid::Grid;
 use super::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
 use super::laser::{Beam, CUT_RADII};
@@ -76,6 +78,9 @@ pub struct SurfaceLosses {
     pub convection_coefficient: f64,
     /// T_ref, K.
     pub ambient_temperature: f64,
+    /// Evaporative heat loss `q_e(T)` on |grad alpha| ([`Vapour`]; None
+    /// switches it off), linearised about T^n like radiation.
+    pub evaporation: Option<Vapour>,
 }
 
 /// Everything the thermal solver needs.
@@ -107,6 +112,10 @@ pub struct Ledger {
     /// Carried in by the flow through open box sides (negative: out).
     #[serde(default)]
     pub advected_in_j: f64,
+    /// Taken away by evaporation (the heat of vaporisation of the
+    /// evaporated metal).
+    #[serde(default)]
+    pub evaporated_j: f64,
 }
 
 impl Ledger {
@@ -117,12 +126,15 @@ impl Ledger {
             convected_j: self.convected_j + o.convected_j,
             boundary_in_j: self.boundary_in_j + o.boundary_in_j,
             advected_in_j: self.advected_in_j + o.advected_in_j,
+            evaporated_j: self.evaporated_j + o.evaporated_j,
         }
     }
 
     /// Net energy that should now be stored above the initial state, J.
     pub fn net_in_j(&self) -> f64 {
-        self.absorbed_j - self.radiated_j - self.convected_j + self.boundary_in_j + self.advected_in_j
+        self.absorbed_j - self.radiated_j - self.convected_j - self.evaporated_j
+            + self.boundary_in_j
+            + self.advected_in_j
     }
 }
 
@@ -568,7 +580,12 @@ impl ThermalSolver {
         let mut deltas = vec![0.0; nx];
         let mut betas = vec![0.0; nx];
         let mut slow = vec![false; nx];
-        let lossy = eps_sigma > 0.0 || hc > 0.0;
+        // Evaporation q_e(T^n) and dq_e/dT per cell of the row (zero where
+        // off or off the surface).
+        let mut evap_q = vec![0.0; nx];
+        let mut evap_slope = vec![0.0; nx];
+        let evaporation = self.losses.evaporation;
+        let lossy = eps_sigma > 0.0 || hc > 0.0 || evaporation.is_some();
         let mut ledger = Ledger::default();
         for j in 0..ny {
             let base = g.index(0, j, k);
@@ -609,13 +626,19 @@ impl ThermalSolver {
             let srow = &self.surface[base..base + nx];
             let qrow = &self.source[base..base + nx];
             let icap = self.inverse_capacity.as_ref().map(|v| &v[base..base + nx]);
+            if let Some(vap) = &evaporation {
+                for i in 0..nx {
+                    (evap_q[i], evap_slope[i]) =
+                        if srow[i] > 0.0 { vap.heat_flux_and_slope(tc[i]) } else { (0.0, 0.0) };
+                }
+            }
             for i in 0..nx {
                 let to = tc[i];
                 let a_surf = srow[i];
                 let to3 = to * to * to;
-                let loss = a_surf * (eps_sigma * (to3 * to - t_ref4) + hc * (to - t_ref));
+                let loss = a_surf * (eps_sigma * (to3 * to - t_ref4) + hc * (to - t_ref) + evap_q[i]);
                 let delta = dt * (div[i] * inv_h2 + qrow[i] - loss);
-                let beta = dt * a_surf * (4.0 * eps_sigma * to3 + hc);
+                let beta = dt * a_surf * (4.0 * eps_sigma * to3 + hc + evap_slope[i]);
                 let (tn, ok) = match icap {
                     Some(ic) => {
                         let tn = to + delta * ic[i];
@@ -644,6 +667,7 @@ impl ThermalSolver {
                         let to3 = to * to * to;
                         ledger.radiated_j += dt * v * a_surf * eps_sigma * (4.0 * to3 * tn - 3.0 * to3 * to - t_ref4);
                         ledger.convected_j += dt * v * a_surf * hc * (tn - t_ref);
+                        ledger.evaporated_j += dt * v * a_surf * (evap_q[i] + evap_slope[i] * (tn - to));
                     }
                 }
             }

@@ -1,0 +1,238 @@
+//! Evaporation and recoil (beyond the paper; issue 7's "design so they can
+//! be added as terms"): the evaporative loss caps a spot under a strong beam
+//! below the temperature at which it alone carries the absorbed flux, the
+//! energy ledger closes with it booked (explicit and implicit steps), and
+//! the recoil pressure adds its analytic jump to a static drop's Laplace
+//! pressure with the balanced-force discretisation.
+
+use slmsim::native::enthalpy::ThermalLaw;
+use slmsim::native::evaporation::{Vapour, RECOIL_FRACTION};
+use slmsim::native::flow::law::FlowLaw;
+use slmsim::native::flow::layout::Side;
+use slmsim::native::flow::step::FlowTerms;
+use slmsim::native::flow::two_phase::TwoPhase;
+use slmsim::native::laser::Beam;
+use slmsim::native::stability::thermal_limit;
+use slmsim::native::thermal::{Boundary, Face, ImplicitSettings, SurfaceLosses, ThermalSetup, ThermalSolver};
+use slmsim::native::vof::shapes::Shape;
+use slmsim::native::vof::Scheme;
+use slmsim::native::Grid;
+use slmsim::scene::material::{TI64_LITERATURE, TI64_PAPER};
+use slmsim::scene::scan::BeamState;
+use slmsim::scene::schema::Deposition;
+
+const CELL: f64 = 4e-6;
+const RADIUS: f64 = 20e-6;
+const ABSORPTIVITY: f64 = 0.5;
+
+/// A 30 x 30 x 20 bed of 4 um cells, substrate 13.3 cells thick, bottom
+/// held at 393 K, radiation and convection on, evaporation as given.
+fn bed(evaporation: Option<Vapour>) -> (ThermalSolver, f64) {
+    let m = TI64_LITERATURE;
+    let grid = Grid { nx: 30, ny: 30, nz: 20, cell_size: CELL };
+    let alpha = slmsim::geometry::substrate_alpha(&grid, 13.3 * CELL);
+    let law = ThermalLaw::new(&m, true);
+    let mut boundaries: [Boundary; 6] = std::array::from_fn(|_| Boundary::Adiabatic);
+    boundaries[Face::ZMin as usize] = Boundary::Fixed(393.15);
+    let limit = thermal_limit(&grid, &alpha, &law, 300.0, 2.0 * m.liquidus, [false, false, false, false, true, false]);
+    let setup = ThermalSetup {
+        grid,
+        temperature: vec![393.15; grid.cells()],
+        alpha,
+        law,
+        beam: Beam {
+            radius: RADIUS,
+            absorptivity: ABSORPTIVITY,
+            wavelength: 1.07e-6,
+            focus_height: 13.3 * CELL,
+            deposition: Deposition::FirstHit,
+        },
+        losses: SurfaceLosses {
+            emissivity: m.emissivity,
+            convection_coefficient: m.convection_coefficient,
+            ambient_temperature: 393.15,
+            evaporation,
+        },
+        boundaries,
+    };
+    (ThermalSolver::new(setup).expect("setup"), limit)
+}
+
+/// The beam held still at the bed's centre.
+fn spot(power: f64) -> BeamState {
+    BeamState { position: [15.0 * CELL, 15.0 * CELL], power, direction: [1.0, 0.0], speed: 0.0 }
+}
+
+fn peak(s: &ThermalSolver) -> f64 {
+    s.peak_temperature().iter().cloned().fold(0.0, f64::max)
+}
+
+/// The surface temperature of the column under the beam's centre (cell
+/// 14, 14): the |grad alpha|-weighted mean of its cells, K. The interface
+/// spreads over about three cells; the surface integral of `q_e` is what
+/// the absorbed flux balances, and by Jensen's inequality (q_e convex) the
+/// weighted mean is below T_e whenever that integral is below the flux.
+fn surface_temperature(s: &ThermalSolver) -> f64 {
+    let g = *s.grid();
+    let (mut num, mut den) = (0.0, 0.0);
+    for k in 0..g.nz {
+        let c = g.index(14, 14, k);
+        num += s.surface()[c] * s.temperature()[c];
+        den += s.surface()[c];
+    }
+    num / den
+}
+
+/// Physical bound: in the column under the beam the absorbed flux leaves by
+/// evaporation, radiation, convection and conduction or is stored, so the
+/// evaporative flux alone is below the absorbed one and the column's
+/// surface temperature stays below the temperature `T_e` at which `q_e(T_e)`
+/// equals the beam's peak flux `2 eta P / (pi R^2)`. Without evaporation the same spot runs thousands of
+/// kelvin past it. The ledger books the evaporated energy and closes to
+/// round-off, in the explicit and the implicit step.
+#[test]
+fn evaporation_caps_a_spot_below_the_flux_balance_temperature_and_the_ledger_closes() {
+    let vapour = TI64_LITERATURE.vapour();
+    let power = 150.0;
+    let peak_flux = 2.0 * ABSORPTIVITY * power / (std::f64::consts::PI * RADIUS * RADIUS);
+    let t_e = vapour.temperature_for_heat_flux(peak_flux);
+    let duration = 100e-6;
+
+    let (mut dry, limit) = bed(None);
+    let dt = 0.9 * limit;
+    let steps = (duration / dt).ceil() as usize;
+    for _ in 0..steps {
+        dry.step(dt, &spot(power)).expect("stable");
+    }
+    let (mut wet, _) = bed(Some(vapour));
+    let mut surface_wet = 0.0f64;
+    for _ in 0..steps {
+        wet.step(dt, &spot(power)).expect("stable");
+        surface_wet = surface_wet.max(surface_temperature(&wet));
+    }
+    let (peak_dry, peak_wet) = (peak(&dry), peak(&wet));
+    let l = wet.ledger;
+    println!(
+        "stationary spot {power} W, {steps} steps of {dt:.3e} s: T_e {t_e:.0} K (q_e = {peak_flux:.3e} W/m2), peak \
+         without evaporation {peak_dry:.0} K, with {peak_wet:.0} K (surface {surface_wet:.0} K); evaporated {:.4e} J of {:.4e} J absorbed, \
+         balance error {:.2e}",
+        l.evaporated_j,
+        l.absorbed_j,
+        wet.balance_error()
+    );
+    assert!(surface_wet < t_e, "surface {surface_wet} K at or above the flux-balance temperature {t_e} K");
+    assert!(surface_wet > vapour.boiling_temperature, "the spot should pass boiling ({surface_wet} K)");
+    assert!(peak_dry > t_e + 1000.0, "without evaporation the spot should run far past T_e ({peak_dry} K)");
+    assert!(l.evaporated_j > 0.0 && dry.ledger.evaporated_j == 0.0);
+    assert!(wet.balance_error() < 1e-9, "energy balance error {:e}", wet.balance_error());
+
+    // The implicit step, 5 times the explicit limit.
+    let (mut imp, _) = bed(Some(vapour));
+    let dt_imp = 5.0 * dt;
+    let settings = ImplicitSettings::default();
+    for _ in 0..(duration / dt_imp).ceil() as usize {
+        imp.step_implicit(dt_imp, &spot(power), &settings).expect("converges");
+    }
+    let peak_imp = peak(&imp);
+    let surface_imp = surface_temperature(&imp);
+    println!(
+        "implicit, dt {dt_imp:.3e} s: peak {peak_imp:.0} K, surface at the end {surface_imp:.0} K, evaporated {:.4e} J, balance error {:.2e}",
+        imp.ledger.evaporated_j,
+        imp.balance_error()
+    );
+    assert!(surface_imp < t_e && surface_imp > vapour.boiling_temperature);
+    // At the end (near steady) the two schemes agree; the largest
+    // temperature ever differs more (6047 against 5755 K): the losses are
+    // linearised about T^n, and the implicit step's 5 times longer first
+    // steps overshoot before the evaporation, still cold, takes hold.
+    let hottest = |s: &ThermalSolver| s.temperature().iter().cloned().fold(0.0, f64::max);
+    let (end_imp, end_exp) = (hottest(&imp), hottest(&wet));
+    println!("hottest cell at the end: implicit {end_imp:.1} K, explicit {end_exp:.1} K");
+    assert!((end_imp / end_exp - 1.0).abs() < 0.01, "implicit {end_imp} K against explicit {end_exp} K at the end");
+    assert!(imp.balance_error() < 1e-8, "implicit energy balance error {:e}", imp.balance_error());
+}
+
+/// Recoil is a normal stress on the same faces as CSF: inside a static 2-D
+/// drop held at a uniform temperature the pressure rises by `sigma / R +
+/// 0.54 p_sat(T)`, and the velocities stay at the spurious-current level of
+/// surface tension alone.
+#[test]
+fn recoil_adds_its_jump_to_a_static_drop() {
+    let mut law = FlowLaw::new(&TI64_PAPER);
+    law.metal_density = 1000.0;
+    law.gas_density = 1.0;
+    law.liquid_viscosity = 0.1;
+    law.solid_viscosity = 0.1;
+    law.gas_viscosity = 1e-3;
+    law.surface_tension = 1.0;
+    law.surface_tension_gradient = 0.0;
+    law.gravity = [0.0; 3];
+    let temperature = 2.0 * law.liquidus;
+    // p_sat(T) = p_a at T_b: the recoil is 0.54 p_a exactly.
+    law.vapour = Vapour {
+        boiling_temperature: temperature,
+        vaporization_heat: 9.83e6,
+        molar_mass: 0.0446,
+        ambient_pressure: 5.0,
+    };
+    let n = 64;
+    let h = 1.0 / n as f64;
+    let r = 0.3;
+    let grid = Grid { nx: n, ny: n, nz: 1, cell_size: h };
+    let alpha = Shape::Disc { centre: [0.5, 0.5], radius: r }.fractions(&grid);
+    let rho_avg = 0.5 * (law.metal_density + law.gas_density);
+    let cap = (rho_avg * h.powi(3) / (2.0 * std::f64::consts::PI * law.surface_tension)).sqrt();
+    let visc = h * h / (4.0 * (law.gas_viscosity / law.gas_density));
+    let dt = 0.5 * cap.min(visc);
+    let run = |recoil: bool| {
+        let terms = FlowTerms {
+            surface_tension: true,
+            marangoni: false,
+            darcy: false,
+            buoyancy: false,
+            recoil,
+            viscosity: true,
+        };
+        let t = vec![temperature; grid.cells()];
+        let mut sys =
+            TwoPhase::new(&grid, law, terms, [Side::Wall; 6], alpha.clone(), t, Scheme::IsoAdvector).expect("setup");
+        let mut umax = 0.0f64;
+        for _ in 0..50 {
+            let st = sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps));
+            umax = umax.max(st.flow.max_speed_m_s);
+        }
+        let (mut pin, mut nin, mut pout, mut nout) = (0.0, 0, 0.0, 0);
+        for j in 0..n {
+            for i in 0..n {
+                let c = grid.centre(i, j, 0);
+                let d = ((c[0] - 0.5).powi(2) + (c[1] - 0.5).powi(2)).sqrt();
+                let p = sys.flow.pressure[grid.index(i, j, 0)];
+                if d < 0.5 * r {
+                    pin += p;
+                    nin += 1;
+                } else if d > 1.5 * r {
+                    pout += p;
+                    nout += 1;
+                }
+            }
+        }
+        (pin / nin as f64 - pout / nout as f64, umax)
+    };
+    let (jump_st, u_st) = run(false);
+    let (jump, u) = run(true);
+    let recoil = RECOIL_FRACTION * law.vapour.ambient_pressure;
+    let exact = law.surface_tension / r + recoil;
+    let err = (jump / exact - 1.0).abs();
+    println!(
+        "static drop R/h {:.1} at T_b: jump {jump:.5} Pa with recoil (exact {exact:.5}, error {err:.2e}), {jump_st:.5} \
+         without (exact {:.5}); largest |U| {u:.2e} m/s with recoil, {u_st:.2e} without",
+        r * n as f64,
+        law.surface_tension / r
+    );
+    // The surface-tension part alone is within 0.5 % here
+    // (tests/flow_capillary.rs); the recoil part is a jump of alpha across
+    // the same faces, which the discrete balance carries exactly.
+    assert!(err < 0.02, "jump error {err:e}");
+    assert!(((jump - jump_st) / recoil - 1.0).abs() < 0.01, "recoil part {} of {recoil}", jump - jump_st);
+    assert!(u < 2.0 * u_st + 1e-9, "recoil raised the spurious currents from {u_st:e} to {u:e} m/s");
+}
