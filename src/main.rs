@@ -366,6 +366,14 @@ fn check(path: &Path, json: bool) -> ExitCode {
         } else {
             println!("flow region         the whole domain (flow.active_region = false)");
         }
+        if f.debris_cells > 0.0 {
+            println!(
+                "debris              fragments under {} cell volumes are removed and booked as spatter",
+                f.debris_cells
+            );
+        } else {
+            println!("debris              kept (flow.debris_cells = 0)");
+        }
     }
     println!("scan path           {} segments, ends at {:e} s", scene.scan.segments.len(), plan.scan_end_s);
     println!("end time            {:e} s", plan.end_time_s);

@@ -119,3 +119,85 @@ fn particle_melts_flows_and_freezes_with_energy_and_metal_conserved() {
     // Flux-form interface advection: metal is conserved to round-off.
     assert!(((metal_1 - metal_0) / metal_0).abs() < 1e-10, "metal volume changed by {:e}", metal_1 - metal_0);
 }
+
+/// Unresolved debris (`flow.debris_cells`): a two-cell fragment of 0.3 cell
+/// volumes of hot metal in the gas is removed, the substrate and a resolved
+/// droplet of 1.5 cell volumes are kept, the removed volume is booked as
+/// spatter (metal + booked = start, to round-off) and its enthalpy in the
+/// ledger (the energy balance still closes).
+#[test]
+fn unresolved_debris_is_removed_and_booked() {
+    let m = TI64_LITERATURE;
+    let h = 5e-6;
+    let grid = Grid { nx: 16, ny: 12, nz: 12, cell_size: h };
+    let mut alpha = vec![0.0; grid.cells()];
+    let mut temperature = vec![393.15; grid.cells()];
+    for k in 0..4 {
+        for j in 0..grid.ny {
+            for i in 0..grid.nx {
+                alpha[grid.index(i, j, k)] = 1.0;
+            }
+        }
+    }
+    let fragment = [(grid.index(5, 6, 8), 0.2), (grid.index(5, 6, 9), 0.1)];
+    let droplet = [(grid.index(11, 6, 8), 0.9), (grid.index(12, 6, 8), 0.6)];
+    for &(c, a) in fragment.iter().chain(&droplet) {
+        alpha[c] = a;
+        temperature[c] = 2500.0;
+    }
+    let metal_0: f64 = alpha.iter().sum();
+    let thermal = ThermalSolver::new(ThermalSetup {
+        grid,
+        alpha,
+        temperature,
+        law: ThermalLaw::new(&m, true),
+        beam: Beam {
+            radius: 20e-6,
+            absorptivity: 0.5,
+            wavelength: 1.07e-6,
+            focus_height: 4.0 * h,
+            deposition: Deposition::FirstHit,
+        },
+        losses: SurfaceLosses {
+            emissivity: m.emissivity,
+            convection_coefficient: m.convection_coefficient,
+            ambient_temperature: m.ambient_temperature,
+            evaporation: None,
+        },
+        boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
+    })
+    .expect("thermal");
+    let mut sides = [Side::Wall; 6];
+    sides[5] = Side::Open;
+    let mut sim =
+        MeltFlow::new(thermal, FlowLaw::new(&m), FlowTerms::all(), sides, Scheme::IsoAdvector, Settings::default())
+            .expect("flow");
+    sim.debris_cells = 1.0;
+    let removed = sim.remove_debris();
+    assert!((removed - 0.3).abs() < 1e-15, "removed {removed} cell volumes");
+    for &(c, _) in &fragment {
+        assert_eq!(sim.thermal.alpha()[c], 0.0);
+    }
+    for &(c, a) in &droplet {
+        assert_eq!(sim.thermal.alpha()[c], a);
+    }
+    assert!(sim.thermal.ledger.debris_j > 0.0);
+    let dt = 2.5e-8;
+    sim.law_mut().viscosity_cap = 0.5 * m.density * h * h / (6.0 * dt);
+    let off = BeamState { position: [40e-6, 30e-6], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
+    for s in 0..20 {
+        sim.update_region().expect("region");
+        sim.step(dt, &off).unwrap_or_else(|e| panic!("step {s}: {e}"));
+    }
+    let metal_1: f64 = sim.thermal.alpha().iter().sum();
+    let booked = metal_1 + sim.metal_left;
+    println!(
+        "debris: removed {removed} cell volumes ({:.3e} J), metal + booked {booked:.15} of {metal_0:.15}, balance \
+         error {:.2e}",
+        sim.thermal.ledger.debris_j,
+        sim.thermal.balance_error()
+    );
+    assert!(((booked - metal_0) / metal_0).abs() < 1e-12);
+    assert_eq!(sim.debris_removed, removed);
+    assert!(sim.thermal.balance_error() < 1e-9, "balance error {:e}", sim.thermal.balance_error());
+}

@@ -101,10 +101,14 @@ pub struct FlowSummary {
     /// Times the active region was rebuilt.
     #[serde(default)]
     pub region_rebuilds: u64,
-    /// Metal that left through the open top (spatter), relative to the
-    /// metal at the start.
+    /// Metal that left through the open top or was removed as unresolved
+    /// debris (spatter), relative to the metal at the start.
     #[serde(default)]
     pub metal_left_rel: f64,
+    /// Of `metal_left_rel`, the part removed as unresolved debris
+    /// (`flow.debris_cells`).
+    #[serde(default)]
+    pub debris_removed_rel: f64,
 }
 
 /// A triangulated surface (the solidified top), SI.

@@ -204,6 +204,7 @@ fn write_checkpoint(
         "scan_end": scan_end.map(|s| serde_json::json!({"time_s": s.time_s, "laser": s.laser})),
         "flow_region": stepper.flow().map(|f| f.region()),
         "flow_metal_left": stepper.flow().map(|f| f.metal_left),
+        "flow_debris_removed": stepper.flow().map(|f| f.debris_removed),
     });
     let mut fields: Vec<(&str, &[f64])> =
         vec![("temperature", solver.temperature()), ("peak_temperature", solver.peak_temperature())];
@@ -259,6 +260,7 @@ fn read_checkpoint(path: &Path, stepper: &mut Stepper, inputs_hash: &str) -> Res
             serde_json::from_value(h["flow_region"].clone()).map_err(|_| bad("no flow_region"))?;
         f.restore_flow(region, &velocity, &pressure).map_err(|e| bad(&e.to_string()))?;
         f.metal_left = h["flow_metal_left"].as_f64().unwrap_or(0.0);
+        f.debris_removed = h["flow_debris_removed"].as_f64().unwrap_or(0.0);
     }
     let solver = stepper.solver_mut();
     solver.restore(t, p, time, steps, ledger, e0).map_err(|e| bad(&e.to_string()))?;
@@ -466,6 +468,7 @@ pub fn run_melt(
             region_fraction_mean: region_cells as f64 / (substeps.max(1) as f64 * g.cells() as f64),
             region_rebuilds: stepper.flow().map_or(0, |f| f.rebuilds),
             metal_left_rel: stepper.flow().map_or(0.0, |f| f.metal_left) / metal_0.max(f64::MIN_POSITIVE),
+            debris_removed_rel: stepper.flow().map_or(0.0, |f| f.debris_removed) / metal_0.max(f64::MIN_POSITIVE),
         }),
     };
     let scan_end = scan_end.unwrap_or_else(|| Snapshot {

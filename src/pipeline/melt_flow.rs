@@ -109,6 +109,7 @@ pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper
         ..Settings::default()
     };
     let mut sim = MeltFlow::new(thermal, law, terms, sides, scheme, vof).map_err(MeltFlowError::Flow)?;
+    sim.debris_cells = s.flow.debris_cells;
     if s.flow.active_region {
         let active = ActiveRegion { margin_cells: s.flow.active_margin_cells as usize };
         sim = sim.with_active_region(active).map_err(MeltFlowError::Flow)?;
@@ -197,9 +198,14 @@ impl Stepper {
                 while remaining > 1e-12 * dt {
                     let speed = f.max_speed();
                     if !speed.is_finite() || speed > SPEED_CEILING_M_S {
+                        let at = f.fastest_face(0.0).map_or_else(String::new, |face| format!(" ({face})"));
+                        let metal = f
+                            .fastest_face(0.5)
+                            .map_or_else(String::new, |face| format!("; fastest in the metal: {face}"));
+                        let at = format!("{at}{metal}");
                         return Err(StepperError::BlowUp {
                             time_s: f.thermal.time,
-                            what: format!("|U| = {speed:e} m/s exceeds the sane bound {SPEED_CEILING_M_S} m/s"),
+                            what: format!("|U| = {speed:e} m/s exceeds the sane bound {SPEED_CEILING_M_S} m/s{at}"),
                         });
                     }
                     let allowed = if speed > 0.0 { 0.8 * limit * h / speed } else { f64::INFINITY };

@@ -130,6 +130,7 @@ pub fn run_openfoam_melt(
             region_rebuilds: 0,
             // The reference's top is a closed lid.
             metal_left_rel: 0.0,
+            debris_removed_rel: 0.0,
         }),
     };
     let n = g.cells();

@@ -296,6 +296,7 @@ pub fn run(
             boundary_in_j: l.boundary_in_j - before.boundary_in_j,
             advected_in_j: l.advected_in_j - before.advected_in_j,
             evaporated_j: l.evaporated_j - before.evaporated_j,
+            debris_j: l.debris_j - before.debris_j,
         };
         dwell_out = -spent.net_in_j();
         temperature = solver.temperature().to_vec();

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 /// [flow]
 /// active_region = true        # solve only around the molten metal
 /// active_margin_cells = 6     # cells between that metal and the region's walls
+/// debris_cells = 1.0          # remove metal fragments smaller than this (cell volumes)
 /// ```
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -23,6 +24,16 @@ pub struct FlowSpec {
     /// `active_margin_cells = 6`
     #[serde(default = "default_margin")]
     pub active_margin_cells: u32,
+    /// Metal fragments (connected, wholly inside the flow's region) that
+    /// hold less than this many cell volumes are unresolved debris: they are
+    /// removed and booked as spatter (`native::flow::debris`); 0 keeps them.
+    /// `debris_cells = 1.0`
+    #[serde(default = "default_debris")]
+    pub debris_cells: f64,
+}
+
+fn default_debris() -> f64 {
+    1.0
 }
 
 fn default_active_region() -> bool {
@@ -35,6 +46,10 @@ fn default_margin() -> u32 {
 
 impl Default for FlowSpec {
     fn default() -> Self {
-        FlowSpec { active_region: default_active_region(), active_margin_cells: default_margin() }
+        FlowSpec {
+            active_region: default_active_region(),
+            active_margin_cells: default_margin(),
+            debris_cells: default_debris(),
+        }
     }
 }

@@ -477,7 +477,7 @@ fn flow(f: &FlowSpec) -> Check {
             "the height-function stencil needs 2 cells; more than 64 is the whole domain",
         ));
     }
-    Ok(())
+    closed("flow.debris_cells", f.debris_cells, 0.0, 64.0, "cell volumes")
 }
 
 fn boundary(b: &BoundarySpec) -> Check {

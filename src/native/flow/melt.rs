@@ -23,6 +23,7 @@
 //! interface scheme (the region's inner sides are walls).
 
 use super::active::{needed_box, next_region, ActiveRegion, Needs};
+use super::debris::unresolved_fragments;
 use super::interface::InterfaceStep;
 use super::law::FlowLaw;
 use super::layout::{positions, Layout, Side};
@@ -71,6 +72,41 @@ struct Region {
     volume_flux: [Vec<f64>; 3],
 }
 
+/// The fastest face of the flow ([`MeltFlow::fastest_face`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FastestFace {
+    /// Face centre, m.
+    pub position_m: [f64; 3],
+    /// Axis of the face normal (0 x, 1 y, 2 z).
+    pub direction: usize,
+    /// Normal velocity, m/s.
+    pub velocity_m_s: f64,
+    /// Metal fraction of the cells on its low and high side.
+    pub alpha: [f64; 2],
+    /// Temperature of the cells on its low and high side, K.
+    pub temperature_k: [f64; 2],
+}
+
+impl std::fmt::Display for FastestFace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [x, y, z] = self.position_m;
+        write!(
+            f,
+            "{} = {:.3e} m/s on the face at ({:.1}, {:.1}, {:.1}) um between cells of alpha {:.3e} / {:.3e} and T {:.0} / \
+             {:.0} K",
+            ["u", "v", "w"][self.direction],
+            self.velocity_m_s,
+            x * 1e6,
+            y * 1e6,
+            z * 1e6,
+            self.alpha[0],
+            self.alpha[1],
+            self.temperature_k[0],
+            self.temperature_k[1]
+        )
+    }
+}
+
 /// Thermal two-phase flow with melting.
 pub struct MeltFlow {
     /// The energy equation (owns alpha and T of the whole domain).
@@ -87,8 +123,14 @@ pub struct MeltFlow {
     /// Times the region was rebuilt (moved, grown, shrunk or dropped).
     pub rebuilds: u64,
     /// Metal volume that left through the open sides (spatter through the
-    /// top), cell volumes; what the box lost that is not a numerical loss.
+    /// top) or was removed as unresolved debris, cell volumes; what the box
+    /// lost that is not a numerical loss.
     pub metal_left: f64,
+    /// Fragments holding less than this many cell volumes of metal are
+    /// removed as debris ([`super::debris`]); 0 keeps them.
+    pub debris_cells: f64,
+    /// Of [`MeltFlow::metal_left`], the part removed as debris, cell volumes.
+    pub debris_removed: f64,
 }
 
 impl MeltFlow {
@@ -115,6 +157,8 @@ impl MeltFlow {
             region: None,
             rebuilds: 0,
             metal_left: 0.0,
+            debris_cells: 0.0,
+            debris_removed: 0.0,
         };
         m.region = Some(m.build(CellBox::whole(&grid))?);
         Ok(m)
@@ -164,6 +208,46 @@ impl MeltFlow {
     /// Largest |face velocity|, m/s (0 while nothing flows).
     pub fn max_speed(&self) -> f64 {
         self.region.as_ref().map_or(0.0, |r| r.flow.max_speed())
+    }
+
+    /// Where the flow is fastest: the face with the largest |velocity| among
+    /// those with a cell of metal fraction `min_alpha` or more on a side
+    /// (0: every face), and the metal fraction and temperature of the two
+    /// cells it joins (for a blow-up's message); `None` while nothing flows.
+    pub fn fastest_face(&self, min_alpha: f64) -> Option<FastestFace> {
+        let g = *self.thermal.grid();
+        let l = Layout::new(&g);
+        let v = self.velocity_full();
+        let (alpha, t) = (self.thermal.alpha(), self.thermal.temperature());
+        let sides = |d: usize, q: [usize; 3]| {
+            let mut below = q;
+            below[d] = below[d].saturating_sub(1);
+            let mut above = q;
+            above[d] = above[d].min(l.n[d] - 1);
+            (l.cell(below), l.cell(above))
+        };
+        let mut best: Option<(usize, [usize; 3], f64)> = None;
+        for (d, v_d) in v.iter().enumerate().take(l.dims) {
+            let f = l.face_dims(d);
+            for (idx, u) in v_d.iter().enumerate() {
+                if best.is_none_or(|b| u.abs() > b.2.abs()) {
+                    let q = [idx % f[0], (idx / f[0]) % f[1], idx / (f[0] * f[1])];
+                    let (a, b) = sides(d, q);
+                    if alpha[a].max(alpha[b]) >= min_alpha {
+                        best = Some((d, q, *u));
+                    }
+                }
+            }
+        }
+        let (d, q, u) = best?;
+        let (a, b) = sides(d, q);
+        Some(FastestFace {
+            position_m: l.face_centre(d, q),
+            direction: d,
+            velocity_m_s: u,
+            alpha: [alpha[a], alpha[b]],
+            temperature_k: [t[a], t[b]],
+        })
     }
 
     /// Kinetic energy of the flow, J.
@@ -280,12 +364,33 @@ impl MeltFlow {
         })
     }
 
-    /// Re-choose the active region from the current state ([`super::active`])
-    /// and rebuild it when it must change, carrying the velocity and p_rgh
-    /// over where the old and new regions overlap (zero elsewhere and on the
-    /// new region's inner walls). Returns whether it changed. Does nothing
-    /// without an active region.
+    /// Remove the unresolved metal fragments of the flow's region
+    /// ([`super::debris`]) when [`MeltFlow::debris_cells`] is positive,
+    /// booking their volume as spatter ([`MeltFlow::metal_left`],
+    /// [`MeltFlow::debris_removed`]) and their enthalpy in the thermal
+    /// ledger. Returns the metal volume removed, cell volumes.
+    pub fn remove_debris(&mut self) -> f64 {
+        let Some(region) = self.region() else { return 0.0 };
+        let g = *self.thermal.grid();
+        let cells = unresolved_fragments(&g, self.thermal.alpha(), region, self.vof.surface_tol, self.debris_cells);
+        if cells.is_empty() {
+            return 0.0;
+        }
+        let volume = self.thermal.remove_metal(&cells);
+        self.metal_left += volume;
+        self.debris_removed += volume;
+        volume
+    }
+
+    /// Once per stage step: remove the unresolved debris
+    /// ([`MeltFlow::remove_debris`]), then re-choose the active region from
+    /// the current state ([`super::active`]) and rebuild it when it must
+    /// change, carrying the velocity and p_rgh over where the old and new
+    /// regions overlap (zero elsewhere and on the new region's inner
+    /// walls). Returns whether the region changed (never without an active
+    /// region).
     pub fn update_region(&mut self) -> Result<bool, FlowError> {
+        self.remove_debris();
         let Some(active) = self.active else { return Ok(false) };
         let g = *self.thermal.grid();
         let needs = Needs {

@@ -20,6 +20,7 @@
 //! - [`active`]: the box of cells the coupled flow is solved in.
 
 pub mod active;
+pub mod debris;
 pub mod forces;
 pub mod interface;
 pub mod law;

@@ -116,6 +116,10 @@ pub struct Ledger {
     /// evaporated metal).
     #[serde(default)]
     pub evaporated_j: f64,
+    /// Enthalpy of the unresolved metal fragments removed as spatter
+    /// ([`ThermalSolver::remove_metal`]).
+    #[serde(default)]
+    pub debris_j: f64,
 }
 
 impl Ledger {
@@ -127,12 +131,13 @@ impl Ledger {
             boundary_in_j: self.boundary_in_j + o.boundary_in_j,
             advected_in_j: self.advected_in_j + o.advected_in_j,
             evaporated_j: self.evaporated_j + o.evaporated_j,
+            debris_j: self.debris_j + o.debris_j,
         }
     }
 
     /// Net energy that should now be stored above the initial state, J.
     pub fn net_in_j(&self) -> f64 {
-        self.absorbed_j - self.radiated_j - self.convected_j - self.evaporated_j
+        self.absorbed_j - self.radiated_j - self.convected_j - self.evaporated_j - self.debris_j
             + self.boundary_in_j
             + self.advected_in_j
     }
@@ -315,6 +320,25 @@ impl ThermalSolver {
             self.update_conductivity();
         }
         Ok(())
+    }
+
+    /// Take the metal out of `cells` (whole-grid indices), leaving gas at
+    /// the same temperature, and book the enthalpy it held as
+    /// [`Ledger::debris_j`]. Returns the metal volume removed, cell volumes.
+    pub fn remove_metal(&mut self, cells: &[usize]) -> f64 {
+        let v = self.grid.cell_volume();
+        let law = self.law;
+        let mut volume = 0.0;
+        let mut enthalpy = 0.0;
+        for &c in cells {
+            let (a, t) = (self.alpha[c], self.temperature[c]);
+            volume += a;
+            enthalpy += (law.enthalpy(a, t) - law.enthalpy(0.0, t)) * v;
+            self.alpha[c] = 0.0;
+        }
+        self.ledger.debris_j += enthalpy;
+        self.refresh_interface();
+        volume
     }
 
     /// Enthalpy at the start, J.

@@ -1,0 +1,128 @@
+//! Unresolved metal fragments: connected pieces of metal too small for the
+//! grid to carry (a few per cent of a cell spread over one to five cells),
+//! left in the gas by a breaking surface. Their curvature is meaningless at
+//! that size, so surface tension on them is noise, and their cells, a few
+//! per cent metal, are light enough for that noise to throw them, and the
+//! gas around them, at hundreds of m/s: the paper-size 300 W powder scene
+//! stopped at 73 us with gas at 423 m/s beside fragments of alpha 0.02-0.09
+//! while the metal itself moved at 12 m/s.
+//!
+//! VOF codes remove such debris (e.g. `remove_droplets` of Popinet's
+//! Basilisk, `tag.h`: droplets below a set number of cells); here a
+//! fragment is removed only when every cell of it lies
+//! inside the flow's region and it holds less than a set volume, and the
+//! removed metal is booked as spatter (volume and enthalpy), so the
+//! conservation checks stay exact. No I/O happens here.
+
+use crate::native::{CellBox, Grid};
+
+/// Cells (whole-grid indices) of the fragments to remove: the face-connected
+/// sets of cells with `alpha > tolerance` that lie wholly inside `region`
+/// without touching one of its inner sides (a side not on the domain's
+/// boundary: the metal may go on beyond it) and hold less than
+/// `max_volume_cells` cell volumes of metal.
+pub fn unresolved_fragments(
+    grid: &Grid,
+    alpha: &[f64],
+    region: CellBox,
+    tolerance: f64,
+    max_volume_cells: f64,
+) -> Vec<usize> {
+    if max_volume_cells <= 0.0 {
+        return Vec::new();
+    }
+    let n = region.n;
+    let lo = region.lo;
+    let hi = region.hi();
+    let whole = [grid.nx, grid.ny, grid.nz];
+    let local = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
+    let global = |c: [usize; 3]| grid.index(lo[0] + c[0], lo[1] + c[1], lo[2] + c[2]);
+    let mut seen = vec![false; n[0] * n[1] * n[2]];
+    let mut out = Vec::new();
+    let mut stack = Vec::new();
+    let mut piece = Vec::new();
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                let start = local(i, j, k);
+                if seen[start] || alpha[global([i, j, k])] <= tolerance {
+                    continue;
+                }
+                seen[start] = true;
+                stack.push([i, j, k]);
+                piece.clear();
+                let mut volume = 0.0;
+                let mut open = false;
+                while let Some(c) = stack.pop() {
+                    let g = global(c);
+                    volume += alpha[g];
+                    piece.push(g);
+                    for d in 0..3 {
+                        // An inner side of the region: the piece may go on outside.
+                        if (c[d] == 0 && lo[d] > 0) || (c[d] + 1 == n[d] && hi[d] < whole[d]) {
+                            open = true;
+                        }
+                        for up in [false, true] {
+                            let mut m = c;
+                            if up {
+                                if c[d] + 1 == n[d] {
+                                    continue;
+                                }
+                                m[d] += 1;
+                            } else {
+                                if c[d] == 0 {
+                                    continue;
+                                }
+                                m[d] -= 1;
+                            }
+                            let lm = local(m[0], m[1], m[2]);
+                            if !seen[lm] && alpha[global(m)] > tolerance {
+                                seen[lm] = true;
+                                stack.push(m);
+                            }
+                        }
+                    }
+                }
+                if !open && volume < max_volume_cells {
+                    out.extend_from_slice(&piece);
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_only_small_pieces_wholly_inside() {
+        let grid = Grid { nx: 12, ny: 8, nz: 8, cell_size: 1.0 };
+        let mut alpha = vec![0.0; grid.cells()];
+        // A slab (large), a two-cell fragment (0.3 cells), a single cell
+        // of 0.9 and one of 1e-9 (below the tolerance).
+        for j in 0..8 {
+            for i in 0..12 {
+                for k in 0..2 {
+                    alpha[grid.index(i, j, k)] = 1.0;
+                }
+            }
+        }
+        alpha[grid.index(4, 4, 5)] = 0.2;
+        alpha[grid.index(4, 4, 6)] = 0.1;
+        alpha[grid.index(8, 3, 5)] = 0.9;
+        alpha[grid.index(2, 2, 6)] = 1e-9;
+        let whole = CellBox::whole(&grid);
+        let mut got = unresolved_fragments(&grid, &alpha, whole, 1e-8, 0.5);
+        got.sort();
+        assert_eq!(got, vec![grid.index(4, 4, 5), grid.index(4, 4, 6)]);
+        let got = unresolved_fragments(&grid, &alpha, whole, 1e-8, 1.0);
+        assert_eq!(got.len(), 3);
+        // A region whose inner side cuts the fragment keeps it.
+        let part = CellBox { lo: [0, 0, 0], n: [12, 8, 7] };
+        assert_eq!(unresolved_fragments(&grid, &alpha, part, 1e-8, 1.0), vec![grid.index(8, 3, 5)]);
+        // Off: nothing.
+        assert!(unresolved_fragments(&grid, &alpha, whole, 1e-8, 0.0).is_empty());
+    }
+}
