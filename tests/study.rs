@@ -247,14 +247,25 @@ fn extremes_reduced_matrix_has_no_failure() {
     assert_eq!(dt["verdict"], "refused");
     assert!(dt["reason"].as_str().unwrap_or("").contains("capillary"), "{}", dt["reason"]);
     // 1000 W melts the whole flow box and, with no evaporation to cap T,
-    // drives the metal out of its open top at hundreds of m/s: the run
-    // stops on a named bound (the speed ceiling, or the metal volume beyond
-    // the booked spatter) instead of finishing with metal missing (it
-    // finished with 16 % gone before the bounds).
+    // drives the metal out of its open top: it either stops on a named
+    // bound (the speed ceiling, or the metal volume beyond the booked
+    // spatter), or, since unresolved debris is removed (which calmed the
+    // gas that once hit the speed ceiling), finishes with the metal that
+    // left booked as spatter (14.3 %, 0.1 % of it debris) and no unbooked
+    // loss: never with metal silently missing (it once finished with 16 %
+    // gone, before the bounds).
     let hot = find("flow/power-1000W");
-    assert_eq!(hot["verdict"], "stopped", "{}", hot["reason"]);
     let why = hot["reason"].as_str().unwrap_or("");
-    assert!(why.contains("sane bound") || why.contains("metal volume"), "{why}");
+    match hot["verdict"].as_str() {
+        Some("stopped") => assert!(why.contains("sane bound") || why.contains("metal volume"), "{why}"),
+        Some("ok") => {
+            let spatter = hot["spatter_rel"].as_f64().unwrap_or(0.0);
+            let unbooked = hot["metal_volume_change_rel"].as_f64().unwrap_or(f64::NAN);
+            assert!(spatter > 0.01 && why.contains("spatter (booked"), "{spatter}: {why}");
+            assert!(unbooked.abs() <= 1e-8, "unbooked metal change {unbooked}");
+        }
+        v => panic!("flow/power-1000W: {v:?}: {why}"),
+    }
     let mu = find("flow/viscosity-ratio-1e15");
     assert!(mu["reason"].as_str().unwrap_or("").contains("material.solid_viscosity"));
 }

@@ -7,8 +7,9 @@
 //!
 //! - `ok`: it ran, and stayed sane: every temperature finite and below
 //!   [`TEMPERATURE_CEILING_K`] (5e4 K, the solver's own sanity bound: several
-//!   times the boiling point of any alloy; evaporation, not modelled, would
-//!   cap T near titanium's boiling point of 3560 K, so a peak above
+//!   times the boiling point of any alloy; the `evaporation` term, which the
+//!   cases leave off as the paper does, would cap T near titanium's boiling
+//!   point of 3560 K, so a peak above
 //!   [`BOILING_K`] is noted as outside the model's validity), the metal volume
 //!   conserved within [`METAL_TOLERANCE`], the energy ledger closed within
 //!   [`ENERGY_TOLERANCE`], no NaN in T or alpha;
@@ -32,7 +33,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 /// Titanium's boiling point, K: a peak above it is outside the model
-/// (no evaporation or recoil pressure), though numerically sane.
+/// without the `evaporation` term (which the cases leave off, as the paper
+/// does), though numerically sane.
 pub const BOILING_K: f64 = 3560.0;
 
 /// Largest relative change of the metal volume of an `ok` run (the native
@@ -248,7 +250,11 @@ pub struct CaseRow {
     pub steps: Option<u64>,
     pub peak_temperature_k: Option<f64>,
     pub max_speed_m_s: Option<f64>,
+    /// Metal volume change not booked as spatter, relative.
     pub metal_volume_change_rel: Option<f64>,
+    /// Metal booked as spatter (through the open top or removed as
+    /// unresolved debris), relative.
+    pub spatter_rel: Option<f64>,
     pub energy_balance_error: Option<f64>,
     pub melt_depth_m: Option<f64>,
     pub wall_time_s: f64,
@@ -289,6 +295,7 @@ fn row(c: &Case, verdict: Verdict, reason: String) -> CaseRow {
         peak_temperature_k: None,
         max_speed_m_s: None,
         metal_volume_change_rel: None,
+        spatter_rel: None,
         energy_balance_error: None,
         melt_depth_m: None,
         wall_time_s: 0.0,
@@ -416,10 +423,17 @@ pub fn run_case(c: &Case, dir: &Path, cancel: &AtomicBool) -> CaseRow {
     }
     match alpha0 {
         Ok(a0) if a0 > 0.0 => {
-            let change = (metal_volume(alpha) - a0) / a0;
+            // Spatter through the open top and removed debris are booked
+            // (flow.metal_left_rel); only an unbooked change is a failure.
+            let booked = m.flow.map_or(0.0, |f| f.metal_left_rel);
+            let change = (metal_volume(alpha) - a0) / a0 + booked;
             r.metal_volume_change_rel = Some(change);
+            r.spatter_rel = m.flow.map(|f| f.metal_left_rel);
             if change.is_nan() || change.abs() > METAL_TOLERANCE {
-                problems.push(format!("metal volume changed by {change:.3e} (tolerance {METAL_TOLERANCE:e})"));
+                problems.push(format!(
+                    "metal volume changed by {change:.3e} beyond the booked spatter {booked:.3e} (tolerance \
+                     {METAL_TOLERANCE:e})"
+                ));
             }
         }
         Ok(_) => problems.push("no metal at the start".into()),
@@ -436,11 +450,20 @@ pub fn run_case(c: &Case, dir: &Path, cancel: &AtomicBool) -> CaseRow {
         let mut notes = Vec::new();
         if m.peak_temperature_k > BOILING_K {
             notes.push(format!(
-                "peak T above the boiling point ({BOILING_K} K): outside the model (no evaporation), numerically sane"
+                "peak T above the boiling point ({BOILING_K} K): outside the model without `evaporation`, numerically sane"
             ));
         }
         if m.max_melt.depth_m <= 0.0 {
             notes.push("no melting".into());
+        }
+        if let Some(f) = m.flow.filter(|f| f.metal_left_rel > 0.0) {
+            notes.push(format!(
+                "{:.2} % of the metal left as spatter (booked; {:.2} % through the open top, {:.2} % removed as \
+                 unresolved debris)",
+                100.0 * f.metal_left_rel,
+                100.0 * (f.metal_left_rel - f.debris_removed_rel),
+                100.0 * f.debris_removed_rel
+            ));
         }
         r.reason = notes.join("; ");
     } else {
