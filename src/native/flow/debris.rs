@@ -16,6 +16,13 @@
 
 use crate::native::{CellBox, Grid};
 
+/// Metal fraction above which a cell joins its neighbours in a fragment. The
+/// interface scheme leaves wisps of 1e-5..1e-3 (films of nanometres) in the
+/// gas; at the scheme's surface tolerance (1e-8) they bridged a fragment of
+/// 0.27 cell volumes to the pool in the paper-size run, which kept it and
+/// stopped at 263 us with the gas beside it at 318 m/s.
+pub const FRAGMENT_THRESHOLD: f64 = 1e-3;
+
 /// Cells (whole-grid indices) of the fragments to remove: the face-connected
 /// sets of cells with `alpha > tolerance` that lie wholly inside `region`
 /// without touching one of its inner sides (a side not on the domain's

@@ -23,7 +23,7 @@
 //! interface scheme (the region's inner sides are walls).
 
 use super::active::{needed_box, next_region, ActiveRegion, Needs};
-use super::debris::unresolved_fragments;
+use super::debris::{unresolved_fragments, FRAGMENT_THRESHOLD};
 use super::interface::InterfaceStep;
 use super::law::FlowLaw;
 use super::layout::{positions, Layout, Side};
@@ -372,7 +372,13 @@ impl MeltFlow {
     pub fn remove_debris(&mut self) -> f64 {
         let Some(region) = self.region() else { return 0.0 };
         let g = *self.thermal.grid();
-        let cells = unresolved_fragments(&g, self.thermal.alpha(), region, self.vof.surface_tol, self.debris_cells);
+        let cells = unresolved_fragments(
+            &g,
+            self.thermal.alpha(),
+            region,
+            self.vof.surface_tol.max(FRAGMENT_THRESHOLD),
+            self.debris_cells,
+        );
         if cells.is_empty() {
             return 0.0;
         }
