@@ -18,6 +18,34 @@ use slmsim::scene::material::TI64_LITERATURE;
 use slmsim::scene::scan::BeamState;
 use slmsim::scene::schema::Deposition;
 
+/// The thermal side of both tests: literature Ti-6Al-4V with latent heat,
+/// first-hit beam of radius 20 um focused at `focus` m, radiation and
+/// convection on, adiabatic box.
+fn thermal(grid: Grid, alpha: Vec<f64>, temperature: Vec<f64>, focus: f64) -> ThermalSolver {
+    let m = TI64_LITERATURE;
+    ThermalSolver::new(ThermalSetup {
+        grid,
+        alpha,
+        temperature,
+        law: ThermalLaw::new(&m, true),
+        beam: Beam {
+            radius: 20e-6,
+            absorptivity: 0.5,
+            wavelength: 1.07e-6,
+            focus_height: focus,
+            deposition: Deposition::FirstHit,
+        },
+        losses: SurfaceLosses {
+            emissivity: m.emissivity,
+            convection_coefficient: m.convection_coefficient,
+            ambient_temperature: m.ambient_temperature,
+            evaporation: None,
+        },
+        boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
+    })
+    .expect("thermal")
+}
+
 #[test]
 fn particle_melts_flows_and_freezes_with_energy_and_metal_conserved() {
     let m = TI64_LITERATURE;
@@ -38,27 +66,7 @@ fn particle_melts_flows_and_freezes_with_energy_and_metal_conserved() {
         }
     }
     let metal_0: f64 = alpha.iter().sum();
-    let thermal = ThermalSolver::new(ThermalSetup {
-        grid,
-        alpha: alpha.clone(),
-        temperature: vec![393.15; grid.cells()],
-        law: ThermalLaw::new(&m, true),
-        beam: Beam {
-            radius: 20e-6,
-            absorptivity: 0.5,
-            wavelength: 1.07e-6,
-            focus_height: substrate,
-            deposition: Deposition::FirstHit,
-        },
-        losses: SurfaceLosses {
-            emissivity: m.emissivity,
-            convection_coefficient: m.convection_coefficient,
-            ambient_temperature: m.ambient_temperature,
-            evaporation: None,
-        },
-        boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
-    })
-    .expect("thermal");
+    let thermal = thermal(grid, alpha.clone(), vec![393.15; grid.cells()], substrate);
     let law = FlowLaw::new(&m);
     let mut sides = [Side::Wall; 6];
     sides[5] = Side::Open;
@@ -146,27 +154,7 @@ fn unresolved_debris_is_removed_and_booked() {
         temperature[c] = 2500.0;
     }
     let metal_0: f64 = alpha.iter().sum();
-    let thermal = ThermalSolver::new(ThermalSetup {
-        grid,
-        alpha,
-        temperature,
-        law: ThermalLaw::new(&m, true),
-        beam: Beam {
-            radius: 20e-6,
-            absorptivity: 0.5,
-            wavelength: 1.07e-6,
-            focus_height: 4.0 * h,
-            deposition: Deposition::FirstHit,
-        },
-        losses: SurfaceLosses {
-            emissivity: m.emissivity,
-            convection_coefficient: m.convection_coefficient,
-            ambient_temperature: m.ambient_temperature,
-            evaporation: None,
-        },
-        boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
-    })
-    .expect("thermal");
+    let thermal = thermal(grid, alpha, temperature, 4.0 * h);
     let mut sides = [Side::Wall; 6];
     sides[5] = Side::Open;
     let mut sim =

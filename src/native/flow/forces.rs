@@ -22,6 +22,19 @@ pub fn surface_tension_force(
     curvature: &[f64],
     force: [&mut [f64]; 3],
 ) {
+    interface_face_force(l, alpha, force, |a, b| {
+        face_curvature(curvature[a], curvature[b]) * law.surface_tension(0.5 * (temperature[a] + temperature[b]))
+    });
+}
+
+/// `coefficient(a, b) (alpha_b - alpha_a) / h` on every interior face with
+/// a jump of alpha between its cells `a` (low side) and `b`, N/m3, added to
+/// `force`: the shape every normal interface stress takes on the velocity
+/// faces (balanced force).
+fn interface_face_force<F>(l: &Layout, alpha: &[f64], force: [&mut [f64]; 3], coefficient: F)
+where
+    F: Fn(usize, usize) -> f64 + Sync,
+{
     for (d, f_d) in force.into_iter().enumerate().take(l.dims) {
         par_fill(l.face_dims(d), f_d, |q, f| {
             if q[d] == 0 || q[d] == l.n[d] {
@@ -34,9 +47,7 @@ pub fn surface_tension_force(
             if jump == 0.0 {
                 return;
             }
-            let kappa = face_curvature(curvature[a], curvature[b]);
-            let sigma = law.surface_tension(0.5 * (temperature[a] + temperature[b]));
-            *f += sigma * kappa * jump / l.h;
+            *f += coefficient(a, b) * jump / l.h;
         });
     }
 }
@@ -50,21 +61,7 @@ pub fn surface_tension_force(
 /// (balanced force). `p_r` at the mean face temperature, like sigma.
 pub fn recoil_force(l: &Layout, law: &FlowLaw, alpha: &[f64], temperature: &[f64], force: [&mut [f64]; 3]) {
     let vapour = law.vapour;
-    for (d, f_d) in force.into_iter().enumerate().take(l.dims) {
-        par_fill(l.face_dims(d), f_d, |q, f| {
-            if q[d] == 0 || q[d] == l.n[d] {
-                return;
-            }
-            let mut cm = q;
-            cm[d] -= 1;
-            let (a, b) = (l.cell(cm), l.cell(q));
-            let jump = alpha[b] - alpha[a];
-            if jump == 0.0 {
-                return;
-            }
-            *f += vapour.recoil_pressure(0.5 * (temperature[a] + temperature[b])) * jump / l.h;
-        });
-    }
+    interface_face_force(l, alpha, force, |a, b| vapour.recoil_pressure(0.5 * (temperature[a] + temperature[b])));
 }
 
 /// Gravity in the p_rgh form of Eq. 9, `-(g . x_f) grad rho` on each
