@@ -17,7 +17,7 @@ use crate::geometry::pores::{self, PoreReport};
 use crate::geometry::surface::{self, Surface, SurfaceOptions};
 use crate::native::consolidate::{consolidate, ConsolidationReport};
 use crate::native::enthalpy::ThermalLaw;
-use crate::native::thermal::{ImplicitSettings, Ledger};
+use crate::native::thermal::ImplicitSettings;
 use crate::native::Grid;
 use crate::scene::scan::{BeamState, ScanPath};
 use crate::scene::schema::{FloorMesh, LayerFrame, PhysicsModel};
@@ -288,16 +288,7 @@ pub fn run(
                 Err(e) => return Err(PipelineError::Melt { layer, source: e.into() }),
             }
         }
-        let l = solver.ledger;
-        let spent = Ledger {
-            absorbed_j: l.absorbed_j - before.absorbed_j,
-            radiated_j: l.radiated_j - before.radiated_j,
-            convected_j: l.convected_j - before.convected_j,
-            boundary_in_j: l.boundary_in_j - before.boundary_in_j,
-            advected_in_j: l.advected_in_j - before.advected_in_j,
-            evaporated_j: l.evaporated_j - before.evaporated_j,
-            debris_j: l.debris_j - before.debris_j,
-        };
+        let spent = solver.ledger.since(before);
         dwell_out = -spent.net_in_j();
         temperature = solver.temperature().to_vec();
     }

@@ -205,14 +205,13 @@ fn material(m: &Material, spec: &MaterialSpec, d: &Domain) -> Check {
         }
     }
     open_closed("material.liquid_viscosity", m.liquid_viscosity, 0.0, 1.0e3, "Pa s")?;
-    if !(m.solid_viscosity.is_finite() && m.solid_viscosity >= m.liquid_viscosity && m.solid_viscosity <= 1.0e12) {
-        return Err(bad(
-            "material.solid_viscosity",
-            m.solid_viscosity,
-            &format!("[{:e}, 1e12] Pa s (at least material.liquid_viscosity)", m.liquid_viscosity),
-            "out of range",
-        ));
-    }
+    closed(
+        "material.solid_viscosity",
+        m.solid_viscosity,
+        m.liquid_viscosity,
+        1.0e12,
+        "Pa s (at least material.liquid_viscosity)",
+    )?;
     closed("material.surface_tension", m.surface_tension, 0.0, 10.0, "N/m")?;
     closed("material.surface_tension_gradient", m.surface_tension_gradient, -1.0e-2, 1.0e-2, "N/(m K)")?;
     closed("material.latent_heat", m.latent_heat, 0.0, 1.0e7, "J/kg")?;
@@ -220,14 +219,13 @@ fn material(m: &Material, spec: &MaterialSpec, d: &Domain) -> Check {
     closed("material.convection_coefficient", m.convection_coefficient, 0.0, 1.0e6, "W/(m2 K)")?;
     open_closed("material.ambient_temperature", m.ambient_temperature, 0.0, 1.0e4, "K")?;
     closed("material.darcy_constant", m.darcy_constant, 0.0, 1.0e14, "kg/(m3 s)")?;
-    if !(m.boiling_temperature.is_finite() && m.boiling_temperature > m.liquidus && m.boiling_temperature <= 1.0e4) {
-        return Err(bad(
-            "material.boiling_temperature",
-            m.boiling_temperature,
-            &format!("({}, 1e4] K (above material.liquidus)", m.liquidus),
-            "out of range",
-        ));
-    }
+    open_closed(
+        "material.boiling_temperature",
+        m.boiling_temperature,
+        m.liquidus,
+        1.0e4,
+        "K (above material.liquidus)",
+    )?;
     open_closed("material.vaporization_heat", m.vaporization_heat, 0.0, 1.0e8, "J/kg")?;
     open_closed("material.molar_mass", m.molar_mass, 0.0, 1.0, "kg/mol")?;
     open_closed("material.ambient_pressure", m.ambient_pressure, 0.0, 1.0e8, "Pa")?;

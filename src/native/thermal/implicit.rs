@@ -113,23 +113,31 @@ impl ThermalSolver {
         let t_old = self.temperature.clone();
         let h_old: Vec<f64> = self.alpha.par_iter().zip(&t_old).map(|(&a, &t)| law.enthalpy(a, t)).collect();
         // loss(T) = beta T + loss0 per volume, linearised about T^n.
-        let evaporation = self.losses.evaporation;
-        let evap = |a: f64, to: f64| match &evaporation {
-            Some(vap) if a > 0.0 => vap.heat_flux_and_slope(to),
-            _ => (0.0, 0.0),
+        // Evaporation q_e(T^n) and dq_e/dT per cell, once (empty when off).
+        let evap_old: Vec<(f64, f64)> = match &self.losses.evaporation {
+            Some(vap) => self
+                .surface
+                .par_iter()
+                .zip(&t_old)
+                .map(|(&a, &to)| if a > 0.0 { vap.heat_flux_and_slope(to) } else { (0.0, 0.0) })
+                .collect(),
+            None => Vec::new(),
         };
+        let evap = |c: usize| evap_old.get(c).copied().unwrap_or((0.0, 0.0));
         let beta: Vec<f64> = self
             .surface
             .par_iter()
             .zip(&t_old)
-            .map(|(&a, &to)| a * (4.0 * eps_sigma * to.powi(3) + hc + evap(a, to).1))
+            .enumerate()
+            .map(|(c, (&a, &to))| a * (4.0 * eps_sigma * to.powi(3) + hc + evap(c).1))
             .collect();
         let loss0: Vec<f64> = self
             .surface
             .par_iter()
             .zip(&t_old)
-            .map(|(&a, &to)| {
-                let (q, slope) = evap(a, to);
+            .enumerate()
+            .map(|(c, (&a, &to))| {
+                let (q, slope) = evap(c);
                 a * (eps_sigma * (-3.0 * to.powi(4) - t_ref4) - hc * t_ref + q - slope * to)
             })
             .collect();
@@ -253,9 +261,10 @@ impl ThermalSolver {
             .surface
             .par_iter()
             .zip(t_old.par_iter().zip(t.par_iter()))
-            .map(|(&a, (&to, &tn))| {
+            .enumerate()
+            .map(|(c, (&a, (&to, &tn)))| {
                 let to3 = to * to * to;
-                let (q, slope) = evap(a, to);
+                let (q, slope) = evap(c);
                 (
                     dt * v * a * eps_sigma * (4.0 * to3 * tn - 3.0 * to3 * to - t_ref4),
                     dt * v * a * hc * (tn - t_ref),

@@ -135,6 +135,19 @@ impl Ledger {
         }
     }
 
+    /// What was booked since `before` (an earlier state of the same ledger).
+    pub fn since(self, before: Ledger) -> Ledger {
+        Ledger {
+            absorbed_j: self.absorbed_j - before.absorbed_j,
+            radiated_j: self.radiated_j - before.radiated_j,
+            convected_j: self.convected_j - before.convected_j,
+            boundary_in_j: self.boundary_in_j - before.boundary_in_j,
+            advected_in_j: self.advected_in_j - before.advected_in_j,
+            evaporated_j: self.evaporated_j - before.evaporated_j,
+            debris_j: self.debris_j - before.debris_j,
+        }
+    }
+
     /// Net energy that should now be stored above the initial state, J.
     pub fn net_in_j(&self) -> f64 {
         self.absorbed_j - self.radiated_j - self.convected_j - self.evaporated_j - self.debris_j
