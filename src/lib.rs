@@ -7,6 +7,8 @@
 pub mod engines;
 pub mod formats;
 pub mod geometry;
+pub mod material;
+pub mod mesh;
 pub mod native;
 pub mod pipeline;
 pub mod report;

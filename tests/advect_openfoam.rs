@@ -40,7 +40,7 @@ fn isoadvector_beats_mules_on_both_cases() {
         assert!(iso.alpha_min >= -1e-6 && iso.alpha_max <= 1.0 + 1e-6, "{case:?}: alpha out of bounds");
         assert!(iso.png.as_ref().is_some_and(|p| p.is_file()), "contour PNG missing");
         // The native isoAdvector, same case, grid and Courant number, in the
-        // same run: within 1.1 x interIsoFoam's shape error (issue 10).
+        // same run: within 1.1 x interIsoFoam's shape error.
         let native = run(AdvectScheme::NativeIsoadvector);
         println!(
             "{:?} 64x64: native isoAdvector E {:.4} ({:.3} s, {:.2e} cell-steps/s), ratio to interIsoFoam {:.3}",
@@ -129,7 +129,7 @@ fn translation_in_the_periodic_box_native_and_interisofoam() {
         assert_eq!(r.steps, iso.steps, "{}: steps", r.scheme);
         assert_eq!(r.dt_s.to_bits(), iso.dt_s.to_bits(), "{}: dt", r.scheme);
     }
-    let grid = slmsim::native::Grid { nx: n, ny: n, nz: 1, cell_size: 1.0 / n as f64 };
+    let grid = slmsim::mesh::Grid { nx: n, ny: n, nz: 1, cell_size: 1.0 / n as f64 };
     let exact = Benchmark::Translation.setup().2.fractions(&grid);
     for dir in [&iso.case_dir, &mules.case_dir] {
         let field = read_vol_field(&dir.join("0/alpha.water")).unwrap_or_else(|e| panic!("{e}"));

@@ -1,17 +1,17 @@
-//! Verification of the native conduction melt stage (issue 2):
+//! Verification of the native conduction melt stage:
 //! energy balance, Rosenthal's moving point source, Neumann's Stefan problem.
 //! Sources of the formulas: ../shared/docs/VERIFICATION.md.
 
-use slmsim::native::enthalpy::ThermalLaw;
+use slmsim::geometry::pool::isotherm_extents;
+use slmsim::material::thermal::ThermalLaw;
+use slmsim::material::Material;
+use slmsim::material::{TI64_LITERATURE, TI64_PAPER};
+use slmsim::mesh::Grid;
 use slmsim::native::laser::Beam;
-use slmsim::native::pool::isotherm_extents;
 use slmsim::native::stability::thermal_limit;
 use slmsim::native::thermal::{Boundary, Face, SurfaceLosses, ThermalSetup, ThermalSolver};
-use slmsim::native::Grid;
-use slmsim::scene::material::{TI64_LITERATURE, TI64_PAPER};
 use slmsim::scene::scan::{BeamState, ScanPath, Tracks};
 use slmsim::scene::schema::Deposition;
-use slmsim::scene::Material;
 
 fn no_losses() -> SurfaceLosses {
     SurfaceLosses { emissivity: 0.0, convection_coefficient: 0.0, ambient_temperature: 300.0, evaporation: None }

@@ -8,7 +8,7 @@
 use serde_json::Value;
 use slmsim::formats::liggghts::{last_snapshot, read_data};
 use slmsim::formats::stl::StlMesh;
-use slmsim::geometry::heightfield::triangulate_height_field;
+use slmsim::mesh::triangle::triangulate_height_field;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

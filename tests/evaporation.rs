@@ -1,14 +1,15 @@
-//! Evaporation and recoil (beyond the paper; issue 7's "design so they can
-//! be added as terms"): the evaporative loss caps a spot under a strong beam
+//! Evaporation and recoil (beyond the paper, added as named terms): the evaporative loss caps a spot under a strong beam
 //! below the temperature at which it alone carries the absorbed flux, the
 //! energy ledger closes with it booked (explicit and implicit steps), and
 //! the recoil pressure adds its analytic jump to a static drop's Laplace
 //! pressure with the balanced-force discretisation.
 
-use slmsim::native::enthalpy::ThermalLaw;
-use slmsim::native::evaporation::{Vapour, RECOIL_FRACTION};
-use slmsim::native::flow::law::FlowLaw;
-use slmsim::native::flow::layout::Side;
+use slmsim::material::flow::FlowLaw;
+use slmsim::material::thermal::ThermalLaw;
+use slmsim::material::vapour::{Vapour, RECOIL_FRACTION};
+use slmsim::material::{TI64_LITERATURE, TI64_PAPER};
+use slmsim::mesh::layout::Side;
+use slmsim::mesh::Grid;
 use slmsim::native::flow::step::FlowTerms;
 use slmsim::native::flow::two_phase::TwoPhase;
 use slmsim::native::laser::Beam;
@@ -16,8 +17,6 @@ use slmsim::native::stability::thermal_limit;
 use slmsim::native::thermal::{Boundary, Face, ImplicitSettings, SurfaceLosses, ThermalSetup, ThermalSolver};
 use slmsim::native::vof::shapes::Shape;
 use slmsim::native::vof::Scheme;
-use slmsim::native::Grid;
-use slmsim::scene::material::{TI64_LITERATURE, TI64_PAPER};
 use slmsim::scene::scan::BeamState;
 use slmsim::scene::schema::Deposition;
 

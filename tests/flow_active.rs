@@ -1,4 +1,4 @@
-//! The flow's active region (issue 7, "model only what a scene requires"):
+//! The flow's active region ("model only what a scene requires"):
 //! the reduced single-track scene run with the flow solved in the whole
 //! domain and in the active region (the default) gives the same track.
 //!

@@ -1,17 +1,17 @@
-//! Surface-tension verification of the native flow solver (issue 7), each
+//! Surface-tension verification of the native flow solver, each
 //! case against its analytic value (VERIFICATION.md, "Surface tension"):
 //! the Laplace jump of a static drop (2-D and 3-D), the spurious currents
 //! of the balanced-force CSF falling with the grid, and Lamb's frequency of
 //! an oscillating 2-D drop.
 
-use slmsim::native::flow::law::FlowLaw;
-use slmsim::native::flow::layout::Side;
+use slmsim::material::flow::FlowLaw;
+use slmsim::material::TI64_PAPER;
+use slmsim::mesh::layout::Side;
+use slmsim::mesh::Grid;
 use slmsim::native::flow::step::FlowTerms;
 use slmsim::native::flow::two_phase::TwoPhase;
 use slmsim::native::vof::shapes::Shape;
 use slmsim::native::vof::Scheme;
-use slmsim::native::Grid;
-use slmsim::scene::material::TI64_PAPER;
 
 /// A fluid pair with constant properties: temperatures above the liquidus
 /// give sigma = `sigma` and mu_1 = `mu_drop` exactly (no slope, equal solid
@@ -235,7 +235,7 @@ fn cold_metal_block_stays_still() {
     // Ti-6Al-4V as in the paper, a 60 um cube of cold metal (393 K) resting on
     // the floor wall in gas, gravity, sigma(T), Darcy, 5 um cells: Eq. 15's
     // sigma is ~0 below the solidus and the Darcy term holds the solid, so the
-    // metal must not move (issue 7: below 1e-6 m/s).
+    // metal must not move (below 1e-6 m/s).
     let law = FlowLaw::new(&TI64_PAPER);
     let h = 5e-6;
     let grid = Grid { nx: 20, ny: 20, nz: 20, cell_size: h };

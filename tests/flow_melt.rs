@@ -1,11 +1,13 @@
-//! The melt step with flow on (issue 7): a powder particle on a substrate
+//! The melt step with flow on: a powder particle on a substrate
 //! melted by a stationary beam, then left to freeze, with every momentum
 //! term (surface tension, Marangoni, Darcy, buoyancy) and every thermal term
-//! on. The energy ledger must close (foundation issue: 1e-6) and the metal
+//! on. The energy ledger must close (1e-6) and the metal
 //! volume must be conserved to 1e-10 over the melt/solidify cycle.
 
-use slmsim::native::enthalpy::ThermalLaw;
-use slmsim::native::flow::law::FlowLaw;
+use slmsim::material::flow::FlowLaw;
+use slmsim::material::thermal::ThermalLaw;
+use slmsim::material::TI64_LITERATURE;
+use slmsim::mesh::Grid;
 use slmsim::native::flow::melt::MeltFlow;
 use slmsim::native::flow::step::FlowTerms;
 use slmsim::native::flow::Side;
@@ -13,8 +15,6 @@ use slmsim::native::laser::Beam;
 use slmsim::native::thermal::{Boundary, SurfaceLosses, ThermalSetup, ThermalSolver};
 use slmsim::native::vof::shapes::Shape;
 use slmsim::native::vof::{Scheme, Settings};
-use slmsim::native::Grid;
-use slmsim::scene::material::TI64_LITERATURE;
 use slmsim::scene::scan::BeamState;
 use slmsim::scene::schema::Deposition;
 

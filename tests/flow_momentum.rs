@@ -1,16 +1,16 @@
-//! The momentum step of the native flow solver (issue 7) on cases whose
+//! The momentum step of the native flow solver on cases whose
 //! answer is known exactly: hydrostatic rest of a metal layer under gas
 //! (the p_rgh form must balance gravity on the grid at a density ratio of
 //! 4500) and the thermocapillary flat layer (VERIFICATION.md,
 //! "Thermocapillarity").
 
-use slmsim::native::flow::law::FlowLaw;
+use slmsim::material::flow::FlowLaw;
+use slmsim::material::TI64_PAPER;
+use slmsim::mesh::Grid;
 use slmsim::native::flow::step::{FlowInput, FlowSolver, FlowTerms};
 use slmsim::native::flow::two_phase::TwoPhase;
 use slmsim::native::flow::Side;
 use slmsim::native::vof::Scheme;
-use slmsim::native::Grid;
-use slmsim::scene::material::TI64_PAPER;
 
 #[test]
 fn metal_layer_under_gas_stays_at_rest_under_gravity() {

@@ -1,4 +1,4 @@
-//! `slmsim run` with the full melting model (issue 7): the reduced
+//! `slmsim run` with the full melting model: the reduced
 //! single-track scene with flow produces a melt pool that moves, a
 //! solidified track, a closed energy ledger and conserved metal, and a run
 //! killed mid-way resumes (alpha, velocity and pressure from the checkpoint)

@@ -6,6 +6,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use slmsim::mesh::Grid;
 use slmsim::native::vof::height::{
     curvature, face_curvature, interface_normal_hf, CurvatureMethod, CurvatureStats, HeightSettings, HeightWork,
 };
@@ -13,7 +14,6 @@ use slmsim::native::vof::plic::rect_area;
 use slmsim::native::vof::plic3d::box_volume;
 use slmsim::native::vof::shapes::{disc_rect_area, Shape};
 use slmsim::native::vof::{Boundary, VofError};
-use slmsim::native::Grid;
 
 /// Cell size used throughout, m (a 10 um cell, so kappa is checked in 1/m).
 const H: f64 = 1e-5;

@@ -1,4 +1,4 @@
-//! Issue 8: the melt stage on stock OpenFOAM (icoReactingMultiphaseInterFoam
+//! The melt stage on stock OpenFOAM (icoReactingMultiphaseInterFoam
 //! with laserDTRM) against the native solver on a small bare-plate single
 //! track (`scenes/compare-melt-small.toml`: 28 x 20 x 12 cells of 8 um, 96 um
 //! of track, conduction + latent heat + flow + sigma(T) + Darcy).

@@ -13,7 +13,7 @@ use slmsim::engines::runner::RunControl;
 use slmsim::geometry::alpha::add_spheres;
 use slmsim::geometry::mesh_distance::mesh_distance_stats;
 use slmsim::geometry::substrate_alpha;
-use slmsim::native::Grid;
+use slmsim::mesh::Grid;
 
 type Tri = [[f64; 3]; 3];
 

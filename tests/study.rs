@@ -1,14 +1,14 @@
-//! `slmsim study convergence` and `slmsim study extremes` (issue 9): the
+//! `slmsim study convergence` and `slmsim study extremes`: the
 //! grid-convergence arithmetic against hand calculations and against the
 //! formal order of the conduction scheme on a manufactured case, the study
 //! end to end on the tiny scene, and the reduced stress matrix (no case may
 //! end in a failure).
 
-use slmsim::native::enthalpy::ThermalLaw;
+use slmsim::material::thermal::ThermalLaw;
+use slmsim::material::TI64_PAPER;
+use slmsim::mesh::Grid;
 use slmsim::native::laser::Beam;
 use slmsim::native::thermal::{Boundary, SurfaceLosses, ThermalSetup, ThermalSolver};
-use slmsim::native::Grid;
-use slmsim::scene::material::TI64_PAPER;
 use slmsim::scene::scan::BeamState;
 use slmsim::scene::schema::Deposition;
 use slmsim::studies::gci::{three_grid, Behaviour};

@@ -2,10 +2,10 @@
 //! its inverse, mass and bounds over LeVeque's deformation, convergence in
 //! translation, and accuracy against 3-D PLIC.
 
+use slmsim::mesh::Grid;
 use slmsim::native::vof::isoadvector3d::{cell_iso_face, cube_cut, iso_face3, iso_value};
 use slmsim::native::vof::plic3d::{box_volume, cut_geometry3};
 use slmsim::native::vof::{advect, run_benchmark, Benchmark, Boundary, Scheme, Settings, VofError};
-use slmsim::native::Grid;
 
 /// A small deterministic generator (SplitMix64), uniform in [0, 1).
 struct Rng(u64);

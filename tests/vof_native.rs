@@ -1,8 +1,9 @@
-//! Verification of the native VOF advection (issue 10): exact initial
+//! Verification of the native VOF advection: exact initial
 //! fractions, divergence-free face fields, mass to round-off, bounds, the
 //! translated disc and the reversed vortex's convergence order.
 //! Formulas: ../shared/docs/VERIFICATION.md ("Interface advection").
 
+use slmsim::mesh::Grid;
 use slmsim::native::vof::isoadvector::{iso_face, submerged_area};
 use slmsim::native::vof::plic::{cell_alpha, line_alpha, line_fraction, rect_area};
 use slmsim::native::vof::shapes::{Shape, VORTEX_DISC, ZALESAK_DISC};
@@ -10,7 +11,6 @@ use slmsim::native::vof::{
     advect, cut_geometry, interface_normal, run_benchmark, Advector, Benchmark, Boundary, Flow, Scheme, Settings,
     VofError,
 };
-use slmsim::native::Grid;
 
 fn unit(n: usize) -> Grid {
     Grid { nx: n, ny: n, nz: 1, cell_size: 1.0 / n as f64 }

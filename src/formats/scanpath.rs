@@ -6,7 +6,23 @@
 //!
 //! The z column is read and ignored: the beam points along -z.
 
-use crate::scene::scan::{ScanPath, Segment};
+use serde::Serialize;
+
+/// One straight piece of the path at constant power. A zero-duration
+/// segment is a jump.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct Segment {
+    /// Start point (x, y), m.
+    pub from: [f64; 2],
+    /// End point (x, y), m.
+    pub to: [f64; 2],
+    /// Beam power during the segment, W.
+    pub power: f64,
+    /// Start time, s.
+    pub t_start: f64,
+    /// Duration, s.
+    pub duration: f64,
+}
 
 /// A scan-path line that cannot be read.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -18,7 +34,7 @@ pub struct ScanPathError {
 }
 
 /// Parse a scan-path file's text.
-pub fn parse_scan_path(text: &str) -> Result<ScanPath, ScanPathError> {
+pub fn parse_scan_path(text: &str) -> Result<Vec<Segment>, ScanPathError> {
     let mut segments = Vec::new();
     let mut time = 0.0;
     let mut at: Option<[f64; 2]> = None;
@@ -82,24 +98,12 @@ pub fn parse_scan_path(text: &str) -> Result<ScanPath, ScanPathError> {
     if segments.is_empty() {
         return Err(ScanPathError { line: text.lines().count().max(1), message: "no path segments".into() });
     }
-    Ok(ScanPath { segments })
+    Ok(segments)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn reads_lines_and_spots() {
-        let text =
-            "Mode X Y Z Power tParam\n1 0 0 0 0 0\n0 1e-3 0 0 200 1.0\n1 1e-3 1e-4 0 0 1e-4\n0 0 1e-4 0 200 2.0\n";
-        let p = parse_scan_path(text).expect("valid");
-        assert!((p.end_time() - (1e-3 + 1e-4 + 0.5e-3)).abs() < 1e-15);
-        let b = p.beam_at(0.5e-3);
-        assert!((b.position[0] - 0.5e-3).abs() < 1e-12);
-        assert_eq!(b.power, 200.0);
-        assert_eq!(p.beam_at(1.05e-3).power, 0.0);
-    }
 
     #[test]
     fn refuses_bad_mode_with_line() {

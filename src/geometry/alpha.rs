@@ -63,7 +63,7 @@
 //! ball's volume (see the tests).
 
 use crate::formats::foam::{write_vol_field, Dict, Dimensions, EntryValue, FieldData, FoamError, Value, VolField};
-use crate::native::Grid;
+use crate::mesh::Grid;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;

@@ -23,7 +23,7 @@ pub use tracks::{track_metrics, Track, TrackMetrics, STATION_STEP_CELLS, TRACK_I
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// A rectangle of the x-y plane, m: a column belongs to it when its centre
 /// `(x, y)` satisfies `lo[0] <= x < hi[0]` and `lo[1] <= y < hi[1]`

@@ -14,7 +14,7 @@ use std::collections::HashSet;
 
 use rayon::prelude::*;
 
-use crate::geometry::heightfield::{closest_point_on_triangle, Tri};
+use crate::mesh::triangle::{closest_point_on_triangle, Tri};
 
 /// Vertex-to-mesh distances between two meshes, m.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -264,7 +264,8 @@ fn tri_box(t: &Tri) -> ([f64; 3], [f64; 3]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::heightfield::{distance_to_mesh, triangulate_height_field};
+    use crate::geometry::heightfield::distance_to_mesh;
+    use crate::mesh::triangle::triangulate_height_field;
 
     fn plane(z: f64, n: usize) -> Vec<Tri> {
         triangulate_height_field(1.0, 1.0, n, n, |_, _| z)

@@ -5,12 +5,13 @@ pub mod bed;
 pub mod heightfield;
 pub mod layer_metrics;
 pub mod mesh_distance;
+pub mod pool;
 pub mod pores;
 pub mod powder;
 pub mod serde_nan;
 pub mod surface;
 
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// Metal fraction of a flat substrate filling `0 <= z < thickness` (m): exact
 /// cut-cell volumes (the cell that the top plane cuts gets its covered fraction).

@@ -47,7 +47,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::geometry::powder::periodic_delta;
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// Default metal fraction below which a cell counts as gas.
 pub const DEFAULT_GAS_THRESHOLD: f64 = 0.5;

@@ -15,10 +15,10 @@
 //! the bottom of the run up). Each receiving cell takes the metal-weighted
 //! mean metal enthalpy of what it receives, so the metal's heat moves with
 //! it. Lateral spreading, balling and capillary smoothing need the flow
-//! model (`flow`, issue 7); this rule has none of them.
+//! model (`flow`); this rule has none of them.
 
-use super::enthalpy::ThermalLaw;
-use super::grid::Grid;
+use crate::material::thermal::ThermalLaw;
+use crate::mesh::Grid;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -147,7 +147,7 @@ pub fn consolidate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::material::Material;
+    use crate::material::Material;
     use crate::scene::schema::MaterialSpec;
 
     fn law() -> ThermalLaw {

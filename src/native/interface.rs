@@ -1,7 +1,7 @@
 //! Interface geometry from the metal fraction: |grad alpha| and, per grid
 //! column, the cells the laser can heat.
 
-use super::grid::Grid;
+use crate::mesh::Grid;
 
 /// |grad alpha| per cell, 1/m, by central differences (one-sided at the box
 /// faces, where alpha has zero gradient). Its integral across a flat

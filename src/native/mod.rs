@@ -3,15 +3,9 @@
 
 pub mod consolidate;
 pub mod dem;
-pub mod enthalpy;
-pub mod evaporation;
 pub mod flow;
-pub mod grid;
 pub mod interface;
 pub mod laser;
-pub mod pool;
 pub mod stability;
 pub mod thermal;
 pub mod vof;
-
-pub use grid::{CellBox, Grid};

@@ -1,7 +1,7 @@
 //! Stability limits of the time step (PHYSICS.md section 6).
 
-use super::enthalpy::ThermalLaw;
-use super::grid::Grid;
+use crate::material::thermal::ThermalLaw;
+use crate::mesh::Grid;
 use serde::Serialize;
 
 /// One limit on dt.

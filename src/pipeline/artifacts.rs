@@ -2,9 +2,9 @@
 //! `ParticleBed -> AlphaField -> MeltResult -> SurfaceMesh`, and how they are
 //! stored in the run directory.
 
-use crate::native::pool::PoolSize;
+use crate::geometry::pool::PoolSize;
+use crate::mesh::Grid;
 use crate::native::thermal::Ledger;
-use crate::native::Grid;
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 use std::path::Path;

@@ -5,7 +5,7 @@ use super::artifacts::ParticleBed;
 use super::deposit::{self, BedMetrics, DepositPlan, DepositSummary, FloorGeometry};
 use crate::engines::liggghts::{DepositProgress, LiggghtsError, SettleStats};
 use crate::geometry::bed::PackingBin;
-use crate::geometry::heightfield::Tri;
+use crate::mesh::triangle::Tri;
 use crate::native::dem::{DemError, DemParams, DemSystem, Wall};
 use crate::scene::schema::DepositBackend;
 use crate::scene::Scene;

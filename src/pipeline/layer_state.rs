@@ -5,8 +5,9 @@
 use super::artifacts::{read_fields, write_fields, ArtifactError};
 use super::deposit::FloorGeometry;
 use crate::formats::stl::StlMesh;
-use crate::geometry::heightfield::{self, Tri};
-use crate::native::Grid;
+use crate::geometry::heightfield;
+use crate::mesh::triangle::Tri;
+use crate::mesh::Grid;
 use crate::scene::schema::{FloorSpec, LayerFrame};
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};

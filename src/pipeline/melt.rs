@@ -6,11 +6,11 @@ use super::artifacts::{
 };
 use super::melt_flow::{stepper, Stepper};
 use super::plan::Plan;
-use crate::native::enthalpy::ThermalLaw;
+use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
+use crate::material::thermal::ThermalLaw;
+use crate::mesh::CellBox;
 use crate::native::laser::Beam;
-use crate::native::pool::{isotherm_extents, pool_size, PoolSize};
 use crate::native::thermal::{Boundary, Ledger, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
-use crate::native::CellBox;
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec, TimeScheme};
 use crate::scene::Scene;

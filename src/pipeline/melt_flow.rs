@@ -9,8 +9,8 @@
 //! run with the limit that was broken named (the state written is the last
 //! good one).
 
+use crate::material::flow::FlowLaw;
 use crate::native::flow::active::ActiveRegion;
-use crate::native::flow::law::FlowLaw;
 use crate::native::flow::melt::{MeltFlow, MeltFlowError};
 use crate::native::flow::step::FlowTerms;
 use crate::native::flow::Side;

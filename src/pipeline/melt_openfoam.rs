@@ -15,7 +15,7 @@ use super::artifacts::{AlphaField, FlowFields, FlowSummary, MeltResult, MeltSumm
 use super::melt::{MeltError, MeltRun, Snapshot};
 use super::plan::Plan;
 use crate::engines::openfoam::melt::{self, MeltCase, RunSettings};
-use crate::native::pool::{isotherm_extents, pool_size, PoolSize};
+use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
 use crate::native::thermal::Ledger;
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::PhysicsModel;

@@ -137,7 +137,7 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
         ));
     }
     if s.backend.melt == MeltBackend::Openfoam {
-        let g = crate::native::Grid::covering(s.domain.size, s.mesh.cell_size);
+        let g = crate::mesh::Grid::covering(s.domain.size, s.mesh.cell_size);
         if g.nx < 2 || g.ny < 2 || g.nz < 2 {
             return Err(unsupported(
                 "backend.melt",

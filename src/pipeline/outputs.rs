@@ -4,7 +4,7 @@
 use super::artifacts::{write_fields, MeltResult};
 use super::melt::{MeltRun, HISTORY_COLUMNS};
 use crate::formats::vtk::ImageData;
-use crate::native::enthalpy::ThermalLaw;
+use crate::material::thermal::ThermalLaw;
 use crate::report::plots::{heat_map, line_plot, Slice};
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::PhysicsModel;

@@ -1,9 +1,9 @@
 //! The derived numbers of a scene: grid, memory, stability limits, time step
 //! and step count. `slmsim check` prints them; `slmsim run` follows them.
 
-use crate::native::enthalpy::ThermalLaw;
+use crate::material::thermal::ThermalLaw;
+use crate::mesh::Grid;
 use crate::native::stability::{capillary_limit, thermal_limit, viscous_limit, Limit};
-use crate::native::Grid;
 use crate::scene::schema::{EndTime, PhysicsModel, ThermalBoundarySpec, TimeScheme, TimeStep};
 use crate::scene::{Scene, SceneError};
 use serde::Serialize;

@@ -11,14 +11,14 @@ use super::outputs::OutputError;
 use super::plan::Plan;
 use super::rundir::{write_atomic, RunDir, StageRecord};
 use super::{product_hash, PipelineError, RunReport};
-use crate::geometry::heightfield::Tri;
 use crate::geometry::layer_metrics::{self, HeightMap, Roughness, Track, TrackMetrics};
 use crate::geometry::pores::{self, PoreReport};
 use crate::geometry::surface::{self, Surface, SurfaceOptions};
+use crate::material::thermal::ThermalLaw;
+use crate::mesh::triangle::Tri;
+use crate::mesh::Grid;
 use crate::native::consolidate::{consolidate, ConsolidationReport};
-use crate::native::enthalpy::ThermalLaw;
 use crate::native::thermal::ImplicitSettings;
-use crate::native::Grid;
 use crate::scene::scan::{BeamState, ScanPath};
 use crate::scene::schema::{FloorMesh, LayerFrame, PhysicsModel};
 use crate::scene::Scene;
@@ -302,7 +302,7 @@ pub fn run(
     let next_heights = layer_metrics::height_map(&grid, &alpha, 0.5);
     let floor = match layers.floor_mesh {
         FloorMesh::HeightMap => {
-            crate::geometry::heightfield::triangulate_height_field(ext[0], ext[1], grid.nx, grid.ny, |x, y| {
+            crate::mesh::triangle::triangulate_height_field(ext[0], ext[1], grid.nx, grid.ny, |x, y| {
                 next_heights.sample(x, y)
             })
         }

@@ -9,9 +9,9 @@ pub mod scan;
 pub mod schema;
 pub mod validate;
 
+use crate::material::Material;
 use std::path::{Path, PathBuf};
 
-pub use material::{Gas, Material};
 pub use scan::ScanPath;
 pub use schema::SceneFile;
 

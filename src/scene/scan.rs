@@ -3,21 +3,7 @@
 
 use serde::Serialize;
 
-/// One straight piece of the path at constant power. A zero-duration
-/// segment is a jump.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
-pub struct Segment {
-    /// Start point (x, y), m.
-    pub from: [f64; 2],
-    /// End point (x, y), m.
-    pub to: [f64; 2],
-    /// Beam power during the segment, W.
-    pub power: f64,
-    /// Start time, s.
-    pub t_start: f64,
-    /// Duration, s.
-    pub duration: f64,
-}
+pub use crate::formats::scanpath::Segment;
 
 /// Where the beam is at one instant.
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
@@ -152,6 +138,18 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reads_lines_and_spots() {
+        let text =
+            "Mode X Y Z Power tParam\n1 0 0 0 0 0\n0 1e-3 0 0 200 1.0\n1 1e-3 1e-4 0 0 1e-4\n0 0 1e-4 0 200 2.0\n";
+        let p = ScanPath { segments: crate::formats::scanpath::parse_scan_path(text).expect("valid") };
+        assert!((p.end_time() - (1e-3 + 1e-4 + 0.5e-3)).abs() < 1e-15);
+        let b = p.beam_at(0.5e-3);
+        assert!((b.position[0] - 0.5e-3).abs() < 1e-12);
+        assert_eq!(b.power, 200.0);
+        assert_eq!(p.beam_at(1.05e-3).power, 0.0);
+    }
 
     fn three() -> ScanPath {
         ScanPath::from_tracks(&Tracks {

@@ -443,7 +443,7 @@ pub enum PhysicsModel {
     /// Conduction-only shrinkage of molten powder (see
     /// `pipeline::consolidate`); the flow solve moves metal itself.
     Consolidation,
-    /// Evaporative heat loss at the metal surface (`native::evaporation`;
+    /// Evaporative heat loss at the metal surface (`material::vapour`;
     /// not in the paper).
     Evaporation,
     /// Recoil pressure of the vapour on the liquid surface (needs `flow`;

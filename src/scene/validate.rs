@@ -1,9 +1,9 @@
 //! Range checks on a parsed scene. The first violation is returned with the
 //! TOML path, the value and the allowed range.
 
-use super::material::Material;
 use super::scan::{ScanPath, Tracks};
 use super::schema::*;
+use crate::material::Material;
 use std::path::{Path, PathBuf};
 
 /// One refused value.
@@ -515,12 +515,13 @@ fn scan(s: &ScanSpec, l: &LaserSpec, d: &Domain, base: &Path) -> Result<ScanPath
                 ..*bad("scan.path_file", file, "a readable file", "cannot read")
             })
         })?;
-        crate::formats::scanpath::parse_scan_path(&text).map_err(|e| {
+        let segments = crate::formats::scanpath::parse_scan_path(&text).map_err(|e| {
             Box::new(Violation {
                 scan_file_error: Some((full.clone(), Box::new(e))),
                 ..*bad("scan.path_file", file, "a valid scan path", "cannot parse")
             })
-        })?
+        })?;
+        ScanPath { segments }
     } else {
         let start =
             s.start.ok_or_else(|| bad("scan.start", "(missing)", "[x, y] in m", "required without scan.path_file"))?;

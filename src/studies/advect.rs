@@ -48,7 +48,7 @@ pub enum AdvectScheme {
     Isoadvector,
     /// interFoam (MULES, semi-implicit with MULESCorr).
     Mules,
-    /// The native VOF schemes (issue 10).
+    /// The native VOF schemes.
     NativeIsoadvector,
     NativePlic,
 }
@@ -325,7 +325,7 @@ fn periodic_fields(setup: &AdvectSetup) -> Result<(String, String), AdvectError>
         });
     };
     let n = setup.grid;
-    let grid = crate::native::Grid { nx: n, ny: n, nz: 1, cell_size: 1.0 / n as f64 };
+    let grid = crate::mesh::Grid { nx: n, ny: n, nz: 1, cell_size: 1.0 / n as f64 };
     let alpha = shape.fractions(&grid);
     let mut text = format!("nonuniform List<scalar>\n{}\n(\n", alpha.len());
     for a in &alpha {

@@ -7,7 +7,7 @@
 
 use crate::geometry::alpha::add_spheres;
 use crate::geometry::powder::{loose_cloud, sample_to_volume, CloudBox};
-use crate::native::Grid;
+use crate::mesh::Grid;
 use crate::scene::deposit::LogNormalParams;
 use serde::Serialize;
 use std::time::Instant;

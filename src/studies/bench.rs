@@ -4,12 +4,12 @@
 
 use crate::engines::openfoam::laplacian_bench::{laplacian_foam_available, run_laplacian_foam_bench};
 use crate::geometry::substrate_alpha;
-use crate::native::enthalpy::ThermalLaw;
+use crate::material::thermal::ThermalLaw;
+use crate::material::{Material, TI64_LITERATURE, TI64_PAPER};
+use crate::mesh::Grid;
 use crate::native::laser::Beam;
 use crate::native::stability::thermal_limit;
 use crate::native::thermal::{Boundary, SurfaceLosses, ThermalSetup, ThermalSolver};
-use crate::native::Grid;
-use crate::scene::material::{Material, TI64_LITERATURE, TI64_PAPER};
 use crate::scene::scan::BeamState;
 use crate::scene::schema::Deposition;
 use serde::Serialize;

@@ -7,7 +7,7 @@
 //! convective losses), the absorbed power deposited where the beam first
 //! meets metal (`first_hit`) in both.
 //!
-//! Both are measured by the same code ([`crate::native::pool`]) at the same
+//! Both are measured by the same code ([`crate::geometry::pool`]) at the same
 //! instants (the scene's `output.history_interval`: the native history rows
 //! and OpenFOAM's written times), so the pool dimensions are sampled alike.
 //!
@@ -253,7 +253,7 @@ fn write_stl(mesh: &crate::formats::stl::StlMesh, p: &Path) -> Result<(), Compar
 }
 
 /// The alpha = 1/2 surface of `metal` by slmsim's own reconstruction.
-fn write_surface(grid: &crate::native::Grid, metal: &[f64], p: &Path) -> Result<(), CompareMeltError> {
+fn write_surface(grid: &crate::mesh::Grid, metal: &[f64], p: &Path) -> Result<(), CompareMeltError> {
     let surf = surface::isosurface(grid, metal, &SurfaceOptions::floor())
         .map_err(|e| CompareMeltError::Output { path: p.to_path_buf(), reason: e.to_string() })?;
     let h = grid.cell_size;

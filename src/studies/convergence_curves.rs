@@ -11,9 +11,9 @@
 //!   the scan path.
 //!
 //! Edges and depths are placed by linear interpolation between cell centres
-//! (as `native::pool` does), then resampled linearly onto fixed points.
+//! (as `geometry::pool` does), then resampled linearly onto fixed points.
 
-use crate::native::Grid;
+use crate::mesh::Grid;
 use crate::report::plots::{font_source, PlotError};
 use plotters::prelude::*;
 use serde::Serialize;

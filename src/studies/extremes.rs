@@ -184,8 +184,8 @@ pub fn matrix() -> Vec<Case> {
     use Base::*;
     let f = SetValue::Float;
     // Viscosity ratio mu_s / mu_l of ti64-literature (mu_l = 4e-3 Pa s).
-    let mu_l = crate::scene::material::TI64_LITERATURE.liquid_viscosity;
-    let rho = crate::scene::material::TI64_LITERATURE.density;
+    let mu_l = crate::material::TI64_LITERATURE.liquid_viscosity;
+    let rho = crate::material::TI64_LITERATURE.density;
     vec![
         case("conduction/base", Conduction, vec![], true),
         case("conduction/power-50W", Conduction, vec![("laser.power", f(50.0))], false),

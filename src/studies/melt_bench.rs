@@ -20,9 +20,11 @@
 //! and rely on the Darcy term").
 
 use crate::geometry::substrate_alpha;
-use crate::native::enthalpy::ThermalLaw;
+use crate::material::flow::FlowLaw;
+use crate::material::thermal::ThermalLaw;
+use crate::material::TI64_PAPER;
+use crate::mesh::Grid;
 use crate::native::flow::active::ActiveRegion;
-use crate::native::flow::law::FlowLaw;
 use crate::native::flow::melt::{MeltFlow, MeltFlowError};
 use crate::native::flow::step::FlowTerms;
 use crate::native::flow::{FlowError, Side};
@@ -30,8 +32,6 @@ use crate::native::laser::Beam;
 use crate::native::stability::{capillary_limit, thermal_limit, viscous_limit};
 use crate::native::thermal::{Boundary, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
 use crate::native::vof::{Scheme, Settings};
-use crate::native::Grid;
-use crate::scene::material::TI64_PAPER;
 use crate::scene::scan::BeamState;
 use crate::scene::schema::Deposition;
 use serde::Serialize;

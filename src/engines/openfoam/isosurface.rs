@@ -80,7 +80,7 @@ use super::env::{foam_command, openfoam_installed, INSTALL_HINT};
 use crate::engines::runner::{self, EngineError, RunControl};
 use crate::formats::foam::FoamError;
 use crate::formats::stl::{read_stl, StlError, Triangle};
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// The name of the field in the case (`0/alpha.metal`).
 pub const FIELD: &str = "alpha.metal";

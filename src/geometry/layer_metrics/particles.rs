@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 use crate::geometry::alpha::sphere_box_volume;
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// For each sphere (`centres`, m; `radii`, m), the fraction of its volume
 /// inside the box that lies in cells whose peak temperature reached

@@ -4,7 +4,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::{height_map, sample_periodic};
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// Iso value of the surface the track metrics use (metal fraction).
 pub const TRACK_ISO: f64 = 0.5;

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use rayon::prelude::*;
 
 use super::{Side, Surface, SurfaceError, SurfaceOptions, Tetrahedra};
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// The six Kuhn tetrahedra of a unit cube, as cube-corner bit masks
 /// (bit 0 = +x, bit 1 = +y, bit 2 = +z). Each is a monotone path from corner 0

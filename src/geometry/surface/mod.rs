@@ -72,7 +72,7 @@ mod tests;
 pub use mesh::{EdgeReport, Surface};
 pub use simplify::simplify;
 
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// How the lattice ends on the two sides of one axis.
 #[derive(Debug, Clone, Copy, PartialEq)]

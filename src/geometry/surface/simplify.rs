@@ -7,7 +7,7 @@ use std::collections::BinaryHeap;
 use super::clip::compact;
 use super::mesh::{cross, dot, sub};
 use super::Surface;
-use crate::geometry::heightfield::closest_point_on_triangle;
+use crate::mesh::triangle::closest_point_on_triangle;
 
 /// Collapse candidates (cost bits, u, v, version of u, version of v), cheapest first.
 type Queue = BinaryHeap<Reverse<(u64, u32, u32, u32, u32)>>;

@@ -507,9 +507,9 @@ fn benchmark_settled_bed() {
 
 /// A loaded sphere sliding across the periodic side on a mesh floor keeps
 /// its floor contact: crossing x = lx moves it away from the mesh
-/// candidates found for it, so the wrap must trigger a rebuild (before this
-/// was fixed, the sphere lost the floor for up to skin/2 of travel and sank
-/// through it under load, then was shot out of the bed).
+/// candidates found for it, so the wrap must trigger a rebuild (without it,
+/// the sphere loses the floor for up to skin/2 of travel and sinks
+/// through it under load, then is shot out of the bed).
 #[test]
 fn a_loaded_sphere_crossing_the_periodic_side_stays_on_a_mesh_floor() {
     let (r, lx, young) = (10.0e-6, 100.0e-6, 1.0e7);
@@ -517,7 +517,7 @@ fn a_loaded_sphere_crossing_the_periodic_side_stays_on_a_mesh_floor() {
     // The load of a powder pile, as a strong gravity.
     p.gravity = [0.0, 0.0, -1.0e4];
     p.skin = 0.5 * r;
-    let floor = crate::geometry::heightfield::triangulate_height_field(lx, lx, 4, 4, |_, _| 0.0);
+    let floor = crate::mesh::triangle::triangulate_height_field(lx, lx, 4, 4, |_, _| 0.0);
     let mut s = DemSystem::new(
         p,
         lx,

@@ -4,7 +4,7 @@
 //! with several triangles of one mesh at a shared edge, vertex or seam.
 
 use super::contact::{dot, norm, sub, History};
-use crate::geometry::heightfield::closest_point_on_triangle;
+use crate::mesh::triangle::closest_point_on_triangle;
 use rayon::prelude::*;
 
 /// Most contacts one particle keeps with one mesh after merging (a sphere in

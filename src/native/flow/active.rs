@@ -1,4 +1,4 @@
-//! The active region of the melt flow (issue 7, "model only what a scene
+//! The active region of the melt flow ("model only what a scene
 //! requires"): the momentum, interface and enthalpy-advection equations are
 //! solved only in a box of whole cells around the metal that is molten,
 //! grown by a margin and reaching up to the open top; the rest of the
@@ -25,7 +25,7 @@
 //! of one more margin so that a moving pool rebuilds it once per `margin`
 //! cells of travel.
 
-use crate::native::{CellBox, Grid};
+use crate::mesh::{CellBox, Grid};
 use rayon::prelude::*;
 
 /// How the active region is chosen.

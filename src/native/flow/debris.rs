@@ -14,7 +14,7 @@
 //! removed metal is booked as spatter (volume and enthalpy), so the
 //! conservation checks stay exact. No I/O happens here.
 
-use crate::native::{CellBox, Grid};
+use crate::mesh::{CellBox, Grid};
 
 /// Metal fraction above which a cell joins its neighbours in a fragment. The
 /// interface scheme leaves wisps of 1e-5..1e-3 (films of nanometres) in the

@@ -3,9 +3,9 @@
 //! the velocity faces so that they meet the pressure gradient where it acts
 //! (balanced force: Francois et al. 2006, J. Comput. Phys. 213:141).
 
-use super::law::FlowLaw;
-use super::layout::Layout;
 use super::momentum::par_fill;
+use crate::material::flow::FlowLaw;
+use crate::mesh::layout::Layout;
 use crate::native::vof::height::face_curvature;
 use rayon::prelude::*;
 
@@ -53,7 +53,7 @@ where
 }
 
 /// Recoil pressure of the vapour, `p_r(T) grad alpha` with `p_r = 0.54
-/// p_sat(T)` ([`crate::native::evaporation`]; Anisimov 1968, Knight 1979;
+/// p_sat(T)` ([`crate::material::vapour`]; Anisimov 1968, Knight 1979;
 /// not in the paper), N/m3, added to `force` on interior faces: a normal
 /// stress that pushes the liquid surface into the metal, on the same faces
 /// and with the same face gradient of alpha as the CSF term, so that a

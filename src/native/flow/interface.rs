@@ -5,9 +5,9 @@
 //! and take the height-function curvature of the result.
 
 use super::FlowError;
+use crate::mesh::Grid;
 use crate::native::vof::height::{HeightSettings, HeightWork};
 use crate::native::vof::{Advector, Boundary, FaceVelocity, Scheme, Settings, StepStats};
-use crate::native::Grid;
 
 /// Buffers and settings of the interface step.
 pub struct InterfaceStep {

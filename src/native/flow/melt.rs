@@ -25,13 +25,13 @@
 use super::active::{needed_box, next_region, ActiveRegion, Needs};
 use super::debris::{unresolved_fragments, FRAGMENT_THRESHOLD};
 use super::interface::InterfaceStep;
-use super::law::FlowLaw;
-use super::layout::{positions, Layout, Side};
 use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
 use super::{FlowError, PhaseClock};
+use crate::material::flow::FlowLaw;
+use crate::mesh::layout::{positions, Layout, Side};
+use crate::mesh::{CellBox, Grid};
 use crate::native::thermal::{AdvectionFluxes, Ledger, ThermalError, ThermalSolver};
 use crate::native::vof::{Scheme, Settings};
-use crate::native::{CellBox, Grid};
 use crate::scene::scan::BeamState;
 
 /// Why a coupled step failed.

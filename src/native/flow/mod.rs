@@ -1,4 +1,4 @@
-//! The native flow solver of issue 7: incompressible two-fluid (metal / gas)
+//! The native flow solver: incompressible two-fluid (metal / gas)
 //! flow on the staggered MAC grid (Harlow & Welch 1965), projected with a
 //! variable-density pressure Poisson equation.
 //!
@@ -23,15 +23,13 @@ pub mod active;
 pub mod debris;
 pub mod forces;
 pub mod interface;
-pub mod law;
-pub mod layout;
 pub mod melt;
 pub mod momentum;
 pub mod poisson;
 pub mod step;
 pub mod two_phase;
 
-pub use layout::Side;
+pub use crate::mesh::Side;
 
 /// Wall time of the phases of one step (no I/O: a clock read per phase).
 pub(crate) struct PhaseClock {

@@ -22,9 +22,9 @@
 //! viscosities (harmonic mean of the four cells), explicit. No-slip walls mirror the
 //! tangential velocity; an open side has zero normal gradient of the
 //! tangential velocity. The metal viscosity is capped so the explicit step
-//! stays stable ([`super::law::FlowLaw::metal_viscosity`]).
+//! stays stable ([`crate::material::flow::FlowLaw::metal_viscosity`]).
 
-use super::layout::{Layout, Side};
+use crate::mesh::layout::{Layout, Side};
 use rayon::prelude::*;
 
 /// Fill `out`, an array over the positions of `dims` (x fastest; a face

@@ -23,12 +23,12 @@
 //! paper: the top).
 
 use super::forces::{darcy_coefficient, gravity_force, marangoni_force, recoil_force, surface_tension_force};
-use super::law::FlowLaw;
-use super::layout::{positions, Layout, Side};
 use super::momentum::{par_fill, predict, PredictorInput};
 use super::poisson::{PoissonSolver, Side as PressureSide};
 use super::{FlowError, PhaseClock};
-use crate::native::Grid;
+use crate::material::flow::FlowLaw;
+use crate::mesh::layout::{positions, Layout, Side};
+use crate::mesh::Grid;
 use crate::scene::schema::{Physics, PhysicsModel};
 use rayon::prelude::*;
 
@@ -412,8 +412,8 @@ impl FlowSolver {
 
     /// `U**` and `beta` on every face (box faces by their side). An open
     /// side copies the predictor of the face one cell inside: on the lower
-    /// side before that face is assembled, on the upper side after (the
-    /// order of the serial sweep this replaces); the interior faces are
+    /// side before that face is assembled, on the upper side after (a serial
+    /// sweep's order, which the results depend on); the interior faces are
     /// assembled in parallel between the two.
     fn assemble_projection(&mut self, dt: f64) {
         let l = self.layout;

@@ -6,12 +6,12 @@
 //! field of the energy equation.
 
 use super::interface::InterfaceStep;
-use super::law::FlowLaw;
-use super::layout::Side;
 use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
 use super::FlowError;
+use crate::material::flow::FlowLaw;
+use crate::mesh::layout::Side;
+use crate::mesh::Grid;
 use crate::native::vof::{Scheme, Settings};
-use crate::native::Grid;
 
 /// A metal/gas system at a given temperature field.
 pub struct TwoPhase {

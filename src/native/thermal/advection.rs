@@ -12,7 +12,7 @@
 //! recovered from the enthalpy with the new metal fraction.
 
 use super::{ThermalError, ThermalSolver};
-use crate::native::grid::CellBox;
+use crate::mesh::CellBox;
 use crate::native::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
 
 /// Reusable buffers of [`ThermalSolver::advect`].

@@ -1,6 +1,6 @@
 //! Native conduction melt stage: Eq. 10 of Wang et al. (2018) without the
 //! flow terms, on the uniform grid, explicit in time, conservative in
-//! enthalpy (see [`super::enthalpy`]):
+//! enthalpy (see [`crate::material::thermal`]):
 //!
 //! `H(T^{n+1}) = H(T^n) + dt [ div(k grad T^n) + |grad alpha| S_l
 //!     - |grad alpha| (eps sigma_sb (T^4 - T_ref^4) + h_c (T - T_ref)) ]`
@@ -9,7 +9,7 @@
 //! k per cell), so metal/gas faces conduct in series. Radiation and
 //! convection are linearised about T^n and taken at T^{n+1}
 //! (semi-implicit, PHYSICS.md section 3), and so is the optional
-//! evaporative loss `|grad alpha| q_e(T)` ([`super::evaporation`]). Every term is a face flux or a
+//! evaporative loss `|grad alpha| q_e(T)` ([`crate::material::vapour`]). Every term is a face flux or a
 //! cell source whose energy is booked, so the ledger closes to round-off.
 //!
 //! The explicit step is stable for `dt < min(H'(T) h^2 / (6 k))`; see
@@ -22,11 +22,11 @@ pub use advection::AdvectionFluxes;
 
 pub use implicit::{ImplicitSettings, ImplicitStats};
 
-use super::enthalpy::ThermalLaw;
-use super::evaporation::Vapour;
-use super::grid::Grid;
 use super::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
 use super::laser::{Beam, CUT_RADII};
+use crate::material::thermal::ThermalLaw;
+use crate::material::vapour::Vapour;
+use crate::mesh::Grid;
 use crate::scene::scan::BeamState;
 use crate::scene::schema::Deposition;
 use rayon::prelude::*;

@@ -21,7 +21,7 @@ use super::metrics::{bounds, l1_error, mass_change_rel, shape_error};
 use super::shapes::{Shape, LEVEQUE_SPHERE, TRANSLATION_DISC, TRANSLATION_SPHERE, VORTEX_DISC, ZALESAK_DISC};
 use super::velocity::{Boundary, Flow};
 use super::{Advector, Scheme, Settings, VofError};
-use crate::native::Grid;
+use crate::mesh::Grid;
 use std::time::Instant;
 
 /// A benchmark case.

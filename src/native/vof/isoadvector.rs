@@ -52,7 +52,7 @@
 use super::normals::Padded;
 use super::velocity::{Boundary, FaceVelocity};
 use super::Settings;
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// Reusable buffers of the isoAdvector step.
 #[derive(Debug, Clone, Default)]

@@ -1,5 +1,5 @@
-//! Sharp, bounded, mass-conserving VOF advection on uniform Cartesian grids
-//! (issue 10): isoAdvector (Roenby, Bredmose & Jasak 2016, R. Soc. Open Sci.
+//! Sharp, bounded, mass-conserving VOF advection on uniform Cartesian grids:
+//! isoAdvector (Roenby, Bredmose & Jasak 2016, R. Soc. Open Sci.
 //! 3:160405) and split geometric PLIC (Weymouth & Yue 2010, J. Comput. Phys.
 //! 229:2853), behind one interface, with the prescribed benchmark flows, exact
 //! initial fractions and the error metrics of VERIFICATION.md.
@@ -30,7 +30,7 @@ pub use plic::{cut_geometry, CutGeometry};
 pub use plic3d::{cut_geometry3, CutGeometry3};
 pub use velocity::{Boundary, FaceVelocity, Flow};
 
-use crate::native::Grid;
+use crate::mesh::Grid;
 use std::fmt;
 use std::str::FromStr;
 

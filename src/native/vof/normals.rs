@@ -9,7 +9,7 @@
 //! Scardovelli & Zaleski (2000, J. Comput. Phys. 164:228) take.
 
 use super::velocity::Boundary;
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// Alpha with one ghost layer around a 2-D grid: stride `nx + 2`, cell
 /// (i, j) at `(i + 1) + (nx + 2) (j + 1)`. Ghosts wrap for periodic boxes and

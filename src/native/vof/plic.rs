@@ -21,7 +21,7 @@
 
 use super::normals::{elvira, youngs, NormalMethod, Padded};
 use super::velocity::{Boundary, FaceVelocity};
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// Fraction of the unit square with `m1 x + m2 y <= alpha` for `m1, m2 >= 0`
 /// (Scardovelli & Zaleski 2000, eq. 2.7, folded about the half-volume).

@@ -18,7 +18,7 @@
 
 use super::plic::line_fraction;
 use super::velocity::{Boundary, FaceVelocity};
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// The 2-point Gauss-Legendre abscissa `1 / sqrt(3)` (exact for cubics).
 const GAUSS2: f64 = 0.577_350_269_189_625_8;

@@ -7,7 +7,7 @@
 //! `int sqrt(r^2 - x^2) dx = (x sqrt(r^2 - x^2) + r^2 asin(x / r)) / 2`, so the
 //! fractions are exact to round-off.
 
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// A 2-D shape whose cell fractions can be computed exactly.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -11,7 +11,7 @@
 //! divergence theorem applied to each cell.
 
 use super::VofError;
-use crate::native::Grid;
+use crate::mesh::Grid;
 use std::f64::consts::PI;
 
 /// What lies beyond the box faces.

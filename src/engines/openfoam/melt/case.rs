@@ -33,7 +33,7 @@
 //!   metal can leave.
 
 use super::OpenFoamMeltError;
-use crate::native::Grid;
+use crate::mesh::Grid;
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec};
 use crate::scene::Scene;
@@ -102,7 +102,7 @@ pub struct MeltCase {
     pub initial_temperature_field: Option<Vec<f64>>,
     /// Fixed temperature of the bottom face, K (`None`: zero gradient).
     pub bottom_temperature: Option<f64>,
-    pub material: crate::scene::material::Material,
+    pub material: crate::material::Material,
     /// Beam 1/e^2 radius R0, m.
     pub beam_radius: f64,
     /// Absorptivity eta (multiplies the power table).
@@ -311,7 +311,7 @@ impl MeltCase {
         if !self.surface_tension {
             return "        type        constant;\n        sigma       0;".into();
         }
-        let law = crate::native::flow::law::FlowLaw::new(&self.material);
+        let law = crate::material::flow::FlowLaw::new(&self.material);
         let m = &self.material;
         let mut temps: Vec<f64> = vec![300.0];
         let n_mushy = 16;
@@ -507,7 +507,7 @@ mod tests {
             initial_temperature: 300.0,
             initial_temperature_field: None,
             bottom_temperature: Some(300.0),
-            material: crate::scene::material::TI64_LITERATURE,
+            material: crate::material::TI64_LITERATURE,
             beam_radius: 2e-5,
             absorptivity: 0.5,
             path,

@@ -9,7 +9,7 @@
 //! every error); [`results`] reads `T`, the phase fractions, `U` and the
 //! absorbed laser power `Q` back from every written time and measures the
 //! melt pool with the same code as the native results
-//! ([`crate::native::pool`]).
+//! ([`crate::geometry::pool`]).
 //!
 //! A run that diverges (the solver stops with a floating point exception,
 //! or writes NaN, or a temperature no physical run reaches) is an error

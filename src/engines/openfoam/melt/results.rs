@@ -1,13 +1,13 @@
 //! Reading an `icoReactingMultiphaseInterFoam` melt run back: `T`,
 //! `alpha.liquid`, `alpha.solid`, `U` and the laser's absorbed power
 //! density `Q` (W/m3) of every written time, and the melt-pool measures of
-//! each computed by [`crate::native::pool`], the code that measures native
+//! each computed by [`crate::geometry::pool`], the code that measures native
 //! results (metal = `alpha.solid + alpha.liquid`, the pool = metal at
 //! `T >= T_l`).
 
 use super::{log_tail, MeltCase, OpenFoamMeltError, DIVERGED_TEMPERATURE_K};
 use crate::formats::foam::{read_vol_field, FieldData};
-use crate::native::pool::{isotherm_extents, pool_size, PoolSize};
+use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 

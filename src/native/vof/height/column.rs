@@ -3,8 +3,8 @@
 //! Comput. Struct. 83:425, section 3; Popinet 2009, J. Comput. Phys.
 //! 228:5838, section 3.1).
 
+use crate::mesh::Grid;
 use crate::native::vof::velocity::Boundary;
-use crate::native::Grid;
 
 /// A box of fraction values with `g` ghost layers on each side (none in z for
 /// 2-D grids), the boundary applied once: periodic boxes wrap; closed boxes

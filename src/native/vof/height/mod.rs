@@ -58,7 +58,7 @@ mod fit;
 
 use super::velocity::Boundary;
 use super::VofError;
-use crate::native::Grid;
+use crate::mesh::Grid;
 use column::{height_curvature, map_index, youngs_gradient, Ghosted};
 use rayon::prelude::*;
 

@@ -4,9 +4,9 @@
 //! [`crate::native::vof::isoadvector`].
 
 use super::IsoWork3;
+use crate::mesh::Grid;
 use crate::native::vof::velocity::FaceVelocity;
 use crate::native::vof::Settings;
-use crate::native::Grid;
 
 /// Which face array.
 #[derive(Clone, Copy)]

@@ -70,7 +70,7 @@ use super::isoadvector::upwind_cell;
 use super::plic3d::{box_volume, Padded3};
 use super::velocity::{Boundary, FaceVelocity};
 use super::{Settings, VofError};
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// Reusable buffers of the 3-D isoAdvector step.
 #[derive(Debug, Clone, Default)]

@@ -1,8 +1,8 @@
 //! Material laws of the melt flow (Wang et al. 2018, Eq. 7, 15, 17, 18 and
 //! the Darcy term of Eq. 9, with the corrections of PHYSICS.md section 3).
 
-use crate::native::evaporation::Vapour;
-use crate::scene::Material;
+use crate::material::vapour::Vapour;
+use crate::material::Material;
 
 /// Default Darcy regularisation `Dcs` (PHYSICS.md: "Dcs ~ 1e-3").
 pub const DARCY_EPSILON: f64 = 1e-3;
@@ -137,7 +137,7 @@ impl FlowLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::material::TI64_PAPER;
+    use crate::material::TI64_PAPER;
 
     #[test]
     fn surface_tension_is_continuous_at_the_liquidus_and_its_slope_matches() {

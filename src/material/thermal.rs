@@ -18,7 +18,7 @@
 //! 3e-11), about ten times cheaper than libm's erf; H and dH/dT use the same
 //! interpolant, so energy stays conserved to round-off.
 
-use crate::scene::Material;
+use crate::material::Material;
 
 /// Erf argument beyond which the liquid fraction is exactly 0 or 1.
 const SATURATION: f64 = 6.0;
@@ -379,7 +379,7 @@ pub fn half_erf_table(x: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::material::{TI64_LITERATURE, TI64_PAPER};
+    use crate::material::{TI64_LITERATURE, TI64_PAPER};
 
     #[test]
     fn a_nearly_empty_cell_heated_into_the_mushy_range_gets_its_enthalpy() {

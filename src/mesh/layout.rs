@@ -1,10 +1,10 @@
 //! Index arithmetic of the staggered (MAC, Arakawa C) grid: cell centres
 //! carry alpha, T, p and rho; face centres carry the normal velocity
-//! component, in the layout of [`crate::native::vof::FaceVelocity`]
+//! component, in the layout every face field of the crate uses
 //! (x-faces `i + (nx + 1) (j + ny k)`, y-faces `i + nx (j + (ny + 1) k)`,
 //! z-faces `i + nx (j + ny k)`, `k in 0..=nz`).
 
-use crate::native::Grid;
+use crate::mesh::Grid;
 
 /// What bounds the box on one side (x-, x+, y-, y+, z-, z+).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,7 +26,7 @@ pub struct Layout {
     /// Number of active directions: 2 for `nz = 1`, else 3.
     pub dims: usize,
     /// Position of this grid's lowest cell in the whole domain, cells (zero
-    /// unless the grid is an active region: [`crate::native::CellBox`]);
+    /// unless the grid is an active region: [`crate::mesh::CellBox`]);
     /// face centres are measured from the domain's origin, so gravity's
     /// `g . x` and with it p_rgh do not depend on the region.
     pub origin: [usize; 3],

@@ -58,9 +58,9 @@ impl Grid {
 }
 
 /// A box of whole cells inside a [`Grid`]: cells `lo[d] .. lo[d] + n[d]`
-/// along each axis. The flow's active region (issue 7) is one; its own grid
+/// along each axis. The flow's active region is one; its own grid
 /// is [`CellBox::grid`], indexed like any grid, with the faces of the box in
-/// the layout of [`crate::native::vof::FaceVelocity`].
+/// the layout of [`crate::mesh::Layout`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct CellBox {
     /// Lowest cell, per axis.

@@ -6,7 +6,7 @@
 //! above the level, the extent runs to the box face. Only metal cells
 //! (alpha >= 1/2) count.
 
-use super::grid::Grid;
+use crate::mesh::Grid;
 use serde::{Deserialize, Serialize};
 
 /// Bounding extents of the region T >= level, m. `None` when empty.
