@@ -138,7 +138,7 @@ fn observed_order_matches_the_conduction_schemes_formal_order() {
 /// A NaN in the temperature field is a blow-up: `f64::max` would skip it.
 #[test]
 fn temperature_bounds_see_nan() {
-    use slmsim::pipeline::melt_flow::temperature_out_of_bounds;
+    use slmsim::native::melt::temperature_out_of_bounds;
     assert!(temperature_out_of_bounds(&[400.0, 2000.0]).is_none());
     assert!(temperature_out_of_bounds(&[400.0, f64::NAN]).is_some_and(|m| m.contains("not finite")));
     assert!(temperature_out_of_bounds(&[400.0, 6.0e4]).is_some_and(|m| m.contains("sane bound")));

@@ -6,6 +6,7 @@ pub mod dem;
 pub mod flow;
 pub mod interface;
 pub mod laser;
+pub mod melt;
 pub mod stability;
 pub mod thermal;
 pub mod vof;

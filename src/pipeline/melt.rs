@@ -4,12 +4,13 @@
 use super::artifacts::{
     read_fields, write_fields, AlphaField, ArtifactError, FlowFields, FlowSummary, MeltResult, MeltSummary,
 };
-use super::melt_flow::{stepper, Stepper};
+use super::melt_flow::stepper;
 use super::plan::Plan;
 use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
 use crate::material::thermal::ThermalLaw;
 use crate::mesh::CellBox;
 use crate::native::laser::Beam;
+use crate::native::melt::Stepper;
 use crate::native::thermal::{Boundary, Ledger, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec, TimeScheme};
@@ -57,7 +58,7 @@ pub enum MeltError {
     #[error("melt stage, native conduction: {0}")]
     Thermal(#[from] ThermalError),
     #[error("melt stage, native flow, step {step}: {source}")]
-    Flow { step: u64, source: super::melt_flow::StepperError },
+    Flow { step: u64, source: crate::native::melt::StepperError },
     #[error(
         "melt stage, step {step}, t = {time_s:e} s: {what}; the run stopped there (see `slmsim study \
          extremes` for where the model holds)"
@@ -361,7 +362,7 @@ pub fn run_melt(
     while stepper.solver().steps < steps {
         let beam = path.beam_at(stepper.solver().time + 0.5 * dt);
         let step_no = stepper.solver().steps + 1;
-        let info = match stepper.step(scheme, dt, &|t| path.beam_at(t), &implicit) {
+        let info = match stepper.advance(scheme, dt, &|t| path.beam_at(t), &implicit) {
             Ok(info) => info,
             Err(source) => {
                 // Keep what was computed: the last good state (a refused
@@ -372,7 +373,7 @@ pub fn run_melt(
                     tracing::warn!("could not write the checkpoint after the failure: {e}");
                 }
                 return Err(match source {
-                    super::melt_flow::StepperError::Thermal(e) => MeltError::Thermal(e),
+                    crate::native::melt::StepperError::Thermal(e) => MeltError::Thermal(e),
                     source => MeltError::Flow { step: step_no, source },
                 });
             }
@@ -396,7 +397,7 @@ pub fn run_melt(
             // the stability limit); a NaN or a runaway temperature still
             // stops the run here, at every history row, never silently.
             if stepper.flow().is_none() {
-                if let Some(what) = super::melt_flow::temperature_out_of_bounds(solver.temperature()) {
+                if let Some(what) = crate::native::melt::temperature_out_of_bounds(solver.temperature()) {
                     return Err(MeltError::Unbounded { step: solver.steps, time_s: t, what });
                 }
             } else {
@@ -406,11 +407,11 @@ pub fn run_melt(
                 let left = stepper.flow().map_or(0.0, |f| f.metal_left);
                 let v: f64 = solver.alpha().iter().sum();
                 let change = (v + left - metal_0) / metal_0.max(f64::MIN_POSITIVE);
-                if change.is_nan() || change.abs() > super::melt_flow::METAL_VOLUME_TOLERANCE {
+                if change.is_nan() || change.abs() > crate::native::melt::METAL_VOLUME_TOLERANCE {
                     let what = format!(
                         "the metal volume changed by {change:.3e} relative (bound {:e}), beyond what left through \
                          the open top: the interface scheme lost it",
-                        super::melt_flow::METAL_VOLUME_TOLERANCE
+                        crate::native::melt::METAL_VOLUME_TOLERANCE
                     );
                     return Err(MeltError::Unbounded { step: solver.steps, time_s: t, what });
                 }

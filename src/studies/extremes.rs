@@ -22,9 +22,9 @@
 //! bound (a silent blow-up).
 
 use super::scene_edit::{with_values, SetValue};
+use crate::native::melt::{StepperError, TEMPERATURE_CEILING_K};
 use crate::pipeline::artifacts::{read_fields, AlphaField};
 use crate::pipeline::melt::MeltError;
-use crate::pipeline::melt_flow::{StepperError, TEMPERATURE_CEILING_K};
 use crate::pipeline::plan::Plan;
 use crate::pipeline::{self, PipelineError, RunOptions, Stage};
 use crate::scene::Scene;

@@ -25,15 +25,16 @@ use crate::material::thermal::ThermalLaw;
 use crate::material::TI64_PAPER;
 use crate::mesh::Grid;
 use crate::native::flow::active::ActiveRegion;
-use crate::native::flow::melt::{MeltFlow, MeltFlowError};
+use crate::native::flow::melt::MeltFlow;
 use crate::native::flow::step::FlowTerms;
 use crate::native::flow::{FlowError, Side};
 use crate::native::laser::Beam;
+use crate::native::melt::{Stepper, StepperError};
 use crate::native::stability::{capillary_limit, thermal_limit, viscous_limit};
-use crate::native::thermal::{Boundary, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
+use crate::native::thermal::{Boundary, ImplicitSettings, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
 use crate::native::vof::{Scheme, Settings};
 use crate::scene::scan::BeamState;
-use crate::scene::schema::Deposition;
+use crate::scene::schema::{Deposition, TimeScheme};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -55,7 +56,7 @@ pub enum MeltBenchError {
         /// Which step (warm-up steps included), from 0.
         step: usize,
         /// What failed.
-        source: MeltFlowError,
+        source: Box<StepperError>,
     },
 }
 
@@ -219,34 +220,34 @@ fn build(s: &MeltBenchSetup) -> Result<(MeltFlow, f64, f64), MeltBenchError> {
 
 /// Run the benchmark.
 pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
-    let (mut melt, dt, x0) = build(s)?;
+    let (melt, dt, x0) = build(s)?;
     let y0 = 0.5 * s.cells[1] as f64 * s.cell_size;
     let beam =
         |t: f64| BeamState { position: [x0 + s.speed * t, y0], power: s.power, direction: [1.0, 0.0], speed: s.speed };
-    let region_step = |melt: &mut MeltFlow, step: usize| {
-        melt.update_region().map_err(|e| MeltBenchError::Step { step, source: MeltFlowError::Flow(e) })
+    let mut stepper = Stepper::Flow(Box::new(melt));
+    let implicit = ImplicitSettings::default();
+    let advance = |stepper: &mut Stepper, step: usize| {
+        stepper
+            .advance(TimeScheme::Explicit, dt, &beam, &implicit)
+            .map_err(|source| MeltBenchError::Step { step, source: Box::new(source) })
     };
     for step in 0..s.warmup {
-        region_step(&mut melt, step)?;
-        let t = melt.thermal.time + 0.5 * dt;
-        melt.step(dt, &beam(t)).map_err(|source| MeltBenchError::Step { step, source })?;
+        advance(&mut stepper, step)?;
     }
-    let mut region_cells = 0usize;
+    let mut region_cells = 0u64;
     let mut phase = [0.0; 7];
     let mut iterations = 0usize;
     let mut max_speed = 0.0;
     let start = Instant::now();
     for step in s.warmup..s.warmup + s.steps {
-        region_step(&mut melt, step)?;
-        let t = melt.thermal.time + 0.5 * dt;
-        let st = melt.step(dt, &beam(t)).map_err(|source| MeltBenchError::Step { step, source })?;
+        let st = advance(&mut stepper, step)?;
         region_cells += st.region_cells;
-        iterations += st.flow.pressure_iterations;
-        max_speed = st.flow.max_speed_m_s;
-        let [vof, thermal, curvature, _] = st.phase_s;
-        let [predictor, forces, pressure, _] = st.flow.phase_s;
-        for (p, v) in phase.iter_mut().zip([vof, curvature, thermal, predictor, forces, pressure]) {
-            *p += v;
+        iterations += st.pressure_iterations;
+        max_speed = st.max_speed_m_s;
+        let (p, m) = (st.phases, st.momentum);
+        let times = [p.interface_s, p.curvature_s, p.energy_s, m.predictor_s, m.forces_s, m.pressure_s];
+        for (acc, v) in phase.iter_mut().zip(times) {
+            *acc += v;
         }
     }
     let wall = start.elapsed().as_secs_f64();
@@ -255,7 +256,8 @@ pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
     let threads = rayon::current_num_threads();
     let rate = cells as f64 * s.steps as f64 / wall;
     let liquidus = TI64_PAPER.liquidus;
-    let liquid_cells = melt.thermal.temperature().iter().filter(|&&t| t >= liquidus).count();
+    let temperature = stepper.solver().temperature();
+    let liquid_cells = temperature.iter().filter(|&&t| t >= liquidus).count();
     Ok(MeltBench {
         cells,
         steps: s.steps,
@@ -275,9 +277,9 @@ pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
             pressure_s: phase[5],
             other_s: phase[6],
         },
-        kinetic_energy_j: melt.kinetic_energy(),
+        kinetic_energy_j: stepper.flow().map_or(0.0, MeltFlow::kinetic_energy),
         liquid_cells,
         region_fraction_mean: region_cells as f64 / (cells * s.steps.max(1)) as f64,
-        peak_temperature_k: melt.thermal.temperature().iter().cloned().fold(0.0, f64::max),
+        peak_temperature_k: temperature.iter().cloned().fold(0.0, f64::max),
     })
 }

@@ -26,7 +26,7 @@ use super::active::{needed_box, next_region, ActiveRegion, Needs};
 use super::debris::{unresolved_fragments, FRAGMENT_THRESHOLD};
 use super::interface::InterfaceStep;
 use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
-use super::{FlowError, PhaseClock};
+use super::{FlowError, MeltPhases, PhaseClock};
 use crate::material::flow::FlowLaw;
 use crate::mesh::layout::{positions, Layout, Side};
 use crate::mesh::{CellBox, Grid};
@@ -54,9 +54,8 @@ pub struct MeltFlowStats {
     pub ledger: Ledger,
     /// Largest face Courant number of the interface step.
     pub courant: f64,
-    /// Wall time of the phases, s: interface, energy (advection and
-    /// step), curvature, momentum ([`FlowStepStats::phase_s`] splits it).
-    pub phase_s: [f64; 4],
+    /// Wall time of the phases, s.
+    pub phases: MeltPhases,
     /// Cells of the flow's region in this step (0 while nothing flows).
     pub region_cells: usize,
 }
@@ -432,11 +431,12 @@ impl MeltFlow {
         let whole = *self.thermal.grid();
         let h = whole.cell_size;
         let mut clock = PhaseClock::start();
+        let mut phases = MeltPhases::default();
         let Some(r) = self.region.as_mut() else {
             // Nothing molten: conduction only.
             let ledger = self.thermal.step(dt, beam)?;
-            clock.lap(1);
-            return Ok(MeltFlowStats { ledger, phase_s: clock.phase_s, ..MeltFlowStats::default() });
+            phases.energy_s = clock.lap();
+            return Ok(MeltFlowStats { ledger, phases, ..MeltFlowStats::default() });
         };
         *r.flow.law_mut() = self.law;
         let grid = r.grid;
@@ -444,7 +444,7 @@ impl MeltFlow {
         // 1. Interface.
         let vof = r.interface.advance(&grid, &mut r.alpha, &r.flow.velocity, dt, self.thermal.steps)?;
         self.metal_left += open_side_outflow(r);
-        clock.lap(0);
+        phases.interface_s = clock.lap();
         // 2. Energy: advection with the same fluxes, then conduction and sources.
         for (phi, v) in r.volume_flux.iter_mut().zip(&r.flow.velocity) {
             for (p, &u) in phi.iter_mut().zip(v) {
@@ -462,12 +462,12 @@ impl MeltFlow {
             },
         )?;
         let ledger = self.thermal.step(dt, beam)?;
-        clock.lap(1);
+        phases.energy_s = clock.lap();
         // 3. Curvature of the new interface.
         if self.terms.surface_tension {
             r.interface.update_curvature(&grid, &r.alpha)?;
         }
-        clock.lap(2);
+        phases.curvature_s = clock.lap();
         // 4. Momentum.
         r.cells.gather(&whole, self.thermal.temperature(), &mut r.temperature);
         let i = &r.interface;
@@ -479,8 +479,8 @@ impl MeltFlow {
             curvature: &i.curvature,
             dt,
         })?;
-        clock.lap(3);
-        Ok(MeltFlowStats { flow, ledger, courant: vof.courant, phase_s: clock.phase_s, region_cells: r.cells.cells() })
+        phases.momentum_s = clock.lap();
+        Ok(MeltFlowStats { flow, ledger, courant: vof.courant, phases, region_cells: r.cells.cells() })
     }
 }
 

@@ -31,26 +31,72 @@ pub mod two_phase;
 
 pub use crate::mesh::Side;
 
-/// Wall time of the phases of one step (no I/O: a clock read per phase).
+/// Wall-clock timer of consecutive phases: each [`PhaseClock::lap`] returns
+/// the seconds since the previous one.
 pub(crate) struct PhaseClock {
     last: std::time::Instant,
-    /// Seconds per phase.
-    pub phase_s: [f64; 4],
 }
 
 impl PhaseClock {
     /// Start timing.
     pub fn start() -> PhaseClock {
-        PhaseClock { last: std::time::Instant::now(), phase_s: [0.0; 4] }
+        PhaseClock { last: std::time::Instant::now() }
     }
 
-    /// Book the time since the last lap to phase `i`.
-    pub fn lap(&mut self, i: usize) {
+    /// Seconds since the last lap (or the start).
+    pub fn lap(&mut self) -> f64 {
         let now = std::time::Instant::now();
-        self.phase_s[i] += (now - self.last).as_secs_f64();
+        let s = (now - self.last).as_secs_f64();
         self.last = now;
+        s
     }
 }
+
+/// Wall time of the phases of one coupled melt step, s
+/// ([`melt::MeltFlow::step`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MeltPhases {
+    /// The interface advance.
+    pub interface_s: f64,
+    /// Enthalpy advection, conduction, the laser and the losses.
+    pub energy_s: f64,
+    /// Curvature of the new interface.
+    pub curvature_s: f64,
+    /// The momentum step ([`MomentumPhases`] splits it).
+    pub momentum_s: f64,
+}
+
+impl std::ops::AddAssign for MeltPhases {
+    fn add_assign(&mut self, o: MeltPhases) {
+        self.interface_s += o.interface_s;
+        self.energy_s += o.energy_s;
+        self.curvature_s += o.curvature_s;
+        self.momentum_s += o.momentum_s;
+    }
+}
+
+/// Wall time of the phases of one momentum step, s ([`step::FlowSolver::step`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MomentumPhases {
+    /// Properties, mass fluxes and the predictor.
+    pub predictor_s: f64,
+    /// Forces and the projection's assembly.
+    pub forces_s: f64,
+    /// The pressure solve.
+    pub pressure_s: f64,
+    /// Correction and checks.
+    pub correction_s: f64,
+}
+
+impl std::ops::AddAssign for MomentumPhases {
+    fn add_assign(&mut self, o: MomentumPhases) {
+        self.predictor_s += o.predictor_s;
+        self.forces_s += o.forces_s;
+        self.pressure_s += o.pressure_s;
+        self.correction_s += o.correction_s;
+    }
+}
+
 pub use poisson::{apply_operator, CoarseAveraging, PoissonSolver, SolveStats};
 
 /// Errors of the native flow solver.

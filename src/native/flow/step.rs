@@ -25,7 +25,7 @@
 use super::forces::{darcy_coefficient, gravity_force, marangoni_force, recoil_force, surface_tension_force};
 use super::momentum::{par_fill, predict, PredictorInput};
 use super::poisson::{PoissonSolver, Side as PressureSide};
-use super::{FlowError, PhaseClock};
+use super::{FlowError, MomentumPhases, PhaseClock};
 use crate::material::flow::FlowLaw;
 use crate::mesh::layout::{positions, Layout, Side};
 use crate::mesh::Grid;
@@ -107,9 +107,8 @@ pub struct FlowStepStats {
     pub max_speed_m_s: f64,
     /// Largest |div U| h / |U|max after the step (relative), 1.
     pub divergence_rel: f64,
-    /// Wall time of the parts, s: properties and predictor, forces and
-    /// projection assembly, pressure solve, correction and checks.
-    pub phase_s: [f64; 4],
+    /// Wall time of the parts, s.
+    pub phases: MomentumPhases,
 }
 
 /// The flow state and its buffers.
@@ -279,6 +278,7 @@ impl FlowSolver {
         let dt = inp.dt;
         let law = self.law;
         let mut clock = PhaseClock::start();
+        let mut phases = MomentumPhases::default();
         let viscous = self.terms.viscosity;
         // Cell densities and viscosities, in parallel. In the gas (alpha =
         // 0) the mixture viscosity is exactly mu_2, and below `t_cold` the
@@ -334,7 +334,7 @@ impl FlowSolver {
             };
             predict(&l, &pin, muts(&mut self.star));
         }
-        clock.lap(0);
+        phases.predictor_s = clock.lap();
         for f in self.force.iter_mut() {
             f.fill(0.0);
         }
@@ -371,10 +371,10 @@ impl FlowSolver {
                 *out = div / l.h;
             });
         }
-        clock.lap(1);
+        phases.forces_s = clock.lap();
         self.poisson.set_coefficients(&self.beta[0], &self.beta[1], &self.beta[2])?;
         let solve = self.poisson.solve(&self.divergence, &mut self.pressure, self.tolerance, self.max_iterations)?;
-        clock.lap(2);
+        phases.pressure_s = clock.lap();
         self.correct();
         let max_speed = self.max_speed();
         if !max_speed.is_finite() {
@@ -400,13 +400,13 @@ impl FlowSolver {
                 m
             })
             .reduce(|| 0.0f64, f64::max);
-        clock.lap(3);
+        phases.correction_s = clock.lap();
         Ok(FlowStepStats {
             pressure_iterations: solve.iterations,
             pressure_residual: solve.residual_rel,
             max_speed_m_s: max_speed,
             divergence_rel: if max_speed > 0.0 { div_max / max_speed } else { div_max },
-            phase_s: clock.phase_s,
+            phases,
         })
     }
 

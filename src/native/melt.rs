@@ -1,0 +1,207 @@
+//! The melt step of a stage: conduction only ([`ThermalSolver`]) or, when
+//! the scene names `flow`, the coupled thermal two-phase flow
+//! ([`MeltFlow`]). A conduction-only scene allocates no flow field.
+//!
+//! [`Stepper::advance`] takes one stage step. With flow it is split into as
+//! many equal sub-steps as the interface Courant number of the current
+//! velocity asks for (`vof.max_courant`), so a fast melt pool shortens the
+//! step instead of failing; a velocity or temperature beyond the sane
+//! bounds below stops the run with the limit that was broken named. The
+//! pipeline and `bench melt` both advance through it.
+
+use super::flow::melt::{MeltFlow, MeltFlowError};
+use super::flow::{MeltPhases, MomentumPhases};
+use super::thermal::{ImplicitSettings, ImplicitStats, ThermalError, ThermalSolver};
+use crate::scene::scan::BeamState;
+use crate::scene::schema::TimeScheme;
+
+/// Largest sub-step count per stage step before the run is called unstable.
+pub const MAX_SUBSTEPS: u32 = 64;
+
+/// Speed above which the flow is called blown up, m/s (sound speed in the
+/// gas; melt pools run at 0.1-10 m/s).
+pub const SPEED_CEILING_M_S: f64 = 300.0;
+
+/// Temperature above which the run is called blown up, K (several times the
+/// boiling point of any alloy: evaporation, not modelled, would cap it).
+pub const TEMPERATURE_CEILING_K: f64 = 5.0e4;
+
+/// Largest relative change of the metal volume in the box a flow run
+/// accepts beyond what left through the open top (booked as spatter,
+/// [`MeltFlow::metal_left`]); checked at every
+/// history row. The native flow conserves it to ~1e-12 in the tests, so
+/// this catches metal lost by the interface scheme.
+pub const METAL_VOLUME_TOLERANCE: f64 = 1.0e-6;
+
+/// What is wrong with a temperature field: a value that is not finite
+/// (`f64::max` would skip a NaN, so the scan counts them) or one above
+/// [`TEMPERATURE_CEILING_K`]; `None` when every value is sane.
+pub fn temperature_out_of_bounds(t: &[f64]) -> Option<String> {
+    let (mut max, mut bad) = (f64::NEG_INFINITY, 0usize);
+    for &v in t {
+        if v.is_finite() {
+            max = max.max(v);
+        } else {
+            bad += 1;
+        }
+    }
+    if bad > 0 {
+        Some(format!("{bad} cells have a temperature that is not finite (NaN or infinite)"))
+    } else if max > TEMPERATURE_CEILING_K {
+        Some(format!("T = {max:.0} K exceeds the sane bound {TEMPERATURE_CEILING_K} K"))
+    } else {
+        None
+    }
+}
+
+/// Why a stepper step failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StepperError {
+    #[error(transparent)]
+    Thermal(#[from] ThermalError),
+    #[error(transparent)]
+    Flow(#[from] MeltFlowError),
+    #[error(
+        "the flow blew up at t = {time_s:e} s: {what}; the state written is the last good one (lower time.dt or \
+         time.safety, or coarsen nothing: refine the cells only with a shorter dt)"
+    )]
+    BlowUp { time_s: f64, what: String },
+}
+
+/// The stage's solver (one per stage, so the size difference of the
+/// variants costs nothing).
+#[allow(clippy::large_enum_variant)]
+pub enum Stepper {
+    Conduction(ThermalSolver),
+    Flow(Box<MeltFlow>),
+}
+
+/// What one stage step did (solver statistics for the summary).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepInfo {
+    pub implicit: Option<ImplicitStats>,
+    pub substeps: u32,
+    pub pressure_iterations: usize,
+    pub max_speed_m_s: f64,
+    /// Cells of the flow's region, summed over the sub-steps.
+    pub region_cells: u64,
+    /// Wall time of the coupled step's phases, summed over the sub-steps
+    /// (zero for conduction only).
+    pub phases: MeltPhases,
+    /// Wall time of the momentum step's phases, summed over the sub-steps.
+    pub momentum: MomentumPhases,
+}
+
+impl Stepper {
+    /// The energy equation's solver.
+    pub fn solver(&self) -> &ThermalSolver {
+        match self {
+            Stepper::Conduction(s) => s,
+            Stepper::Flow(f) => &f.thermal,
+        }
+    }
+
+    /// Mutable access (resume).
+    pub fn solver_mut(&mut self) -> &mut ThermalSolver {
+        match self {
+            Stepper::Conduction(s) => s,
+            Stepper::Flow(f) => &mut f.thermal,
+        }
+    }
+
+    /// The flow, when on.
+    pub fn flow(&self) -> Option<&MeltFlow> {
+        match self {
+            Stepper::Conduction(_) => None,
+            Stepper::Flow(f) => Some(f),
+        }
+    }
+
+    /// The flow, mutable (resume).
+    pub fn flow_mut(&mut self) -> Option<&mut MeltFlow> {
+        match self {
+            Stepper::Conduction(_) => None,
+            Stepper::Flow(f) => Some(f),
+        }
+    }
+
+    /// Advance one stage step of `dt` with the beam at `beam_at(t)`.
+    pub fn advance(
+        &mut self,
+        scheme: TimeScheme,
+        dt: f64,
+        beam_at: &dyn Fn(f64) -> BeamState,
+        implicit: &ImplicitSettings,
+    ) -> Result<StepInfo, StepperError> {
+        match self {
+            Stepper::Conduction(s) => {
+                let beam = beam_at(s.time + 0.5 * dt);
+                match scheme {
+                    TimeScheme::Explicit => {
+                        s.step(dt, &beam)?;
+                        Ok(StepInfo { substeps: 1, ..StepInfo::default() })
+                    }
+                    TimeScheme::Implicit => {
+                        let (_, st) = s.step_implicit(dt, &beam, implicit)?;
+                        Ok(StepInfo { implicit: Some(st), substeps: 1, ..StepInfo::default() })
+                    }
+                }
+            }
+            Stepper::Flow(f) => {
+                let h = f.thermal.grid().cell_size;
+                let time = f.thermal.time;
+                // Sub-steps, each re-checked against the current speed (the
+                // flow can speed up within a stage step), at 0.8 of the limit.
+                let limit = f.vof.max_courant;
+                // The active region follows the melt pool, once per stage step.
+                f.update_region().map_err(MeltFlowError::Flow)?;
+                let stage_step = f.thermal.steps;
+                let end = time + dt;
+                let mut info = StepInfo::default();
+                let mut remaining = dt;
+                while remaining > 1e-12 * dt {
+                    let speed = f.max_speed();
+                    if !speed.is_finite() || speed > SPEED_CEILING_M_S {
+                        let at = f.fastest_face(0.0).map_or_else(String::new, |face| format!(" ({face})"));
+                        let metal = f
+                            .fastest_face(0.5)
+                            .map_or_else(String::new, |face| format!("; fastest in the metal: {face}"));
+                        let at = format!("{at}{metal}");
+                        return Err(StepperError::BlowUp {
+                            time_s: f.thermal.time,
+                            what: format!("|U| = {speed:e} m/s exceeds the sane bound {SPEED_CEILING_M_S} m/s{at}"),
+                        });
+                    }
+                    let allowed = if speed > 0.0 { 0.8 * limit * h / speed } else { f64::INFINITY };
+                    let left = (remaining / allowed).ceil().max(1.0);
+                    if info.substeps as f64 + left > MAX_SUBSTEPS as f64 {
+                        return Err(StepperError::BlowUp {
+                            time_s: f.thermal.time,
+                            what: format!(
+                                "the advection limit (vof.max_courant {limit}) at |U| = {speed:.3e} m/s needs more \
+                                 than {MAX_SUBSTEPS} sub-steps of the stage step {dt:e} s"
+                            ),
+                        });
+                    }
+                    let sub = remaining / left;
+                    let beam = beam_at(f.thermal.time + 0.5 * sub);
+                    let st = f.step(sub, &beam)?;
+                    info.substeps += 1;
+                    info.pressure_iterations += st.flow.pressure_iterations;
+                    info.max_speed_m_s = info.max_speed_m_s.max(st.flow.max_speed_m_s);
+                    info.region_cells += st.region_cells as u64;
+                    info.phases += st.phases;
+                    info.momentum += st.flow.phases;
+                    remaining -= sub;
+                }
+                f.thermal.time = end;
+                // One stage step, however many sub-steps it took.
+                f.thermal.steps = stage_step + 1;
+                if let Some(what) = temperature_out_of_bounds(f.thermal.temperature()) {
+                    return Err(StepperError::BlowUp { time_s: f.thermal.time, what });
+                }
+                Ok(info)
+            }
+        }
+    }
+}
