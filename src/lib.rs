@@ -1,7 +1,7 @@
 //! slmsim: powder-scale simulation of selective laser melting.
 //!
 //! Data flows one way: scene -> deposit -> alpha -> melt -> surface -> next
-//! layer (see DESIGN.md). `native` is the embedded solver; `engines` drives
+//! layer (docs/design.md). `native` is the embedded solver; `engines` drives
 //! the reference engines as processes.
 
 pub mod engines;

@@ -1,10 +1,10 @@
 //! Material laws of the melt flow (Wang et al. 2018, Eq. 7, 15, 17, 18 and
-//! the Darcy term of Eq. 9, with the corrections of PHYSICS.md section 3).
+//! the Darcy term of Eq. 9, with the corrections of docs/physics.md#corrections-to-the-paper).
 
 use crate::material::vapour::Vapour;
 use crate::material::Material;
 
-/// Default Darcy regularisation `Dcs` (PHYSICS.md: "Dcs ~ 1e-3").
+/// Default Darcy regularisation `Dcs` (docs/physics.md#darcy-damping).
 pub const DARCY_EPSILON: f64 = 1e-3;
 
 /// Standard gravity, m/s2 (acts along -z).
@@ -83,7 +83,7 @@ impl FlowLaw {
     /// / (ln T_l - ln T_s)) / 2 (ln mu_s - ln mu_l) + ln mu_l`, held at or
     /// below [`FlowLaw::viscosity_cap`]: the explicit viscous step is stable
     /// only up to a viscosity set by dt, and above it the Darcy term, not
-    /// viscosity, holds the solid still (PHYSICS.md, "cap it and rely on the
+    /// viscosity, holds the solid still (docs/physics.md#viscosity-cap: "cap it and rely on the
     /// Darcy term").
     pub fn metal_viscosity(&self, t: f64) -> f64 {
         let (ls, ll) = (self.solidus.ln(), self.liquidus.ln());
@@ -99,7 +99,7 @@ impl FlowLaw {
         alpha * self.metal_viscosity(t) + (1.0 - alpha) * self.gas_viscosity
     }
 
-    /// Surface tension (Eq. 15 as corrected in PHYSICS.md), N/m: below the
+    /// Surface tension (Eq. 15 as corrected, docs/physics.md#surface-tension-coefficient), N/m: below the
     /// liquidus `sigma_l / (1 + erf 2) (1 + erf(4 (T - T_mid) / (T_l - T_s)))`,
     /// above it `sigma_l + dsigma/dT (T - T_l)`; continuous at T_l.
     pub fn surface_tension(&self, t: f64) -> f64 {
@@ -125,7 +125,7 @@ impl FlowLaw {
     }
 
     /// Darcy coefficient `D = Dc alpha_1 (1 - f_l)^2 / (f_l^3 + Dcs)`, kg/(m3
-    /// s): PHYSICS.md's form of the Eq. 9 sink, acting on the metal only (a
+    /// s): the form of the Eq. 9 sink in docs/physics.md#darcy-damping, acting on the metal only (a
     /// literal alpha_m would also freeze the gas).
     #[inline]
     pub fn darcy(&self, alpha: f64, t: f64) -> f64 {

@@ -2,11 +2,11 @@
 
 use super::{Gas, Material};
 
-/// Air/argon-like gas of the paper (PHYSICS.md section 4; k not given there).
+/// Air/argon-like gas of the paper (docs/physics.md#material-presets; k not given there).
 pub const PAPER_GAS: Gas = Gas { density: 1.0, specific_heat: 1164.0, conductivity: 0.026, viscosity: 1.5e-5 };
 
 /// Ti-6Al-4V as printed in the paper's Appendix A (Wang et al. 2018), with
-/// PHYSICS.md's unit fixes. T_s = 1200 C and T_l = 1659 C as printed. The
+/// the unit fixes of docs/physics.md#appendix-a-numbers-and-unit-fixes. T_s = 1200 C and T_l = 1659 C as printed. The
 /// paper has no vapour data (it runs without evaporation); the vapour
 /// numbers are the literature preset's.
 pub const TI64_PAPER: Material = Material {

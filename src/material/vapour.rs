@@ -1,7 +1,7 @@
 //! Evaporation at the metal surface: the saturation pressure, the
 //! evaporative heat loss and the recoil pressure. Both are off in the
 //! paper (Wang et al. 2018, section 2.3: "recoil pressure is not taken into
-//! consideration"); PHYSICS.md section 3 lets a solver add them as options.
+//! consideration"); docs/physics.md#evaporation has them as options.
 //! Without them nothing caps the surface temperature near boiling: at 300 W
 //! on powder the paper's scene passes 2e4 K in the first 17 us.
 //!

@@ -112,7 +112,7 @@ pub fn consolidate(
     let v = grid.cell_volume();
     let plane = nx * ny;
     let enthalpy =
-        |a: &[f64], t: &[f64]| -> f64 { a.par_iter().zip(t).map(|(&a, &t)| law.enthalpy(a, t)).sum::<f64>() * v };
+        |a: &[f64], t: &[f64]| -> f64 { crate::native::reduce::sum_zip(a, t, |a, t| law.enthalpy(a, t)) * v };
     let before_h = enthalpy(alpha, temperature);
     let metal_before: f64 = alpha.iter().sum::<f64>() * v;
     // Gather columns, compact them in parallel, scatter back (deterministic:

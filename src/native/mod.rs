@@ -7,6 +7,7 @@ pub mod flow;
 pub mod interface;
 pub mod laser;
 pub mod melt;
+pub mod reduce;
 pub mod stability;
 pub mod thermal;
 pub mod vof;

@@ -1,4 +1,4 @@
-//! Stability limits of the time step (PHYSICS.md section 6).
+//! Stability limits of the time step (docs/physics.md#stability-limits-of-the-time-step).
 
 use crate::material::thermal::ThermalLaw;
 use crate::mesh::Grid;

@@ -1,4 +1,4 @@
-//! The typed outputs that flow from one stage to the next (DESIGN.md):
+//! The typed outputs that flow from one stage to the next (docs/design.md#data-flows-one-way):
 //! `ParticleBed -> AlphaField -> MeltResult -> SurfaceMesh`, and how they are
 //! stored in the run directory.
 
@@ -129,6 +129,12 @@ pub enum ArtifactError {
     },
     #[error("{}: not a slmsim field file or damaged ({reason})", path.display())]
     Format { path: std::path::PathBuf, reason: String },
+    #[error(
+        "{}: a {kind} of format version {found} (0: unversioned); this slmsim reads version {expected}. Delete the \
+         file to run the stage from its start",
+        path.display()
+    )]
+    Version { path: std::path::PathBuf, kind: &'static str, found: u64, expected: u32 },
 }
 
 const MAGIC: &[u8; 8] = b"SLMFLD01";

@@ -1,48 +1,21 @@
 //! The native conduction melt stage as the pipeline runs it: time loop,
 //! melt-pool history, checkpoints, cancellation and resume.
 
-use super::artifacts::{
-    read_fields, write_fields, AlphaField, ArtifactError, FlowFields, FlowSummary, MeltResult, MeltSummary,
-};
+use super::artifacts::{AlphaField, ArtifactError, FlowFields, FlowSummary, MeltResult, MeltSummary};
+use super::history::HistoryRow;
+use super::melt_checkpoint::{read_checkpoint, write_checkpoint};
 use super::melt_flow::stepper;
 use super::plan::Plan;
 use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
 use crate::material::thermal::ThermalLaw;
-use crate::mesh::CellBox;
 use crate::native::laser::Beam;
-use crate::native::melt::Stepper;
-use crate::native::thermal::{Boundary, Ledger, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
+use crate::native::thermal::{Boundary, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec, TimeScheme};
 use crate::scene::Scene;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-
-/// Columns of `history.csv`.
-pub const HISTORY_COLUMNS: [&str; 21] = [
-    "time_s",
-    "laser_x_m",
-    "laser_y_m",
-    "laser_power_w",
-    "peak_temperature_k",
-    "melt_length_m",
-    "melt_width_m",
-    "melt_depth_m",
-    "mushy_length_m",
-    "mushy_width_m",
-    "mushy_depth_m",
-    "absorbed_energy_j",
-    "stored_enthalpy_change_j",
-    "latent_enthalpy_j",
-    "radiated_j",
-    "convected_j",
-    "boundary_in_j",
-    "evaporated_j",
-    "energy_balance_error",
-    "step",
-    "wall_time_s",
-];
 
 /// Progress of the time loop, for a progress bar.
 #[derive(Debug, Clone, Copy)]
@@ -88,7 +61,7 @@ pub struct Snapshot {
 /// Everything the stage produced in memory.
 pub struct MeltRun {
     pub result: MeltResult,
-    pub history: Vec<Vec<f64>>,
+    pub history: Vec<HistoryRow>,
     /// Fields at the end of the scan path (before any cool-down).
     pub scan_end: Snapshot,
 }
@@ -152,128 +125,34 @@ pub fn pool_now(solver: &ThermalSolver, scene: &Scene, direction: [f64; 2], surf
     (pool_size(liquid, direction, surface), pool_size(mushy, direction, surface))
 }
 
-fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: f64, wall: f64) -> Vec<f64> {
+fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: f64, wall: f64) -> HistoryRow {
     let beam = path.beam_at(solver.time);
     let (liq, mushy) = pool_now(solver, scene, beam.direction, surface);
-    let peak = solver.temperature().iter().cloned().fold(0.0, f64::max);
     let l = solver.ledger;
     let stored = solver.stored_enthalpy_j();
-    vec![
-        solver.time,
-        beam.position[0],
-        beam.position[1],
-        beam.power,
-        peak,
-        liq.length_m,
-        liq.width_m,
-        liq.depth_m,
-        mushy.length_m,
-        mushy.width_m,
-        mushy.depth_m,
-        l.absorbed_j,
-        stored - solver.initial_enthalpy_j(),
-        solver.latent_enthalpy_j(),
-        l.radiated_j,
-        l.convected_j,
-        l.boundary_in_j,
-        l.evaporated_j,
-        solver.balance_error_at(stored),
-        solver.steps as f64,
-        wall,
-    ]
-}
-
-/// Save the solver state and the history so far (atomic).
-fn write_checkpoint(
-    path: &Path,
-    stepper: &Stepper,
-    history: &[Vec<f64>],
-    inputs_hash: &str,
-    scan_end: Option<&Snapshot>,
-    wall: f64,
-) -> Result<(), ArtifactError> {
-    let solver = stepper.solver();
-    let header = serde_json::json!({
-        "kind": "melt-checkpoint",
-        "inputs_hash": inputs_hash,
-        "time_s": solver.time,
-        "steps": solver.steps,
-        "ledger": solver.ledger,
-        "initial_enthalpy_j": solver.initial_enthalpy_j(),
-        "history": history,
-        "wall_time_s": wall,
-        "scan_end": scan_end.map(|s| serde_json::json!({"time_s": s.time_s, "laser": s.laser})),
-        "flow_region": stepper.flow().map(|f| f.region()),
-        "flow_metal_left": stepper.flow().map(|f| f.metal_left),
-        "flow_debris_removed": stepper.flow().map(|f| f.debris_removed),
-    });
-    let mut fields: Vec<(&str, &[f64])> =
-        vec![("temperature", solver.temperature()), ("peak_temperature", solver.peak_temperature())];
-    if let Some(s) = scan_end {
-        fields.push(("scan_end_temperature", &s.temperature));
+    HistoryRow {
+        time_s: solver.time,
+        laser_x_m: beam.position[0],
+        laser_y_m: beam.position[1],
+        laser_power_w: beam.power,
+        peak_temperature_k: solver.temperature().iter().cloned().fold(0.0, f64::max),
+        melt_length_m: liq.length_m,
+        melt_width_m: liq.width_m,
+        melt_depth_m: liq.depth_m,
+        mushy_length_m: mushy.length_m,
+        mushy_width_m: mushy.width_m,
+        mushy_depth_m: mushy.depth_m,
+        absorbed_energy_j: l.absorbed_j,
+        stored_enthalpy_change_j: stored - solver.initial_enthalpy_j(),
+        latent_enthalpy_j: solver.latent_enthalpy_j(),
+        radiated_j: l.radiated_j,
+        convected_j: l.convected_j,
+        boundary_in_j: l.boundary_in_j,
+        evaporated_j: l.evaporated_j,
+        energy_balance_error: solver.balance_error_at(stored),
+        step: solver.steps as f64,
+        wall_time_s: wall,
     }
-    let saved_flow = stepper.flow().map(|f| (f.velocity_full(), f.pressure_full()));
-    if let Some((velocity, pressure)) = &saved_flow {
-        // The interface moved: alpha, the face velocities and p_rgh resume
-        // (whole grid, zero outside the flow's region, which the header holds).
-        fields.push(("alpha", solver.alpha()));
-        for (name, v) in ["velocity_x", "velocity_y", "velocity_z"].into_iter().zip(velocity) {
-            fields.push((name, v));
-        }
-        fields.push(("pressure_rgh", pressure));
-    }
-    write_fields(path, &header, &fields)
-}
-
-struct Restored {
-    history: Vec<Vec<f64>>,
-    scan_end: Option<Snapshot>,
-    wall: f64,
-}
-
-fn read_checkpoint(path: &Path, stepper: &mut Stepper, inputs_hash: &str) -> Result<Option<Restored>, ArtifactError> {
-    if !path.is_file() {
-        return Ok(None);
-    }
-    let (h, fields) = read_fields(path)?;
-    if h["inputs_hash"].as_str() != Some(inputs_hash) {
-        tracing::warn!("checkpoint {} belongs to other inputs; starting over", path.display());
-        return Ok(None);
-    }
-    let bad = |r: &str| ArtifactError::Format { path: path.to_path_buf(), reason: r.to_string() };
-    let get = |name: &str| fields.iter().find(|(n, _)| n == name).map(|(_, v)| v.clone());
-    let t = get("temperature").ok_or_else(|| bad("no temperature"))?;
-    let p = get("peak_temperature").ok_or_else(|| bad("no peak temperature"))?;
-    let ledger: Ledger = serde_json::from_value(h["ledger"].clone()).map_err(|_| bad("no ledger"))?;
-    let history: Vec<Vec<f64>> = serde_json::from_value(h["history"].clone()).map_err(|_| bad("no history"))?;
-    let time = h["time_s"].as_f64().ok_or_else(|| bad("no time"))?;
-    let steps = h["steps"].as_u64().ok_or_else(|| bad("no step"))?;
-    let e0 = h["initial_enthalpy_j"].as_f64().ok_or_else(|| bad("no initial enthalpy"))?;
-    if let Some(f) = stepper.flow_mut() {
-        let a = get("alpha").ok_or_else(|| bad("no alpha (flow checkpoint)"))?;
-        f.thermal.set_alpha(&a).map_err(|e| bad(&e.to_string()))?;
-        let mut velocity: [Vec<f64>; 3] = Default::default();
-        for (v, name) in velocity.iter_mut().zip(["velocity_x", "velocity_y", "velocity_z"]) {
-            *v = get(name).ok_or_else(|| bad(&format!("no {name}")))?;
-        }
-        let pressure = get("pressure_rgh").ok_or_else(|| bad("no pressure_rgh"))?;
-        let region: Option<CellBox> =
-            serde_json::from_value(h["flow_region"].clone()).map_err(|_| bad("no flow_region"))?;
-        f.restore_flow(region, &velocity, &pressure).map_err(|e| bad(&e.to_string()))?;
-        f.metal_left = h["flow_metal_left"].as_f64().unwrap_or(0.0);
-        f.debris_removed = h["flow_debris_removed"].as_f64().unwrap_or(0.0);
-    }
-    let solver = stepper.solver_mut();
-    solver.restore(t, p, time, steps, ledger, e0).map_err(|e| bad(&e.to_string()))?;
-    let scan_end = match (get("scan_end_temperature"), h["scan_end"].as_object()) {
-        (Some(temperature), Some(o)) => Some(Snapshot {
-            time_s: o.get("time_s").and_then(|v| v.as_f64()).unwrap_or(time),
-            laser: serde_json::from_value(o.get("laser").cloned().unwrap_or_default()).unwrap_or([0.0, 0.0]),
-            temperature,
-        }),
-        _ => None,
-    };
-    Ok(Some(Restored { history, scan_end, wall: h["wall_time_s"].as_f64().unwrap_or(0.0) }))
 }
 
 /// The time step and step count of this stage: the plan's, shortened where
@@ -449,8 +328,8 @@ pub fn run_melt(
         wall_time_s,
         cell_updates_per_s: g.cells() as f64 * (solver.steps as f64) / wall_time_s.max(1e-12),
         peak_temperature_k: solver.peak_temperature().iter().cloned().fold(0.0, f64::max),
-        max_melt: largest_pool(&history, 5),
-        max_mushy: largest_pool(&history, 8),
+        max_melt: largest_pool(history.iter().map(HistoryRow::melt)),
+        max_mushy: largest_pool(history.iter().map(HistoryRow::mushy)),
         melted_track_width_m: track_size.width_m,
         melted_track_depth_m: track_size.depth_m,
         ledger: solver.ledger,
@@ -490,12 +369,11 @@ pub fn run_melt(
     Ok(MeltRun { result, history, scan_end })
 }
 
-/// Largest length, width and depth over the history rows, from the three
-/// columns starting at `first` (5: melt pool, 8: mushy region).
-fn largest_pool(history: &[Vec<f64>], first: usize) -> PoolSize {
-    history.iter().fold(PoolSize::default(), |p, r| PoolSize {
-        length_m: p.length_m.max(r[first]),
-        width_m: p.width_m.max(r[first + 1]),
-        depth_m: p.depth_m.max(r[first + 2]),
+/// Largest length, width and depth over the history rows' pool sizes.
+fn largest_pool(sizes: impl Iterator<Item = [f64; 3]>) -> PoolSize {
+    sizes.fold(PoolSize::default(), |p, [l, w, d]| PoolSize {
+        length_m: p.length_m.max(l),
+        width_m: p.width_m.max(w),
+        depth_m: p.depth_m.max(d),
     })
 }

@@ -12,6 +12,7 @@
 //! the energy columns the reference does not book are NaN.
 
 use super::artifacts::{AlphaField, FlowFields, FlowSummary, MeltResult, MeltSummary};
+use super::history::HistoryRow;
 use super::melt::{MeltError, MeltRun, Snapshot};
 use super::plan::Plan;
 use crate::engines::openfoam::melt::{self, MeltCase, RunSettings};
@@ -66,29 +67,29 @@ pub fn run_openfoam_melt(
             absorbed += 0.5 * (p.absorbed_power_w + f.absorbed_power_w) * (f.time_s - p.time_s);
         }
         let beam = path.beam_at(f.time_s);
-        history.push(vec![
-            f.time_s,
-            beam.position[0],
-            beam.position[1],
-            beam.power,
-            f.peak_temperature_k,
-            f.melt.length_m,
-            f.melt.width_m,
-            f.melt.depth_m,
-            f.mushy.length_m,
-            f.mushy.width_m,
-            f.mushy.depth_m,
-            absorbed,
-            f64::NAN,
-            f64::NAN,
-            0.0,
-            0.0,
-            f64::NAN,
-            0.0,
-            f64::NAN,
-            (f.time_s / plan.dt_s).round(),
-            f64::NAN,
-        ]);
+        history.push(HistoryRow {
+            time_s: f.time_s,
+            laser_x_m: beam.position[0],
+            laser_y_m: beam.position[1],
+            laser_power_w: beam.power,
+            peak_temperature_k: f.peak_temperature_k,
+            melt_length_m: f.melt.length_m,
+            melt_width_m: f.melt.width_m,
+            melt_depth_m: f.melt.depth_m,
+            mushy_length_m: f.mushy.length_m,
+            mushy_width_m: f.mushy.width_m,
+            mushy_depth_m: f.mushy.depth_m,
+            absorbed_energy_j: absorbed,
+            stored_enthalpy_change_j: f64::NAN,
+            latent_enthalpy_j: f64::NAN,
+            radiated_j: 0.0,
+            convected_j: 0.0,
+            boundary_in_j: f64::NAN,
+            evaporated_j: 0.0,
+            energy_balance_error: f64::NAN,
+            step: (f.time_s / plan.dt_s).round(),
+            wall_time_s: f64::NAN,
+        });
     }
     // MULES keeps each fraction within round-off of [0, 1]; the surface stage wants it exact.
     let metal: Vec<f64> = run.last.metal().iter().map(|a| a.clamp(0.0, 1.0)).collect();

@@ -2,7 +2,8 @@
 //! fields, the summary JSON and the PNG plots.
 
 use super::artifacts::{write_fields, MeltResult};
-use super::melt::{MeltRun, HISTORY_COLUMNS};
+use super::history::HistoryRow;
+use super::melt::MeltRun;
 use crate::formats::vtk::ImageData;
 use crate::material::thermal::ThermalLaw;
 use crate::report::plots::{heat_map, line_plot, Slice};
@@ -36,7 +37,8 @@ pub fn write_melt_outputs(
     // History CSV.
     let csv = dir.join("history.csv");
     let mut buf = Vec::new();
-    crate::formats::csv::write_table(&mut buf, &HISTORY_COLUMNS, &run.history).map_err(|e| err(&csv, e))?;
+    let rows: Vec<Vec<f64>> = run.history.iter().map(HistoryRow::values).collect();
+    crate::formats::csv::write_table(&mut buf, HistoryRow::COLUMNS, &rows).map_err(|e| err(&csv, e))?;
     super::rundir::write_atomic(&csv, &buf).map_err(|e| err(&csv, e))?;
     files.push(csv);
     // Final state (the next layer starts from it).
@@ -193,9 +195,9 @@ fn write_plots(
     .map_err(|e| err(&p, e))?;
     files.push(p);
     // Melt-pool size against time.
-    let col = |n: usize| run.history.iter().map(|r| r[n]).collect::<Vec<f64>>();
-    let time: Vec<f64> = run.history.iter().map(|r| r[0]).collect();
-    let (l, w, d) = (col(5), col(6), col(7));
+    let col = |f: fn(&HistoryRow) -> f64| run.history.iter().map(f).collect::<Vec<f64>>();
+    let time = col(|r| r.time_s);
+    let (l, w, d) = (col(|r| r.melt_length_m), col(|r| r.melt_width_m), col(|r| r.melt_depth_m));
     let p = dir.join("pool.png");
     line_plot(
         &p,

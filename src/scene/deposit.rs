@@ -416,7 +416,7 @@ mod tests {
 
     #[test]
     fn rayleigh_time_matches_the_reference_engines_note() {
-        // REFERENCE-ENGINES.md: ~9e-9 s at 120 GPa for an 8.6 um Ti particle.
+        // docs/engines.md#time-step-and-stiffness: ~9e-9 s at 120 GPa for an 8.6 um Ti particle.
         let t = rayleigh_time(8.6e-6, 4430.0, 1.2e11, 0.34);
         assert!((8.0e-9..1.0e-8).contains(&t), "{t}");
     }

@@ -183,7 +183,7 @@ impl Default for Time {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum MaterialPreset {
-    /// Ti-6Al-4V exactly as printed in the paper's Appendix A (PHYSICS.md section 4).
+    /// Ti-6Al-4V exactly as printed in the paper's Appendix A (docs/physics.md#appendix-a-numbers-and-unit-fixes).
     #[default]
     Ti64Paper,
     /// Ti-6Al-4V from the literature (Mills 2002), with the real freezing range.
@@ -265,7 +265,7 @@ pub enum Deposition {
     /// particle undersides).
     Interface,
     /// All of `S_l` into the first cell from the top with alpha >= 0.5
-    /// (the default: PHYSICS.md section 3's better option).
+    /// (the default; docs/physics.md#absorption-modes).
     #[default]
     FirstHit,
 }

@@ -228,7 +228,7 @@ const ISOADVECTOR_SETTINGS: &str = "        isoFaceTol      1e-8;
         nAlphaSubCycles 1;
         cAlpha          1;";
 
-/// MULES settings that work here (REFERENCE-ENGINES.md), semi-implicit.
+/// MULES settings that work here (docs/engines.md#mules-settings), semi-implicit.
 const MULES_SETTINGS: &str = "        nAlphaCorr      2;
         nAlphaSubCycles 1;
         cAlpha          1;

@@ -153,11 +153,11 @@ pub fn compare_melt(scene: &Scene, out: &Path, cancel: &AtomicBool) -> Result<Me
         .history
         .iter()
         .map(|r| PoolSample {
-            time_s: r[0],
-            peak_temperature_k: r[4],
-            melt_length_m: r[5],
-            melt_width_m: r[6],
-            melt_depth_m: r[7],
+            time_s: r.time_s,
+            peak_temperature_k: r.peak_temperature_k,
+            melt_length_m: r.melt_length_m,
+            melt_width_m: r.melt_width_m,
+            melt_depth_m: r.melt_depth_m,
         })
         .collect();
     let native_row = MeltCompareRow {

@@ -12,12 +12,13 @@
 //! and around the pool, Darcy in the mushy rim and the solid, buoyancy
 //! everywhere.
 //!
-//! The time step is the smallest of the explicit limits (PHYSICS.md section
-//! 6): Brackbill's capillary limit, the gas's viscous limit `rho h^2 / (6
-//! mu)` and the conduction limit, times a safety factor of 0.5; the metal
+//! The time step is the smallest of the explicit limits
+//! (docs/physics.md#stability-limits-of-the-time-step): Brackbill's
+//! capillary limit, the gas's viscous limit `rho h^2 / (6 mu)` and the
+//! conduction limit, times a safety factor of 0.5; the metal
 //! viscosity is capped at `0.5 rho_1 h^2 / (6 dt)` so that its explicit
-//! step is stable too (the Darcy term holds the solid; PHYSICS.md, "cap it
-//! and rely on the Darcy term").
+//! step is stable too (the Darcy term holds the solid;
+//! docs/physics.md#viscosity-cap).
 
 use crate::geometry::substrate_alpha;
 use crate::material::flow::FlowLaw;

@@ -3,7 +3,7 @@
 //! slmsim needs no source tree), run through the process runner (serial or
 //! `mpirun -np N`, line-buffered with `stdbuf -oL -eL`), and the final dump
 //! and the log are parsed back. Syntax and pitfalls of this build:
-//! `../shared/docs/REFERENCE-ENGINES.md`, LIGGGHTS section.
+//! docs/engines.md#liggghts.
 
 pub mod input;
 

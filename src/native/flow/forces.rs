@@ -1,5 +1,5 @@
 //! The body and interface forces of Eq. 9 (Wang et al. 2018, as corrected in
-//! PHYSICS.md section 3), each a function named after its term, evaluated on
+//! docs/physics.md#corrections-to-the-paper), each a function named after its term, evaluated on
 //! the velocity faces so that they meet the pressure gradient where it acts
 //! (balanced force: Francois et al. 2006, J. Comput. Phys. 213:141).
 

@@ -13,6 +13,7 @@
 //! laser travel per step), not by the diffusion limit.
 
 use super::{Face, Ledger, ThermalError, ThermalSolver, STEFAN_BOLTZMANN};
+use crate::native::reduce::dot;
 use crate::scene::scan::BeamState;
 use rayon::prelude::*;
 
@@ -41,10 +42,6 @@ impl Default for ImplicitSettings {
 pub struct ImplicitStats {
     pub newton_iterations: usize,
     pub cg_iterations: usize,
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.par_chunks(4096).zip(b.par_chunks(4096)).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>()).sum()
 }
 
 impl ThermalSolver {

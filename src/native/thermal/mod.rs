@@ -8,7 +8,7 @@
 //! Face conductivities are harmonic means of the cell values (Eq. 7 mixture
 //! k per cell), so metal/gas faces conduct in series. Radiation and
 //! convection are linearised about T^n and taken at T^{n+1}
-//! (semi-implicit, PHYSICS.md section 3), and so is the optional
+//! (semi-implicit, docs/physics.md#semi-implicit-surface-losses), and so is the optional
 //! evaporative loss `|grad alpha| q_e(T)` ([`crate::material::vapour`]). Every term is a face flux or a
 //! cell source whose energy is booked, so the ledger closes to round-off.
 //!
@@ -363,14 +363,14 @@ impl ThermalSolver {
     pub fn stored_enthalpy_j(&self) -> f64 {
         let v = self.grid.cell_volume();
         let law = self.law;
-        self.alpha.par_iter().zip(&self.temperature).map(|(&a, &t)| law.enthalpy(a, t)).sum::<f64>() * v
+        crate::native::reduce::sum_zip(&self.alpha, &self.temperature, |a, t| law.enthalpy(a, t)) * v
     }
 
     /// Latent part of the stored enthalpy, J.
     pub fn latent_enthalpy_j(&self) -> f64 {
         let v = self.grid.cell_volume();
         let law = self.law;
-        self.alpha.par_iter().zip(&self.temperature).map(|(&a, &t)| law.latent_enthalpy(a, t)).sum::<f64>() * v
+        crate::native::reduce::sum_zip(&self.alpha, &self.temperature, |a, t| law.latent_enthalpy(a, t)) * v
     }
 
     /// Melt fraction alpha_m = alpha f_l(T) per cell (Eq. 18).

@@ -4,7 +4,7 @@
 //! The templates live in `case-templates/melt-laser/` and are embedded with
 //! `include_str!`; `@NAME@` placeholders are filled from a [`MeltCase`].
 //! What each keyword does and which combinations the stock solver accepts is
-//! recorded in REFERENCE-ENGINES.md ("Thermal melting with stock parts").
+//! recorded in docs/engines.md#melt-reference.
 //!
 //! Modelling choices made here (each is a difference from the native solver
 //! that the comparison reports):
@@ -14,7 +14,7 @@
 //!   the first one or two metal cells it meets, close to the native
 //!   `first_hit` deposition;
 //! - the beam is a Gaussian of standard deviation `R0 / 2` (the native beam's
-//!   1/e^2 radius is `R0`, PHYSICS.md Eq. 12), traced as `nr x nTheta` rays
+//!   1/e^2 radius is `R0`, docs/physics.md#laser-source), traced as `nr x nTheta` rays
 //!   over a disc of radius `1.5 R0` (98.9 % of the power), without the
 //!   native beam's defocus;
 //! - melting and solidification are Lee mass transfer (`mdot = C rho alpha

@@ -1,7 +1,6 @@
 //! The melt stage on stock OpenFOAM v1912: `icoReactingMultiphaseInterFoam`
 //! with phases gas / liquid / solid and the `laserDTRM` laser (the closest
-//! stock match to the native melt model, REFERENCE-ENGINES.md "Thermal
-//! melting with stock parts").
+//! stock match to the native melt model; docs/engines.md#melt-reference).
 //!
 //! [`case::MeltCase`] writes the case on the native grid's cells;
 //! [`run_case`] meshes it and runs the solver through the engine runner
@@ -30,7 +29,7 @@ pub use results::{FoamFrame, FoamMeltRun, FrameMetrics};
 
 /// A temperature above which a run is called diverged, K: several times
 /// any boiling point; the stock solver has no evaporation cooling, so peak
-/// temperatures of 5000-10000 K are seen in honest runs (REFERENCE-ENGINES.md),
+/// temperatures of 5000-10000 K are seen in honest runs (docs/engines.md#melt-reference-limitations),
 /// but not 1e5 K.
 pub const DIVERGED_TEMPERATURE_K: f64 = 1.0e5;
 

@@ -46,6 +46,7 @@ mod setup;
 mod tests;
 
 use super::FlowError;
+use crate::native::reduce::{dot_with, sum_with};
 use dense::Dense;
 use level::Level;
 use rayon::prelude::*;
@@ -57,7 +58,6 @@ use setup::{boundary_value, dirichlet_source, fill_fine, side_faces, validate};
 pub const COARSEST_CELLS: usize = 64;
 
 /// Vector length per partial sum of the deterministic dot products.
-const CHUNK: usize = 4096;
 
 /// What lies beyond one side of the box.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -159,7 +159,7 @@ impl PoissonSolver {
             z: vec![0.0; cells],
             d: vec![0.0; cells],
             q: vec![0.0; cells],
-            partial: vec![0.0; cells.div_ceil(CHUNK)],
+            partial: vec![0.0; crate::native::reduce::partials(cells)],
         })
     }
 
@@ -290,14 +290,14 @@ impl PoissonSolver {
         // b = -rhs + source: the right-hand side of M p = b.
         self.b.par_iter_mut().zip(rhs.par_iter().zip(&self.source)).for_each(|(b, (f, s))| *b = s - f);
         if self.singular {
-            let mean = sum(&self.b, &mut self.partial) / cells as f64;
+            let mean = sum_with(&self.b, &mut self.partial) / cells as f64;
             self.b.par_iter_mut().for_each(|b| *b -= mean);
-            let mean = sum(p, &mut self.partial) / cells as f64;
+            let mean = sum_with(p, &mut self.partial) / cells as f64;
             p.par_iter_mut().for_each(|v| *v -= mean);
         }
-        let bnorm = dot(&self.b, &self.b, &mut self.partial).sqrt();
+        let bnorm = dot_with(&self.b, &self.b, &mut self.partial).sqrt();
         self.levels[0].residual(p, &self.b, &mut self.r);
-        let r0 = dot(&self.r, &self.r, &mut self.partial).sqrt();
+        let r0 = dot_with(&self.r, &self.r, &mut self.partial).sqrt();
         let reference = if bnorm > 0.0 { bnorm } else { r0 };
         if reference == 0.0 {
             return Ok(SolveStats { iterations: 0, residual_rel: 0.0, initial_residual_rel: 0.0, levels: nlev });
@@ -309,36 +309,36 @@ impl PoissonSolver {
         // Outer loop: restart from the true residual if the recurrence drifted.
         while rnorm > target && iterations < max_iter {
             self.precondition();
-            let mut rz = dot(&self.r, &self.z, &mut self.partial);
+            let mut rz = dot_with(&self.r, &self.z, &mut self.partial);
             self.d.copy_from_slice(&self.z);
             while iterations < max_iter {
                 iterations += 1;
                 self.levels[0].apply(&self.d, &mut self.q);
-                let dq = dot(&self.d, &self.q, &mut self.partial);
+                let dq = dot_with(&self.d, &self.q, &mut self.partial);
                 if dq.is_nan() || dq <= 0.0 {
                     break;
                 }
                 let alpha = rz / dq;
                 p.par_iter_mut().zip(&self.d).for_each(|(x, d)| *x += alpha * d);
                 self.r.par_iter_mut().zip(&self.q).for_each(|(r, q)| *r -= alpha * q);
-                let rn = dot(&self.r, &self.r, &mut self.partial).sqrt();
+                let rn = dot_with(&self.r, &self.r, &mut self.partial).sqrt();
                 if rn <= target {
                     break;
                 }
                 self.precondition();
-                let rz_new = dot(&self.r, &self.z, &mut self.partial);
+                let rz_new = dot_with(&self.r, &self.z, &mut self.partial);
                 let beta = rz_new / rz;
                 rz = rz_new;
                 self.d.par_iter_mut().zip(&self.z).for_each(|(d, z)| *d = z + beta * *d);
             }
             self.levels[0].residual(p, &self.b, &mut self.r);
-            rnorm = dot(&self.r, &self.r, &mut self.partial).sqrt();
+            rnorm = dot_with(&self.r, &self.r, &mut self.partial).sqrt();
             if !rnorm.is_finite() {
                 break;
             }
         }
         if self.singular {
-            let mean = sum(p, &mut self.partial) / cells as f64;
+            let mean = sum_with(p, &mut self.partial) / cells as f64;
             p.par_iter_mut().for_each(|v| *v -= mean);
         }
         let residual_rel = rnorm / reference;
@@ -354,7 +354,7 @@ impl PoissonSolver {
         let nu = self.smoothing;
         vcycle(&mut self.levels, &mut self.coarse, nu, &self.r, &mut self.z);
         if self.singular {
-            let mean = sum(&self.z, &mut self.partial) / self.z.len() as f64;
+            let mean = sum_with(&self.z, &mut self.partial) / self.z.len() as f64;
             self.z.par_iter_mut().for_each(|v| *v -= mean);
         }
     }
@@ -496,20 +496,4 @@ fn check_finite(what: &'static str, a: &[f64]) -> Result<(), FlowError> {
         Some((index, &value)) => Err(FlowError::InvalidValue { what, index, value }),
         None => Ok(()),
     }
-}
-
-/// Deterministic (thread-count independent) dot product: fixed chunks summed
-/// in parallel, partial sums added in order.
-fn dot(a: &[f64], b: &[f64], partial: &mut [f64]) -> f64 {
-    partial
-        .par_iter_mut()
-        .zip(a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)))
-        .for_each(|(s, (x, y))| *s = x.iter().zip(y).map(|(u, v)| u * v).sum());
-    partial.iter().sum()
-}
-
-/// Deterministic sum, as [`dot`].
-fn sum(a: &[f64], partial: &mut [f64]) -> f64 {
-    partial.par_iter_mut().zip(a.par_chunks(CHUNK)).for_each(|(s, x)| *s = x.iter().sum());
-    partial.iter().sum()
 }

@@ -1,0 +1,93 @@
+//! Deterministic parallel reductions. Rayon's `sum` splits work where
+//! threads steal it, so the order of the additions, and the last bits of
+//! the result, change from run to run. Here the cells are cut into fixed
+//! chunks of [`CHUNK`], each chunk is summed in order (in parallel across
+//! chunks), and the partial sums are added in order: the result depends on
+//! the data only, never on the thread count or the scheduling. Every
+//! whole-field sum of the native solver (dot products of the conjugate
+//! gradients, stored and latent enthalpy) goes through here.
+
+use rayon::prelude::*;
+
+/// Cells per chunk.
+pub const CHUNK: usize = 4096;
+
+/// Partial sums a reduction over `n` values needs.
+pub fn partials(n: usize) -> usize {
+    n.div_ceil(CHUNK)
+}
+
+/// `sum_i a_i b_i`, with `partial` (length [`partials`]) as scratch.
+pub fn dot_with(a: &[f64], b: &[f64], partial: &mut [f64]) -> f64 {
+    partial
+        .par_iter_mut()
+        .zip(a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)))
+        .for_each(|(s, (x, y))| *s = x.iter().zip(y).map(|(u, v)| u * v).sum());
+    partial.iter().sum()
+}
+
+/// `sum_i a_i`, with `partial` (length [`partials`]) as scratch.
+pub fn sum_with(a: &[f64], partial: &mut [f64]) -> f64 {
+    partial.par_iter_mut().zip(a.par_chunks(CHUNK)).for_each(|(s, x)| *s = x.iter().sum());
+    partial.iter().sum()
+}
+
+/// `sum_i a_i b_i` (allocates the partial sums).
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut partial = vec![0.0; partials(a.len().min(b.len()))];
+    dot_with(a, b, &mut partial)
+}
+
+/// `sum_i f(a_i, b_i)` over two fields of one grid (allocates the partial
+/// sums).
+pub fn sum_zip(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64 + Sync) -> f64 {
+    let partial: Vec<f64> = a
+        .par_chunks(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .map(|(x, y)| x.iter().zip(y).map(|(&u, &v)| f(u, v)).sum::<f64>())
+        .collect();
+    partial.iter().sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values whose sum depends on the order of the additions.
+    fn awkward(n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                if i % 3 == 0 {
+                    1e16
+                } else if i % 3 == 1 {
+                    1.0 + i as f64 * 1e-3
+                } else {
+                    -1e16
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_sums_do_not_depend_on_the_thread_count() {
+        let a = awkward(10 * CHUNK + 17);
+        let b: Vec<f64> = (0..a.len()).map(|i| 1.0 + (i % 7) as f64 * 0.125).collect();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+            pool.install(|| {
+                let mut p = vec![0.0; partials(a.len())];
+                [dot(&a, &b), sum_with(&a, &mut p), sum_zip(&a, &b, |x, y| x * y + y), dot_with(&a, &b, &mut p)]
+            })
+        };
+        let one = run(1);
+        for threads in [2, 3, 8] {
+            let other = run(threads);
+            for (x, y) in one.iter().zip(&other) {
+                assert_eq!(x.to_bits(), y.to_bits(), "{threads} threads: {x:e} against {y:e}");
+            }
+        }
+        // The chunked order is the serial order inside each chunk.
+        let serial: f64 = a[..CHUNK].iter().zip(&b[..CHUNK]).map(|(x, y)| x * y).sum();
+        assert_eq!(dot(&a[..CHUNK], &b[..CHUNK]).to_bits(), serial.to_bits());
+    }
+}
