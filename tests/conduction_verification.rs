@@ -1,6 +1,6 @@
 //! Verification of the native conduction melt stage:
 //! energy balance, Rosenthal's moving point source, Neumann's Stefan problem.
-//! Sources of the formulas: ../shared/docs/VERIFICATION.md.
+//! Sources of the formulas: docs/verification.md#conduction.
 
 use slmsim::geometry::pool::isotherm_extents;
 use slmsim::material::thermal::ThermalLaw;

@@ -1,5 +1,5 @@
 //! Surface-tension verification of the native flow solver, each
-//! case against its analytic value (VERIFICATION.md, "Surface tension"):
+//! case against its analytic value (docs/verification.md#surface-tension):
 //! the Laplace jump of a static drop (2-D and 3-D), the spurious currents
 //! of the balanced-force CSF falling with the grid, and Lamb's frequency of
 //! an oscillating 2-D drop.
@@ -179,7 +179,7 @@ fn mode2_fractions(grid: &Grid, c: [f64; 2], r0: f64, eps: f64) -> Vec<f64> {
 
 #[test]
 fn oscillating_disc_follows_lamb() {
-    // Lamb (1932), 2-D mode n = 2 (VERIFICATION.md):
+    // Lamb (1932), 2-D mode n = 2 (docs/verification.md#surface-tension):
     // w^2 = n (n^2 - 1) sigma / (R^3 (rho_d + rho_a)); density ratio 100,
     // low viscosity (the viscous damping rate ~ 8 nu / R^2 = 0.02 / s,
     // negligible over the 1.5 periods measured).

@@ -1,8 +1,7 @@
 //! The momentum step of the native flow solver on cases whose
 //! answer is known exactly: hydrostatic rest of a metal layer under gas
 //! (the p_rgh form must balance gravity on the grid at a density ratio of
-//! 4500) and the thermocapillary flat layer (VERIFICATION.md,
-//! "Thermocapillarity").
+//! 4500) and the thermocapillary flat layer (docs/verification.md#momentum).
 
 use slmsim::material::flow::FlowLaw;
 use slmsim::material::TI64_PAPER;
@@ -71,7 +70,7 @@ fn thermocapillary_flat_layer_matches_the_return_flow_profile() {
     // held flat by surface tension, so each layer carries no net flux and,
     // far from the ends, the metal follows the return-flow profile
     // u(z) = (tau / mu) (3 z^2 / (4 d) - z / 2), tau = dsigma/dT G, surface
-    // speed tau d / (4 mu) (VERIFICATION.md). 2-D, liquid Ti-6Al-4V, no
+    // speed tau d / (4 mu) (docs/verification.md#momentum). 2-D, liquid Ti-6Al-4V, no
     // gravity. G = 5000 K/m keeps the capillary number at 5e-6 and the
     // surface deflection, ~ (3 tau L / (2 d)) L^2 / sigma, below 1 % of d.
     let mut law = FlowLaw::new(&TI64_PAPER);

@@ -1,7 +1,7 @@
 //! Verification of the native VOF advection: exact initial
 //! fractions, divergence-free face fields, mass to round-off, bounds, the
 //! translated disc and the reversed vortex's convergence order.
-//! Formulas: ../shared/docs/VERIFICATION.md ("Interface advection").
+//! Formulas: docs/verification.md#interface-advection.
 
 use slmsim::mesh::Grid;
 use slmsim::native::vof::isoadvector::{iso_face, submerged_area};

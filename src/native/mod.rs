@@ -1,6 +1,7 @@
 //! The native solver: no I/O, no async. Everything here is a pure function of
 //! its inputs, threaded with rayon.
 
+pub mod cg;
 pub mod consolidate;
 pub mod dem;
 pub mod flow;

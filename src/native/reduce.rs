@@ -49,6 +49,25 @@ pub fn sum_zip(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64 + Sync) -> f64 
     partial.iter().sum()
 }
 
+/// `sum_c f(c)` for `c in 0..n` of three quantities at once (a ledger's
+/// terms), in the same fixed chunks.
+pub fn sum3_indexed(n: usize, f: impl Fn(usize) -> [f64; 3] + Sync) -> [f64; 3] {
+    let partial: Vec<[f64; 3]> = (0..partials(n))
+        .into_par_iter()
+        .map(|k| {
+            let mut s = [0.0; 3];
+            for c in k * CHUNK..n.min((k + 1) * CHUNK) {
+                let v = f(c);
+                s[0] += v[0];
+                s[1] += v[1];
+                s[2] += v[2];
+            }
+            s
+        })
+        .collect();
+    partial.iter().fold([0.0; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,7 +95,16 @@ mod tests {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
             pool.install(|| {
                 let mut p = vec![0.0; partials(a.len())];
-                [dot(&a, &b), sum_with(&a, &mut p), sum_zip(&a, &b, |x, y| x * y + y), dot_with(&a, &b, &mut p)]
+                let [s0, s1, s2] = sum3_indexed(a.len(), |c| [a[c], a[c] * b[c], -b[c]]);
+                [
+                    dot(&a, &b),
+                    sum_with(&a, &mut p),
+                    sum_zip(&a, &b, |x, y| x * y + y),
+                    dot_with(&a, &b, &mut p),
+                    s0,
+                    s1,
+                    s2,
+                ]
             })
         };
         let one = run(1);

@@ -9,6 +9,7 @@ use super::plan::Plan;
 use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
 use crate::material::thermal::ThermalLaw;
 use crate::native::laser::Beam;
+use crate::native::melt::{StepInfo, Stepper};
 use crate::native::thermal::{Boundary, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec, TimeScheme};
@@ -235,9 +236,7 @@ pub fn run_melt(
     // Metal volume (in cells) the stage started from, resumed or not.
     let metal_0: f64 = alpha.alpha.iter().sum();
     let implicit = crate::native::thermal::ImplicitSettings::default();
-    let (mut newton_iterations, mut cg_iterations) = (0u64, 0u64);
-    let (mut pressure_iterations, mut substeps, mut max_speed) = (0u64, 0u64, 0.0f64);
-    let mut region_cells = 0u64;
+    let mut totals = Totals::default();
     while stepper.solver().steps < steps {
         let beam = path.beam_at(stepper.solver().time + 0.5 * dt);
         let step_no = stepper.solver().steps + 1;
@@ -257,14 +256,7 @@ pub fn run_melt(
                 });
             }
         };
-        if let Some(st) = info.implicit {
-            newton_iterations += st.newton_iterations as u64;
-            cg_iterations += st.cg_iterations as u64;
-        }
-        pressure_iterations += info.pressure_iterations as u64;
-        substeps += info.substeps as u64;
-        region_cells += info.region_cells;
-        max_speed = max_speed.max(info.max_speed_m_s);
+        totals.add(&info);
         let solver = stepper.solver();
         let t = solver.time;
         if scan_end.is_none() && t + eps_t >= plan.scan_end_s.min(plan.end_time_s) {
@@ -272,29 +264,7 @@ pub fn run_melt(
         }
         let last = solver.steps == steps;
         if t + eps_t >= next_history || last {
-            // The conduction path has no per-step bound (its dt is within
-            // the stability limit); a NaN or a runaway temperature still
-            // stops the run here, at every history row, never silently.
-            if stepper.flow().is_none() {
-                if let Some(what) = crate::native::melt::temperature_out_of_bounds(solver.temperature()) {
-                    return Err(MeltError::Unbounded { step: solver.steps, time_s: t, what });
-                }
-            } else {
-                // The flow moves metal: it may not vanish unnoticed.
-                // Metal that left through the open top (spatter) is booked,
-                // not lost.
-                let left = stepper.flow().map_or(0.0, |f| f.metal_left);
-                let v: f64 = solver.alpha().iter().sum();
-                let change = (v + left - metal_0) / metal_0.max(f64::MIN_POSITIVE);
-                if change.is_nan() || change.abs() > crate::native::melt::METAL_VOLUME_TOLERANCE {
-                    let what = format!(
-                        "the metal volume changed by {change:.3e} relative (bound {:e}), beyond what left through \
-                         the open top: the interface scheme lost it",
-                        crate::native::melt::METAL_VOLUME_TOLERANCE
-                    );
-                    return Err(MeltError::Unbounded { step: solver.steps, time_s: t, what });
-                }
-            }
+            check_bounds(&stepper, metal_0)?;
             history.push(history_row(solver, scene, path, surface, wall(&start)));
             next_history = next_at(t, out.history_interval);
         }
@@ -312,9 +282,88 @@ pub fn run_melt(
             progress(StepProgress { step: solver.steps, steps, time_s: t });
         }
     }
+    let ends = StageEnd { wall_time_s: wall(&start), dt, metal_0, scheme, totals };
+    Ok(finish(scene, path, surface, &stepper, history, scan_end, &ends))
+}
+
+/// Solver statistics summed over the stage's steps.
+#[derive(Debug, Clone, Copy, Default)]
+struct Totals {
+    newton_iterations: u64,
+    cg_iterations: u64,
+    pressure_iterations: u64,
+    substeps: u64,
+    max_speed_m_s: f64,
+    region_cells: u64,
+}
+
+impl Totals {
+    fn add(&mut self, info: &StepInfo) {
+        if let Some(st) = info.implicit {
+            self.newton_iterations += st.newton_iterations as u64;
+            self.cg_iterations += st.cg_iterations as u64;
+        }
+        self.pressure_iterations += info.pressure_iterations as u64;
+        self.substeps += info.substeps as u64;
+        self.region_cells += info.region_cells;
+        self.max_speed_m_s = self.max_speed_m_s.max(info.max_speed_m_s);
+    }
+}
+
+/// The bounds checked at every history row: the temperature of the
+/// conduction path, the metal volume of the flow (`metal_0`: the stage's
+/// start, cell volumes).
+fn check_bounds(stepper: &Stepper, metal_0: f64) -> Result<(), MeltError> {
+    let solver = stepper.solver();
+    // The conduction path has no per-step bound (its dt is within
+    // the stability limit); a NaN or a runaway temperature still
+    // stops the run here, at every history row, never silently.
+    if stepper.flow().is_none() {
+        if let Some(what) = crate::native::melt::temperature_out_of_bounds(solver.temperature()) {
+            return Err(MeltError::Unbounded { step: solver.steps, time_s: solver.time, what });
+        }
+    } else {
+        // The flow moves metal: it may not vanish unnoticed.
+        // Metal that left through the open top (spatter) is booked,
+        // not lost.
+        let left = stepper.flow().map_or(0.0, |f| f.metal_left);
+        let v: f64 = solver.alpha().iter().sum();
+        let change = (v + left - metal_0) / metal_0.max(f64::MIN_POSITIVE);
+        if change.is_nan() || change.abs() > crate::native::melt::METAL_VOLUME_TOLERANCE {
+            let what = format!(
+                "the metal volume changed by {change:.3e} relative (bound {:e}), beyond what left through \
+                 the open top: the interface scheme lost it",
+                crate::native::melt::METAL_VOLUME_TOLERANCE
+            );
+            return Err(MeltError::Unbounded { step: solver.steps, time_s: solver.time, what });
+        }
+    }
+    Ok(())
+}
+
+/// What the end of the time loop hands to [`finish`].
+struct StageEnd {
+    wall_time_s: f64,
+    dt: f64,
+    metal_0: f64,
+    scheme: TimeScheme,
+    totals: Totals,
+}
+
+/// The stage's summary and fields once the time loop is done.
+fn finish(
+    scene: &Scene,
+    path: &ScanPath,
+    surface: f64,
+    stepper: &Stepper,
+    history: Vec<HistoryRow>,
+    scan_end: Option<Snapshot>,
+    ends: &StageEnd,
+) -> MeltRun {
     let flow_on = stepper.flow().is_some();
     let solver = stepper.solver();
-    let wall_time_s = wall(&start);
+    let wall_time_s = ends.wall_time_s;
+    let t = &ends.totals;
     let m = &scene.material;
     let g = *solver.grid();
     let track = isotherm_extents(&g, solver.peak_temperature(), solver.alpha(), m.liquidus);
@@ -322,7 +371,7 @@ pub fn run_melt(
     let stored = solver.stored_enthalpy_j();
     let summary = MeltSummary {
         steps: solver.steps,
-        dt_s: dt,
+        dt_s: ends.dt,
         end_time_s: solver.time,
         cells: g.cells(),
         wall_time_s,
@@ -335,20 +384,20 @@ pub fn run_melt(
         ledger: solver.ledger,
         stored_enthalpy_change_j: stored - solver.initial_enthalpy_j(),
         energy_balance_error: solver.balance_error_at(stored),
-        time_scheme: match scheme {
+        time_scheme: match ends.scheme {
             TimeScheme::Explicit => "explicit".into(),
             TimeScheme::Implicit => "implicit".into(),
         },
-        newton_iterations,
-        cg_iterations,
+        newton_iterations: t.newton_iterations,
+        cg_iterations: t.cg_iterations,
         flow: flow_on.then(|| FlowSummary {
-            substeps,
-            pressure_iterations_per_step: pressure_iterations as f64 / substeps.max(1) as f64,
-            max_speed_m_s: max_speed,
-            region_fraction_mean: region_cells as f64 / (substeps.max(1) as f64 * g.cells() as f64),
+            substeps: t.substeps,
+            pressure_iterations_per_step: t.pressure_iterations as f64 / t.substeps.max(1) as f64,
+            max_speed_m_s: t.max_speed_m_s,
+            region_fraction_mean: t.region_cells as f64 / (t.substeps.max(1) as f64 * g.cells() as f64),
             region_rebuilds: stepper.flow().map_or(0, |f| f.rebuilds),
-            metal_left_rel: stepper.flow().map_or(0.0, |f| f.metal_left) / metal_0.max(f64::MIN_POSITIVE),
-            debris_removed_rel: stepper.flow().map_or(0.0, |f| f.debris_removed) / metal_0.max(f64::MIN_POSITIVE),
+            metal_left_rel: stepper.flow().map_or(0.0, |f| f.metal_left) / ends.metal_0.max(f64::MIN_POSITIVE),
+            debris_removed_rel: stepper.flow().map_or(0.0, |f| f.debris_removed) / ends.metal_0.max(f64::MIN_POSITIVE),
         }),
     };
     let scan_end = scan_end.unwrap_or_else(|| Snapshot {
@@ -366,7 +415,7 @@ pub fn run_melt(
         alpha: solver.alpha().to_vec(),
         summary,
     };
-    Ok(MeltRun { result, history, scan_end })
+    MeltRun { result, history, scan_end }
 }
 
 /// Largest length, width and depth over the history rows' pool sizes.

@@ -363,7 +363,7 @@ impl Default for DepositSpec {
     }
 }
 
-/// Rayleigh time step of a sphere, s (VERIFICATION.md, DEM contact):
+/// Rayleigh time step of a sphere, s (docs/verification.md#dem-contact):
 /// `t_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766)`, `G = E / (2 (1 + nu))`.
 pub fn rayleigh_time(radius: f64, density: f64, young_modulus: f64, poisson_ratio: f64) -> f64 {
     let shear = young_modulus / (2.0 * (1.0 + poisson_ratio));

@@ -20,8 +20,8 @@
 //! e_a21   = |(phi1 - phi2) / phi1|,   e_ext21 = |(phi_ext - phi1) / phi_ext|
 //! GCI_fine21 = 1.25 e_a21 / (r21^p - 1)   (Roache's safety factor 1.25 for three grids)
 //! ```
-//! For a constant ratio `q = 0` and `p = ln|e32/e21| / ln r` (VERIFICATION.md,
-//! "Grid convergence"). `s < 0` is oscillatory convergence: the formulas still
+//! For a constant ratio `q = 0` and `p = ln|e32/e21| / ln r`
+//! (docs/verification.md#grid-convergence-gci). `s < 0` is oscillatory convergence: the formulas still
 //! give a number, but Celik et al. warn it is not an asymptotic-range estimate,
 //! so the result says so.
 

@@ -51,91 +51,132 @@ pub(crate) fn rebuild(old: &PairList, x: &[[f64; 3]], r: &[f64], lx: f64, ly: f6
     if n == 0 {
         return PairList { row: vec![0], jrow: vec![0], ..Default::default() };
     }
-    let rmax = r.iter().copied().fold(0.0, f64::max);
-    let cut = 2.0 * rmax + skin;
-    let ncx = ((lx / cut).floor() as usize).clamp(1, 1 << 12);
-    let ncy = ((ly / cut).floor() as usize).clamp(1, 1 << 12);
-    let (wx, wy) = (lx / ncx as f64, ly / ncy as f64);
-    let zmin = x.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
-    let zmax = x.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
-    // Cells beyond the cap are merged into the last layer (a monotone clamp
-    // keeps neighbouring cells neighbours, so this costs time, not correctness).
-    let cap = (4 * n / (ncx * ncy)).max(1) + 2;
-    let ncz = ((((zmax - zmin) / cut).floor() as usize) + 1).clamp(1, cap);
-    let cell_of = |p: [f64; 3]| -> (usize, usize, usize) {
-        let cx = ((p[0] / wx).floor().max(0.0) as usize).min(ncx - 1);
-        let cy = ((p[1] / wy).floor().max(0.0) as usize).min(ncy - 1);
-        let cz = (((p[2] - zmin) / cut).floor().max(0.0) as usize).min(ncz - 1);
+    let bins = Bins::new(x, r, lx, ly, skin);
+    let rows: Vec<Vec<u32>> =
+        (0..n).into_par_iter().with_min_len(64).map(|i| bins.neighbours(i, x, r, lx, ly, skin)).collect();
+    let (row, slots) = merge_histories(old, &rows);
+    let (jrow, jslots) = transpose(&slots, n);
+    PairList { slots, row, jrow, jslots }
+}
+
+/// Particles sorted into cells of at least the cut-off width (linked
+/// cells, periodic in x and y; z layers above the lowest particle).
+struct Bins {
+    ncx: usize,
+    ncy: usize,
+    ncz: usize,
+    wx: f64,
+    wy: f64,
+    zmin: f64,
+    cut: f64,
+    /// `members[start[c]..start[c + 1]]` are the particles of cell `c`.
+    start: Vec<u32>,
+    members: Vec<u32>,
+}
+
+impl Bins {
+    fn new(x: &[[f64; 3]], r: &[f64], lx: f64, ly: f64, skin: f64) -> Bins {
+        let n = x.len();
+        let rmax = r.iter().copied().fold(0.0, f64::max);
+        let cut = 2.0 * rmax + skin;
+        let ncx = ((lx / cut).floor() as usize).clamp(1, 1 << 12);
+        let ncy = ((ly / cut).floor() as usize).clamp(1, 1 << 12);
+        let (wx, wy) = (lx / ncx as f64, ly / ncy as f64);
+        let zmin = x.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+        let zmax = x.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
+        // Cells beyond the cap are merged into the last layer (a monotone clamp
+        // keeps neighbouring cells neighbours, so this costs time, not correctness).
+        let cap = (4 * n / (ncx * ncy)).max(1) + 2;
+        let ncz = ((((zmax - zmin) / cut).floor() as usize) + 1).clamp(1, cap);
+        let mut bins = Bins { ncx, ncy, ncz, wx, wy, zmin, cut, start: Vec::new(), members: Vec::new() };
+        // counting sort of particles into cells
+        let ncell = ncx * ncy * ncz;
+        let cells: Vec<usize> = x
+            .iter()
+            .map(|&p| {
+                let (a, b, c) = bins.cell_of(p);
+                bins.idx(a, b, c)
+            })
+            .collect();
+        let mut start = vec![0u32; ncell + 1];
+        for &c in &cells {
+            start[c + 1] += 1;
+        }
+        for k in 0..ncell {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut members = vec![0u32; n];
+        for (p, &c) in cells.iter().enumerate() {
+            members[fill[c] as usize] = p as u32;
+            fill[c] += 1;
+        }
+        bins.start = start;
+        bins.members = members;
+        bins
+    }
+
+    fn cell_of(&self, p: [f64; 3]) -> (usize, usize, usize) {
+        let cx = ((p[0] / self.wx).floor().max(0.0) as usize).min(self.ncx - 1);
+        let cy = ((p[1] / self.wy).floor().max(0.0) as usize).min(self.ncy - 1);
+        let cz = (((p[2] - self.zmin) / self.cut).floor().max(0.0) as usize).min(self.ncz - 1);
         (cx, cy, cz)
-    };
-    let ncell = ncx * ncy * ncz;
-    let idx = |cx: usize, cy: usize, cz: usize| (cz * ncy + cy) * ncx + cx;
-    // counting sort of particles into cells
-    let cells: Vec<usize> = x
-        .iter()
-        .map(|&p| {
-            let (a, b, c) = cell_of(p);
-            idx(a, b, c)
-        })
-        .collect();
-    let mut start = vec![0u32; ncell + 1];
-    for &c in &cells {
-        start[c + 1] += 1;
     }
-    for k in 0..ncell {
-        start[k + 1] += start[k];
+
+    fn idx(&self, cx: usize, cy: usize, cz: usize) -> usize {
+        (cz * self.ncy + cy) * self.ncx + cx
     }
-    let mut fill = start.clone();
-    let mut members = vec![0u32; n];
-    for (p, &c) in cells.iter().enumerate() {
-        members[fill[c] as usize] = p as u32;
-        fill[c] += 1;
-    }
-    let rows: Vec<Vec<u32>> = (0..n)
-        .into_par_iter()
-        .with_min_len(64)
-        .map(|i| {
-            let (cx, cy, cz) = cell_of(x[i]);
-            let mut nb: [usize; 27] = [0; 27];
-            let mut k = 0;
-            for dz in -1i64..=1 {
-                let z = cz as i64 + dz;
-                if z < 0 || z >= ncz as i64 {
-                    continue;
-                }
-                for dy in -1i64..=1 {
-                    let y = (cy as i64 + dy).rem_euclid(ncy as i64) as usize;
-                    for dx in -1i64..=1 {
-                        let xx = (cx as i64 + dx).rem_euclid(ncx as i64) as usize;
-                        nb[k] = idx(xx, y, z as usize);
-                        k += 1;
-                    }
+
+    /// The particles `j > i` within `r_i + r_j + skin` of particle `i`,
+    /// ascending.
+    fn neighbours(&self, i: usize, x: &[[f64; 3]], r: &[f64], lx: f64, ly: f64, skin: f64) -> Vec<u32> {
+        let (ncy, ncz, ncx) = (self.ncy, self.ncz, self.ncx);
+        let (cx, cy, cz) = self.cell_of(x[i]);
+        let mut nb: [usize; 27] = [0; 27];
+        let mut k = 0;
+        for dz in -1i64..=1 {
+            let z = cz as i64 + dz;
+            if z < 0 || z >= ncz as i64 {
+                continue;
+            }
+            for dy in -1i64..=1 {
+                let y = (cy as i64 + dy).rem_euclid(ncy as i64) as usize;
+                for dx in -1i64..=1 {
+                    let xx = (cx as i64 + dx).rem_euclid(ncx as i64) as usize;
+                    nb[k] = self.idx(xx, y, z as usize);
+                    k += 1;
                 }
             }
-            let nb = &mut nb[..k];
-            nb.sort_unstable();
-            let mut out = Vec::new();
-            let mut prev = usize::MAX;
-            for &c in nb.iter() {
-                if c == prev {
+        }
+        let nb = &mut nb[..k];
+        nb.sort_unstable();
+        let mut out = Vec::new();
+        let mut prev = usize::MAX;
+        for &c in nb.iter() {
+            if c == prev {
+                continue;
+            }
+            prev = c;
+            for &j in &self.members[self.start[c] as usize..self.start[c + 1] as usize] {
+                if (j as usize) <= i {
                     continue;
                 }
-                prev = c;
-                for &j in &members[start[c] as usize..start[c + 1] as usize] {
-                    if (j as usize) <= i {
-                        continue;
-                    }
-                    let d = min_image(x[i], x[j as usize], lx, ly);
-                    let lim = r[i] + r[j as usize] + skin;
-                    if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < lim * lim {
-                        out.push(j);
-                    }
+                let d = min_image(x[i], x[j as usize], lx, ly);
+                let lim = r[i] + r[j as usize] + skin;
+                if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < lim * lim {
+                    out.push(j);
                 }
             }
-            out.sort_unstable();
-            out
-        })
-        .collect();
+        }
+        out.sort_unstable();
+        out
+    }
+}
+
+/// The pair slots of the new rows (row offsets and slots), each carrying
+/// the history of the same pair in `old` when it was there.
+fn merge_histories(old: &PairList, rows: &[Vec<u32>]) -> (Vec<u32>, Vec<PairSlot>) {
+    let n = rows.len();
     let mut row = Vec::with_capacity(n + 1);
     row.push(0u32);
     let total: usize = rows.iter().map(Vec::len).sum();
@@ -158,9 +199,14 @@ pub(crate) fn rebuild(old: &PairList, x: &[[f64; 3]], r: &[f64], lx: f64, ly: f6
         }
         row.push(slots.len() as u32);
     }
-    // transposed index, ascending slot order within each j
+    (row, slots)
+}
+
+/// The transposed index of the slots (by `j`, ascending slot order within
+/// each `j`): offsets and slot numbers.
+fn transpose(slots: &[PairSlot], n: usize) -> (Vec<u32>, Vec<u32>) {
     let mut jrow = vec![0u32; n + 1];
-    for s in &slots {
+    for s in slots {
         jrow[s.j as usize + 1] += 1;
     }
     for k in 0..n {
@@ -172,5 +218,5 @@ pub(crate) fn rebuild(old: &PairList, x: &[[f64; 3]], r: &[f64], lx: f64, ly: f6
         jslots[jfill[s.j as usize] as usize] = k as u32;
         jfill[s.j as usize] += 1;
     }
-    PairList { slots, row, jrow, jslots }
+    (jrow, jslots)
 }

@@ -252,6 +252,38 @@ impl FlowSolver {
 
     /// Advance the velocity and pressure by one step (see the module doc).
     pub fn step(&mut self, inp: &FlowInput<'_>) -> Result<FlowStepStats, FlowError> {
+        self.check_input(inp)?;
+        let dt = inp.dt;
+        let mut clock = PhaseClock::start();
+        let mut phases = MomentumPhases::default();
+        self.update_properties(inp);
+        self.predict_velocity(inp);
+        phases.predictor_s = clock.lap();
+        self.body_forces(inp);
+        self.assemble_projection(dt);
+        self.star_divergence();
+        phases.forces_s = clock.lap();
+        self.poisson.set_coefficients(&self.beta[0], &self.beta[1], &self.beta[2])?;
+        let solve = self.poisson.solve(&self.divergence, &mut self.pressure, self.tolerance, self.max_iterations)?;
+        phases.pressure_s = clock.lap();
+        self.correct();
+        let max_speed = self.max_speed();
+        if !max_speed.is_finite() {
+            return Err(FlowError::NonFinite { what: "velocity" });
+        }
+        let div_max = self.max_divergence();
+        phases.correction_s = clock.lap();
+        Ok(FlowStepStats {
+            pressure_iterations: solve.iterations,
+            pressure_residual: solve.residual_rel,
+            max_speed_m_s: max_speed,
+            divergence_rel: if max_speed > 0.0 { div_max / max_speed } else { div_max },
+            phases,
+        })
+    }
+
+    /// The input arrays have the sizes of this solver's grid.
+    fn check_input(&self, inp: &FlowInput<'_>) -> Result<(), FlowError> {
         let l = self.layout;
         let n = l.cells();
         for (what, len) in [
@@ -275,10 +307,12 @@ impl FlowSolver {
                 });
             }
         }
-        let dt = inp.dt;
+        Ok(())
+    }
+
+    /// Cell densities (old and new interface) and viscosities, in parallel.
+    fn update_properties(&mut self, inp: &FlowInput<'_>) {
         let law = self.law;
-        let mut clock = PhaseClock::start();
-        let mut phases = MomentumPhases::default();
         let viscous = self.terms.viscosity;
         // Cell densities and viscosities, in parallel. In the gas (alpha =
         // 0) the mixture viscosity is exactly mu_2, and below `t_cold` the
@@ -310,6 +344,14 @@ impl FlowSolver {
                     };
                 }
             });
+    }
+
+    /// Mass fluxes consistent with the interface step, then the predictor
+    /// `U**` (advection and viscosity).
+    fn predict_velocity(&mut self, inp: &FlowInput<'_>) {
+        let l = self.layout;
+        let law = self.law;
+        let dt = inp.dt;
         // Mass fluxes consistent with the interface step.
         let courant_scale = dt / l.h;
         for d in 0..l.dims {
@@ -334,7 +376,12 @@ impl FlowSolver {
             };
             predict(&l, &pin, muts(&mut self.star));
         }
-        phases.predictor_s = clock.lap();
+    }
+
+    /// The face forces of the terms switched on and the Darcy coefficients.
+    fn body_forces(&mut self, inp: &FlowInput<'_>) {
+        let l = self.layout;
+        let law = self.law;
         for f in self.force.iter_mut() {
             f.fill(0.0);
         }
@@ -357,7 +404,11 @@ impl FlowSolver {
                 f.fill(0.0);
             }
         }
-        self.assemble_projection(dt);
+    }
+
+    /// `div(U**)` per cell, 1/s: the pressure equation's right-hand side.
+    fn star_divergence(&mut self) {
+        let l = self.layout;
         // div(U**) per cell, 1/s.
         {
             let star = &self.star;
@@ -371,17 +422,13 @@ impl FlowSolver {
                 *out = div / l.h;
             });
         }
-        phases.forces_s = clock.lap();
-        self.poisson.set_coefficients(&self.beta[0], &self.beta[1], &self.beta[2])?;
-        let solve = self.poisson.solve(&self.divergence, &mut self.pressure, self.tolerance, self.max_iterations)?;
-        phases.pressure_s = clock.lap();
-        self.correct();
-        let max_speed = self.max_speed();
-        if !max_speed.is_finite() {
-            return Err(FlowError::NonFinite { what: "velocity" });
-        }
+    }
+
+    /// Largest `|div U| h` over the cells after the correction, m/s.
+    fn max_divergence(&self) -> f64 {
+        let l = self.layout;
         let velocity = &self.velocity;
-        let div_max = (0..l.n[1] * l.n[2])
+        (0..l.n[1] * l.n[2])
             .into_par_iter()
             .with_min_len(8)
             .map(|r| {
@@ -399,15 +446,7 @@ impl FlowSolver {
                 }
                 m
             })
-            .reduce(|| 0.0f64, f64::max);
-        phases.correction_s = clock.lap();
-        Ok(FlowStepStats {
-            pressure_iterations: solve.iterations,
-            pressure_residual: solve.residual_rel,
-            max_speed_m_s: max_speed,
-            divergence_rel: if max_speed > 0.0 { div_max / max_speed } else { div_max },
-            phases,
-        })
+            .reduce(|| 0.0f64, f64::max)
     }
 
     /// `U**` and `beta` on every face (box faces by their side). An open

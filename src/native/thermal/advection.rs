@@ -15,12 +15,22 @@ use super::{ThermalError, ThermalSolver};
 use crate::mesh::CellBox;
 use crate::native::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
 
+/// A face with a flow: the cell below and above it (`None` beyond the box
+/// side), the donor cell, and the energy flux along +axis per cell volume.
+type FaceFlux = (Option<usize>, Option<usize>, usize, f64);
+
 /// Reusable buffers of [`ThermalSolver::advect`].
 #[derive(Debug, Clone, Default)]
 pub(super) struct AdvectionWork {
     cells: Vec<usize>,
     h: Vec<f64>,
-    faces: Vec<(Option<usize>, Option<usize>, usize, f64)>,
+    faces: Vec<FaceFlux>,
+    bounds: BoundsWork,
+}
+
+/// Reusable buffers of the local bounds ([`limit_outflow`]).
+#[derive(Debug, Clone, Default)]
+struct BoundsWork {
     t_lo: Vec<f64>,
     t_hi: Vec<f64>,
     floor: Vec<f64>,
@@ -79,13 +89,11 @@ impl ThermalSolver {
     ) -> Result<f64, ThermalError> {
         let g = self.grid;
         let n = g.cells();
-        let (nx, ny, nz) = (g.nx, g.ny, g.nz);
-        let dims = if nz == 1 { 2 } else { 3 };
+        let dims = if g.nz == 1 { 2 } else { 3 };
         let law = self.law;
-        let region = fluxes.region;
         // The cells a face of the region can change: the region and one
         // layer around it.
-        let touched = region.grown([1, 1, usize::from(dims == 3)], &g);
+        let touched = fluxes.region.grown([1, 1, usize::from(dims == 3)], &g);
         w.cells.clear();
         w.cells.extend(touched.cell_indices(&g));
         let cells = w.cells.as_slice();
@@ -94,10 +102,39 @@ impl ThermalSolver {
         for &c in cells {
             h[c] = law.enthalpy(self.alpha[c], self.temperature[c]);
         }
+        self.upwind_faces(fluxes, dims, &mut w.faces);
+        for face in w.faces.iter() {
+            apply_flux(h, face, face.3);
+        }
+        let local = Local { law: &law, temperature: &self.temperature, alpha_new, cells };
+        limit_outflow(&local, &mut w.faces, h, &mut w.bounds);
+        let mut boundary_in = 0.0;
+        for &(a, b, _, flux) in w.faces.iter() {
+            match (a, b) {
+                (Some(_), None) => boundary_in -= flux,
+                (None, Some(_)) => boundary_in += flux,
+                _ => {}
+            }
+        }
+        self.temperatures_from_enthalpy(alpha_new, cells, h)?;
+        self.alpha.copy_from_slice(alpha_new);
+        self.refresh_interface();
+        let boundary_j = boundary_in * g.cell_volume();
+        self.ledger.advected_in_j += boundary_j;
+        Ok(boundary_j)
+    }
+
+    /// Every face of the region with a flow, with its donor-cell energy
+    /// flux: the metal volume at the metal's enthalpy, the rest at the
+    /// gas's, both at the donor's temperature.
+    fn upwind_faces(&self, fluxes: &AdvectionFluxes<'_>, dims: usize, faces: &mut Vec<FaceFlux>) {
+        let g = self.grid;
+        let (nx, ny, nz) = (g.nx, g.ny, g.nz);
+        let law = self.law;
+        let region = fluxes.region;
         let n3 = [nx, ny, nz];
         // Every face with a flow: (cell below, cell above, donor, energy
         // flux along +axis per cell volume).
-        let faces = &mut w.faces;
         faces.clear();
         for d in 0..dims {
             let mut fd = region.n;
@@ -130,90 +167,19 @@ impl ThermalSolver {
                 }
             }
         }
-        let apply = |h: &mut [f64], face: &(Option<usize>, Option<usize>, usize, f64), flux: f64| {
-            if let Some(a) = face.0 {
-                h[a] -= flux;
-            }
-            if let Some(b) = face.1 {
-                h[b] += flux;
-            }
-        };
-        for face in faces.iter() {
-            apply(h, face, face.3);
-        }
-        // Local bounds: the donor-cell flux assumes the metal leaving a cell
-        // is at the cell's temperature, which fails where more metal passes
-        // through a cell in the step than it held (a nearly empty cell on a
-        // splash's path), and could drive its enthalpy below zero. Such a cell
-        // scales its outflow (flux form: every change is a face flux, shared,
-        // so energy stays exact) until it ends within the temperatures of its
-        // neighbourhood; repeated since the neighbours' inflow changes.
-        let (t_lo, t_hi) = (&mut w.t_lo, &mut w.t_hi);
-        t_lo.resize(n, 0.0);
-        t_hi.resize(n, 0.0);
-        for &c in cells {
-            t_lo[c] = self.temperature[c];
-            t_hi[c] = self.temperature[c];
-        }
-        for &(a, b, _, _) in faces.iter() {
-            if let (Some(a), Some(b)) = (a, b) {
-                let (ta, tb) = (self.temperature[a], self.temperature[b]);
-                t_lo[a] = t_lo[a].min(tb);
-                t_lo[b] = t_lo[b].min(ta);
-                t_hi[a] = t_hi[a].max(tb);
-                t_hi[b] = t_hi[b].max(ta);
-            }
-        }
-        let (floor, ceiling) = (&mut w.floor, &mut w.ceiling);
-        floor.resize(n, 0.0);
-        ceiling.resize(n, 0.0);
-        for &c in cells {
-            floor[c] = law.enthalpy(alpha_new[c], t_lo[c]);
-            ceiling[c] = law.enthalpy(alpha_new[c], t_hi[c]);
-        }
-        let (out, scale) = (&mut w.out, &mut w.scale);
-        out.resize(n, 0.0);
-        scale.resize(n, 1.0);
-        for _ in 0..20 {
-            for &c in cells {
-                out[c] = 0.0;
-            }
-            for &(a, _, donor, flux) in faces.iter() {
-                // Energy leaving the donor through this face.
-                out[donor] += if Some(donor) == a { flux } else { -flux };
-            }
-            let mut any = false;
-            for &c in cells {
-                scale[c] = 1.0;
-                let tol = 1e-12 * (floor[c].abs() + ceiling[c].abs());
-                if out[c] > 0.0 && h[c] < floor[c] - tol {
-                    scale[c] = (1.0 - (floor[c] - h[c]) / out[c]).max(0.0);
-                    any = true;
-                } else if out[c] > 0.0 && h[c] > ceiling[c] + tol {
-                    scale[c] = 1.0 + (h[c] - ceiling[c]) / out[c];
-                    any = true;
-                }
-            }
-            if !any {
-                break;
-            }
-            for face in faces.iter_mut() {
-                let s = scale[face.2];
-                if s != 1.0 {
-                    let change = face.3 * (s - 1.0);
-                    apply(h, face, change);
-                    face.3 *= s;
-                }
-            }
-        }
-        let mut boundary_in = 0.0;
-        for &(a, b, _, flux) in faces.iter() {
-            match (a, b) {
-                (Some(_), None) => boundary_in -= flux,
-                (None, Some(_)) => boundary_in += flux,
-                _ => {}
-            }
-        }
+    }
+
+    /// Recover each touched cell's temperature from its new enthalpy and
+    /// metal fraction, and update the peak temperature.
+    fn temperatures_from_enthalpy(
+        &mut self,
+        alpha_new: &[f64],
+        cells: &[usize],
+        h: &[f64],
+    ) -> Result<(), ThermalError> {
+        let g = self.grid;
+        let (nx, ny) = (g.nx, g.ny);
+        let law = self.law;
         for &c in cells {
             let a = alpha_new[c];
             let t_old = self.temperature[c];
@@ -233,11 +199,7 @@ impl ThermalSolver {
             }
             self.peak[c] = self.peak[c].max(self.temperature[c]);
         }
-        self.alpha.copy_from_slice(alpha_new);
-        self.refresh_interface();
-        let boundary_j = boundary_in * g.cell_volume();
-        self.ledger.advected_in_j += boundary_j;
-        Ok(boundary_j)
+        Ok(())
     }
 
     /// Rebuild everything derived from alpha: the surface density, the
@@ -274,5 +236,93 @@ impl ThermalSolver {
         self.alpha.copy_from_slice(alpha);
         self.refresh_interface();
         Ok(())
+    }
+}
+
+/// Adds `flux` leaving the face's lower cell and entering its upper one.
+fn apply_flux(h: &mut [f64], face: &FaceFlux, flux: f64) {
+    if let Some(a) = face.0 {
+        h[a] -= flux;
+    }
+    if let Some(b) = face.1 {
+        h[b] += flux;
+    }
+}
+
+/// What the local bounds read: the law, the old temperatures, the new
+/// metal fraction and the touched cells.
+struct Local<'a> {
+    law: &'a crate::material::thermal::ThermalLaw,
+    temperature: &'a [f64],
+    alpha_new: &'a [f64],
+    cells: &'a [usize],
+}
+
+/// Local bounds: the donor-cell flux assumes the metal leaving a cell
+/// is at the cell's temperature, which fails where more metal passes
+/// through a cell in the step than it held (a nearly empty cell on a
+/// splash's path), and could drive its enthalpy below zero. Such a cell
+/// scales its outflow (flux form: every change is a face flux, shared,
+/// so energy stays exact) until it ends within the temperatures of its
+/// neighbourhood; repeated since the neighbours' inflow changes.
+fn limit_outflow(local: &Local<'_>, faces: &mut [FaceFlux], h: &mut [f64], w: &mut BoundsWork) {
+    let n = h.len();
+    let (t_lo, t_hi) = (&mut w.t_lo, &mut w.t_hi);
+    t_lo.resize(n, 0.0);
+    t_hi.resize(n, 0.0);
+    for &c in local.cells {
+        t_lo[c] = local.temperature[c];
+        t_hi[c] = local.temperature[c];
+    }
+    for &(a, b, _, _) in faces.iter() {
+        if let (Some(a), Some(b)) = (a, b) {
+            let (ta, tb) = (local.temperature[a], local.temperature[b]);
+            t_lo[a] = t_lo[a].min(tb);
+            t_lo[b] = t_lo[b].min(ta);
+            t_hi[a] = t_hi[a].max(tb);
+            t_hi[b] = t_hi[b].max(ta);
+        }
+    }
+    let (floor, ceiling) = (&mut w.floor, &mut w.ceiling);
+    floor.resize(n, 0.0);
+    ceiling.resize(n, 0.0);
+    for &c in local.cells {
+        floor[c] = local.law.enthalpy(local.alpha_new[c], t_lo[c]);
+        ceiling[c] = local.law.enthalpy(local.alpha_new[c], t_hi[c]);
+    }
+    let (out, scale) = (&mut w.out, &mut w.scale);
+    out.resize(n, 0.0);
+    scale.resize(n, 1.0);
+    for _ in 0..20 {
+        for &c in local.cells {
+            out[c] = 0.0;
+        }
+        for &(a, _, donor, flux) in faces.iter() {
+            // Energy leaving the donor through this face.
+            out[donor] += if Some(donor) == a { flux } else { -flux };
+        }
+        let mut any = false;
+        for &c in local.cells {
+            scale[c] = 1.0;
+            let tol = 1e-12 * (floor[c].abs() + ceiling[c].abs());
+            if out[c] > 0.0 && h[c] < floor[c] - tol {
+                scale[c] = (1.0 - (floor[c] - h[c]) / out[c]).max(0.0);
+                any = true;
+            } else if out[c] > 0.0 && h[c] > ceiling[c] + tol {
+                scale[c] = 1.0 + (h[c] - ceiling[c]) / out[c];
+                any = true;
+            }
+        }
+        if !any {
+            break;
+        }
+        for face in faces.iter_mut() {
+            let s = scale[face.2];
+            if s != 1.0 {
+                let change = face.3 * (s - 1.0);
+                apply_flux(h, face, change);
+                face.3 *= s;
+            }
+        }
     }
 }

@@ -13,7 +13,8 @@
 //! laser travel per step), not by the diffusion limit.
 
 use super::{Face, Ledger, ThermalError, ThermalSolver, STEFAN_BOLTZMANN};
-use crate::native::reduce::dot;
+use crate::native::cg::{pcg, CgWork, SpdSystem};
+use crate::native::reduce::sum3_indexed;
 use crate::scene::scan::BeamState;
 use rayon::prelude::*;
 
@@ -42,6 +43,40 @@ impl Default for ImplicitSettings {
 pub struct ImplicitStats {
     pub newton_iterations: usize,
     pub cg_iterations: usize,
+}
+
+/// The surface losses of a step linearised about `T^n`, per cell.
+struct LinearLosses {
+    /// `(q_e(T^n), dq_e/dT)` per cell (empty without evaporation).
+    evaporation: Vec<(f64, f64)>,
+    /// Slope of the loss, W/(m3 K).
+    beta: Vec<f64>,
+    /// Intercept of the loss, W/m3.
+    loss0: Vec<f64>,
+}
+
+/// The Newton step's Jacobian `J x = d0 x - dt / h^2 face_sum(x)` with the
+/// Jacobi preconditioner (its diagonal `d0 + dt sum_f k_f / h^2`), for
+/// [`pcg`].
+struct Jacobian<'a> {
+    solver: &'a ThermalSolver,
+    d0: &'a [f64],
+    face_total: &'a [f64],
+    dt: f64,
+    inv_h2: f64,
+}
+
+impl SpdSystem for Jacobian<'_> {
+    fn apply(&mut self, x: &[f64], out: &mut [f64]) {
+        self.solver.face_sum_into(x, out);
+        let (d0, dt, inv_h2) = (self.d0, self.dt, self.inv_h2);
+        out.par_iter_mut().enumerate().for_each(|(c, qc)| *qc = d0[c] * x[c] - dt * inv_h2 * *qc);
+    }
+
+    fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
+        let (d0, face_total, dt, inv_h2) = (self.d0, self.face_total, self.dt, self.inv_h2);
+        z.par_iter_mut().enumerate().for_each(|(c, zc)| *zc = r[c] / (d0[c] + dt * face_total[c] * inv_h2));
+    }
 }
 
 impl ThermalSolver {
@@ -87,6 +122,67 @@ impl ThermalSolver {
         terms
     }
 
+    /// The surface losses linearised about `t_old`, per volume:
+    /// `loss(T) = beta T + loss0` (radiation, convection and, when on,
+    /// evaporation with its exact slope).
+    fn linearised_losses(&self, t_old: &[f64]) -> LinearLosses {
+        let eps_sigma = self.losses.emissivity * STEFAN_BOLTZMANN;
+        let hc = self.losses.convection_coefficient;
+        let t_ref = self.losses.ambient_temperature;
+        let t_ref4 = t_ref.powi(4);
+        // Evaporation q_e(T^n) and dq_e/dT per cell, once (empty when off).
+        let evaporation: Vec<(f64, f64)> = match &self.losses.evaporation {
+            Some(vap) => self
+                .surface
+                .par_iter()
+                .zip(t_old)
+                .map(|(&a, &to)| if a > 0.0 { vap.heat_flux_and_slope(to) } else { (0.0, 0.0) })
+                .collect(),
+            None => Vec::new(),
+        };
+        let evap = |c: usize| evaporation.get(c).copied().unwrap_or((0.0, 0.0));
+        let beta: Vec<f64> = self
+            .surface
+            .par_iter()
+            .zip(t_old)
+            .enumerate()
+            .map(|(c, (&a, &to))| a * (4.0 * eps_sigma * to.powi(3) + hc + evap(c).1))
+            .collect();
+        let loss0: Vec<f64> = self
+            .surface
+            .par_iter()
+            .zip(t_old)
+            .enumerate()
+            .map(|(c, (&a, &to))| {
+                let (q, slope) = evap(c);
+                a * (eps_sigma * (-3.0 * to.powi(4) - t_ref4) - hc * t_ref + q - slope * to)
+            })
+            .collect();
+        LinearLosses { evaporation, beta, loss0 }
+    }
+
+    /// `sum_f k_f` over the interior faces of every cell, W/(m K).
+    fn face_totals(&self) -> Vec<f64> {
+        let g = self.grid;
+        let [fx, fy, fz] = &self.face_k;
+        let (nx, plane) = (g.nx, g.plane());
+        let mut face_total = vec![0.0; g.cells()];
+        face_total.par_iter_mut().enumerate().for_each(|(c, s)| {
+            let mut sum = fx[c] + fy[c] + fz[c];
+            if c % nx > 0 {
+                sum += fx[c - 1];
+            }
+            if (c / nx) % g.ny > 0 {
+                sum += fy[c - nx];
+            }
+            if c >= plane {
+                sum += fz[c - plane];
+            }
+            *s = sum;
+        });
+        face_total
+    }
+
     /// Advance by `dt` s with the backward-Euler step.
     pub fn step_implicit(
         &mut self,
@@ -98,72 +194,45 @@ impl ThermalSolver {
         if !self.constant_k {
             self.update_conductivity();
         }
+        let t_old = self.temperature.clone();
+        let losses = self.linearised_losses(&t_old);
+        let bnd = self.boundary_terms();
+        let (t, stats) = self.newton(dt, &t_old, &losses, &bnd, settings)?;
+        let mut ledger = self.implicit_ledger(dt, &t_old, &t, &losses, &bnd);
+        ledger.absorbed_j = absorbed_w * dt;
+        self.peak.par_iter_mut().zip(&t).for_each(|(pk, tc)| *pk = pk.max(*tc));
+        self.temperature = t;
+        self.ledger = self.ledger.add(ledger);
+        self.time += dt;
+        self.steps += 1;
+        Ok((ledger, stats))
+    }
+
+    /// Newton's method on `R(T) = 0` from `t_old`, the linear step of each
+    /// iteration by PCG ([`pcg`]) with the Jacobi preconditioner; the
+    /// temperature at which every cell's residual is within the tolerance.
+    fn newton(
+        &self,
+        dt: f64,
+        t_old: &[f64],
+        losses: &LinearLosses,
+        bnd: &[(usize, f64, f64)],
+        settings: &ImplicitSettings,
+    ) -> Result<(Vec<f64>, ImplicitStats), ThermalError> {
         let g = self.grid;
         let n = g.cells();
         let inv_h2 = 1.0 / (g.cell_size * g.cell_size);
-        let v = g.cell_volume();
         let law = self.law;
-        let eps_sigma = self.losses.emissivity * STEFAN_BOLTZMANN;
-        let hc = self.losses.convection_coefficient;
-        let t_ref = self.losses.ambient_temperature;
-        let t_ref4 = t_ref.powi(4);
-        let t_old = self.temperature.clone();
-        let h_old: Vec<f64> = self.alpha.par_iter().zip(&t_old).map(|(&a, &t)| law.enthalpy(a, t)).collect();
-        // loss(T) = beta T + loss0 per volume, linearised about T^n.
-        // Evaporation q_e(T^n) and dq_e/dT per cell, once (empty when off).
-        let evap_old: Vec<(f64, f64)> = match &self.losses.evaporation {
-            Some(vap) => self
-                .surface
-                .par_iter()
-                .zip(&t_old)
-                .map(|(&a, &to)| if a > 0.0 { vap.heat_flux_and_slope(to) } else { (0.0, 0.0) })
-                .collect(),
-            None => Vec::new(),
-        };
-        let evap = |c: usize| evap_old.get(c).copied().unwrap_or((0.0, 0.0));
-        let beta: Vec<f64> = self
-            .surface
-            .par_iter()
-            .zip(&t_old)
-            .enumerate()
-            .map(|(c, (&a, &to))| a * (4.0 * eps_sigma * to.powi(3) + hc + evap(c).1))
-            .collect();
-        let loss0: Vec<f64> = self
-            .surface
-            .par_iter()
-            .zip(&t_old)
-            .enumerate()
-            .map(|(c, (&a, &to))| {
-                let (q, slope) = evap(c);
-                a * (eps_sigma * (-3.0 * to.powi(4) - t_ref4) - hc * t_ref + q - slope * to)
-            })
-            .collect();
-        let bnd = self.boundary_terms();
-        let mut face_total = vec![0.0; n];
-        {
-            let [fx, fy, fz] = &self.face_k;
-            let (nx, plane) = (g.nx, g.plane());
-            face_total.par_iter_mut().enumerate().for_each(|(c, s)| {
-                let mut sum = fx[c] + fy[c] + fz[c];
-                if c % nx > 0 {
-                    sum += fx[c - 1];
-                }
-                if (c / nx) % g.ny > 0 {
-                    sum += fy[c - nx];
-                }
-                if c >= plane {
-                    sum += fz[c - plane];
-                }
-                *s = sum;
-            });
-        }
-        let mut t = t_old.clone();
+        let (beta, loss0) = (&losses.beta, &losses.loss0);
+        let h_old: Vec<f64> = self.alpha.par_iter().zip(t_old).map(|(&a, &t)| law.enthalpy(a, t)).collect();
+        let face_total = self.face_totals();
+        let mut t = t_old.to_vec();
         let mut r = vec![0.0; n];
         let mut d0 = vec![0.0; n];
         let mut lap = vec![0.0; n];
-        let (mut dx, mut z, mut p, mut q) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut dx = vec![0.0; n];
+        let mut work = CgWork::new(n);
         let mut stats = ImplicitStats::default();
-        let mut converged = false;
         for _ in 0..settings.max_newton {
             self.face_sum_into(&t, &mut lap);
             let source = &self.source;
@@ -172,7 +241,7 @@ impl ThermalSolver {
                 *rc = law.enthalpy(a, tc) - h_old[c] - dt * (lap[c] * inv_h2 + source[c] - (beta[c] * tc + loss0[c]));
                 *dc = law.capacity(a, tc) + dt * beta[c];
             });
-            for &(c, a, b) in &bnd {
+            for &(c, a, b) in bnd {
                 r[c] -= dt * (b - a * t[c]) * inv_h2;
                 d0[c] += dt * a * inv_h2;
             }
@@ -190,94 +259,86 @@ impl ThermalSolver {
                 break;
             }
             if worst < 1.0 {
-                converged = true;
-                break;
+                return Ok((t, stats));
             }
             stats.newton_iterations += 1;
-            // PCG on J dx = -r, J x = d0 x - dt / h^2 face_sum(x), Jacobi preconditioner.
+            // PCG on J dx = -r from dx = 0: the residual starts at -r.
             dx.par_iter_mut().for_each(|x| *x = 0.0);
-            let jdiag = |c: usize| d0[c] + dt * face_total[c] * inv_h2;
-            // residual of the linear system starts at -r.
-            let mut res: Vec<f64> = r.par_iter().map(|x| -x).collect();
-            z.par_iter_mut().enumerate().for_each(|(c, zc)| *zc = res[c] / jdiag(c));
-            p.copy_from_slice(&z);
-            let mut rz = dot(&res, &z);
-            let norm0 = dot(&res, &res).sqrt();
-            for _ in 0..settings.max_cg {
-                self.face_sum_into(&p, &mut q);
-                q.par_iter_mut().enumerate().for_each(|(c, qc)| *qc = d0[c] * p[c] - dt * inv_h2 * *qc);
-                let pq = dot(&p, &q);
-                if pq <= 0.0 {
-                    break;
-                }
-                let step = rz / pq;
-                dx.par_iter_mut().zip(&p).for_each(|(x, pc)| *x += step * pc);
-                res.par_iter_mut().zip(&q).for_each(|(x, qc)| *x -= step * qc);
-                stats.cg_iterations += 1;
-                if dot(&res, &res).sqrt() <= settings.cg_tolerance * norm0 {
-                    break;
-                }
-                z.par_iter_mut().enumerate().for_each(|(c, zc)| *zc = res[c] / jdiag(c));
-                let rz_new = dot(&res, &z);
-                let ratio = rz_new / rz;
-                rz = rz_new;
-                p.par_iter_mut().zip(&z).for_each(|(pc, zc)| *pc = zc + ratio * *pc);
-            }
-            // Update in enthalpy, not temperature (Nedjar 2002, Comput.
-            // Struct. 80:9-21): H_c += H'(T_c) dx_c, then T_c = H^-1. Plain
-            // T += dx cycles across a narrow freezing range, where H' jumps.
-            let failed = t
-                .par_iter_mut()
-                .zip(dx.par_iter())
-                .enumerate()
-                .map(|(c, (tc, d))| {
-                    let a = self.alpha[c];
-                    match law.solve(a, *tc, law.capacity(a, *tc) * d, 0.0) {
-                        Some(x) => {
-                            *tc = x;
-                            false
-                        }
-                        None => true,
-                    }
-                })
-                .reduce(|| false, |x, y| x || y);
-            if failed {
+            work.r.par_iter_mut().zip(&r).for_each(|(w, x)| *w = -x);
+            let norm0 = work.residual_norm();
+            let mut jacobian = Jacobian { solver: self, d0: &d0, face_total: &face_total, dt, inv_h2 };
+            stats.cg_iterations +=
+                pcg(&mut jacobian, &mut dx, &mut work, settings.cg_tolerance * norm0, settings.max_cg).iterations;
+            if !self.update_in_enthalpy(&mut t, &dx) {
                 break;
             }
         }
-        if !converged {
-            return Err(ThermalError::NotConverged {
-                step: self.steps + 1,
-                time_s: self.time + dt,
-                iterations: stats.newton_iterations,
-            });
-        }
-        // Book the energy at T^{n+1}, exactly as the equations used it.
-        let mut ledger = Ledger { absorbed_j: absorbed_w * dt, ..Ledger::default() };
-        let (rad, conv, evaporated) = self
-            .surface
-            .par_iter()
-            .zip(t_old.par_iter().zip(t.par_iter()))
+        Err(ThermalError::NotConverged {
+            step: self.steps + 1,
+            time_s: self.time + dt,
+            iterations: stats.newton_iterations,
+        })
+    }
+
+    /// The Newton update in enthalpy, not temperature (Nedjar 2002,
+    /// Comput. Struct. 80:9-21): `H_c += H'(T_c) dx_c`, then `T_c = H^-1`.
+    /// Plain `T += dx` cycles across a narrow freezing range, where H'
+    /// jumps. False when a cell's inversion failed.
+    fn update_in_enthalpy(&self, t: &mut [f64], dx: &[f64]) -> bool {
+        let law = self.law;
+        let failed = t
+            .par_iter_mut()
+            .zip(dx.par_iter())
             .enumerate()
-            .map(|(c, (&a, (&to, &tn)))| {
-                let to3 = to * to * to;
-                let (q, slope) = evap(c);
-                (
-                    dt * v * a * eps_sigma * (4.0 * to3 * tn - 3.0 * to3 * to - t_ref4),
-                    dt * v * a * hc * (tn - t_ref),
-                    dt * v * a * (q + slope * (tn - to)),
-                )
+            .map(|(c, (tc, d))| {
+                let a = self.alpha[c];
+                match law.solve(a, *tc, law.capacity(a, *tc) * d, 0.0) {
+                    Some(x) => {
+                        *tc = x;
+                        false
+                    }
+                    None => true,
+                }
             })
-            .reduce(|| (0.0, 0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1, x.2 + y.2));
-        ledger.radiated_j = rad;
-        ledger.convected_j = conv;
-        ledger.evaporated_j = evaporated;
-        ledger.boundary_in_j = bnd.iter().map(|&(c, a, b)| dt * v * (b - a * t[c]) * inv_h2).sum();
-        self.peak.par_iter_mut().zip(&t).for_each(|(pk, tc)| *pk = pk.max(*tc));
-        self.temperature = t;
-        self.ledger = self.ledger.add(ledger);
-        self.time += dt;
-        self.steps += 1;
-        Ok((ledger, stats))
+            .reduce(|| false, |x, y| x || y);
+        !failed
+    }
+
+    /// The energy the step booked, at `T^{n+1}` exactly as the equations
+    /// used it (absorbed power not included).
+    fn implicit_ledger(
+        &self,
+        dt: f64,
+        t_old: &[f64],
+        t: &[f64],
+        losses: &LinearLosses,
+        bnd: &[(usize, f64, f64)],
+    ) -> Ledger {
+        let g = self.grid;
+        let v = g.cell_volume();
+        let inv_h2 = 1.0 / (g.cell_size * g.cell_size);
+        let eps_sigma = self.losses.emissivity * STEFAN_BOLTZMANN;
+        let hc = self.losses.convection_coefficient;
+        let t_ref = self.losses.ambient_temperature;
+        let t_ref4 = t_ref.powi(4);
+        let evap = |c: usize| losses.evaporation.get(c).copied().unwrap_or((0.0, 0.0));
+        let surface = &self.surface;
+        let [rad, conv, evaporated] = sum3_indexed(g.cells(), |c| {
+            let (a, to, tn) = (surface[c], t_old[c], t[c]);
+            let to3 = to * to * to;
+            let (q, slope) = evap(c);
+            [
+                dt * v * a * eps_sigma * (4.0 * to3 * tn - 3.0 * to3 * to - t_ref4),
+                dt * v * a * hc * (tn - t_ref),
+                dt * v * a * (q + slope * (tn - to)),
+            ]
+        });
+        Ledger {
+            radiated_j: rad,
+            convected_j: conv,
+            evaporated_j: evaporated,
+            boundary_in_j: bnd.iter().map(|&(c, a, b)| dt * v * (b - a * t[c]) * inv_h2).sum(),
+            ..Ledger::default()
+        }
     }
 }

@@ -499,12 +499,15 @@ impl ThermalSolver {
         let plane = g.plane();
         let mut next = std::mem::take(&mut self.next);
         let mut peak = std::mem::take(&mut self.peak);
-        let outcome: Result<Ledger, (usize, usize, usize, f64)> = next
+        let planes: Vec<Result<Ledger, (usize, usize, usize, f64)>> = next
             .par_chunks_mut(plane)
             .zip(peak.par_chunks_mut(plane))
             .enumerate()
             .map(|(k, (out, pk))| self.plane_update_dispatch(k, dt, out, pk))
-            .try_reduce(Ledger::default, |a, b| Ok(a.add(b)));
+            .collect();
+        // The planes' ledgers added in plane order: the same sum for any
+        // thread count (the first unstable plane is the one reported).
+        let outcome = planes.into_iter().try_fold(Ledger::default(), |a, b| b.map(|b| a.add(b)));
         self.next = next;
         self.peak = peak;
         match outcome {

@@ -1,4 +1,4 @@
-//! Advection error metrics (VERIFICATION.md, "Interface advection").
+//! Advection error metrics (docs/verification.md#interface-advection).
 
 /// Shape error `E = sum |a_end - a_0| V / sum a_0 V` (uniform cells, so V
 /// cancels). Returns 0 for an empty start field.

@@ -2,7 +2,7 @@
 //! isoAdvector (Roenby, Bredmose & Jasak 2016, R. Soc. Open Sci.
 //! 3:160405) and split geometric PLIC (Weymouth & Yue 2010, J. Comput. Phys.
 //! 229:2853), behind one interface, with the prescribed benchmark flows, exact
-//! initial fractions and the error metrics of VERIFICATION.md.
+//! initial fractions and the error metrics of docs/verification.md#interface-advection.
 //!
 //! Both schemes run in 2-D (`nz = 1`) and in 3-D (`nz >= 3`): isoAdvector
 //! as [`isoadvector`] (2-D) and [`isoadvector3d`] (3-D, per-cell isoface

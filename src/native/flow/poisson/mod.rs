@@ -46,6 +46,7 @@ mod setup;
 mod tests;
 
 use super::FlowError;
+use crate::native::cg::{pcg, CgWork, SpdSystem};
 use crate::native::reduce::{dot_with, sum_with};
 use dense::Dense;
 use level::Level;
@@ -117,10 +118,7 @@ pub struct PoissonSolver {
     boundary_values: [Option<Vec<f64>>; 6],
     ready: bool,
     b: Vec<f64>,
-    r: Vec<f64>,
-    z: Vec<f64>,
-    d: Vec<f64>,
-    q: Vec<f64>,
+    cg: CgWork,
     partial: Vec<f64>,
 }
 
@@ -155,10 +153,7 @@ impl PoissonSolver {
             boundary_values: Default::default(),
             ready: false,
             b: vec![0.0; cells],
-            r: vec![0.0; cells],
-            z: vec![0.0; cells],
-            d: vec![0.0; cells],
-            q: vec![0.0; cells],
+            cg: CgWork::new(cells),
             partial: vec![0.0; crate::native::reduce::partials(cells)],
         })
     }
@@ -296,8 +291,8 @@ impl PoissonSolver {
             p.par_iter_mut().for_each(|v| *v -= mean);
         }
         let bnorm = dot_with(&self.b, &self.b, &mut self.partial).sqrt();
-        self.levels[0].residual(p, &self.b, &mut self.r);
-        let r0 = dot_with(&self.r, &self.r, &mut self.partial).sqrt();
+        self.levels[0].residual(p, &self.b, &mut self.cg.r);
+        let r0 = self.cg.residual_norm();
         let reference = if bnorm > 0.0 { bnorm } else { r0 };
         if reference == 0.0 {
             return Ok(SolveStats { iterations: 0, residual_rel: 0.0, initial_residual_rel: 0.0, levels: nlev });
@@ -308,31 +303,16 @@ impl PoissonSolver {
         let mut iterations = 0;
         // Outer loop: restart from the true residual if the recurrence drifted.
         while rnorm > target && iterations < max_iter {
-            self.precondition();
-            let mut rz = dot_with(&self.r, &self.z, &mut self.partial);
-            self.d.copy_from_slice(&self.z);
-            while iterations < max_iter {
-                iterations += 1;
-                self.levels[0].apply(&self.d, &mut self.q);
-                let dq = dot_with(&self.d, &self.q, &mut self.partial);
-                if dq.is_nan() || dq <= 0.0 {
-                    break;
-                }
-                let alpha = rz / dq;
-                p.par_iter_mut().zip(&self.d).for_each(|(x, d)| *x += alpha * d);
-                self.r.par_iter_mut().zip(&self.q).for_each(|(r, q)| *r -= alpha * q);
-                let rn = dot_with(&self.r, &self.r, &mut self.partial).sqrt();
-                if rn <= target {
-                    break;
-                }
-                self.precondition();
-                let rz_new = dot_with(&self.r, &self.z, &mut self.partial);
-                let beta = rz_new / rz;
-                rz = rz_new;
-                self.d.par_iter_mut().zip(&self.z).for_each(|(d, z)| *d = z + beta * *d);
-            }
-            self.levels[0].residual(p, &self.b, &mut self.r);
-            rnorm = dot_with(&self.r, &self.r, &mut self.partial).sqrt();
+            let mut system = Multigrid {
+                levels: &mut self.levels,
+                coarse: &mut self.coarse,
+                smoothing: self.smoothing,
+                singular: self.singular,
+                partial: &mut self.partial,
+            };
+            iterations += pcg(&mut system, p, &mut self.cg, target, max_iter - iterations).iterations;
+            self.levels[0].residual(p, &self.b, &mut self.cg.r);
+            rnorm = self.cg.residual_norm();
             if !rnorm.is_finite() {
                 break;
             }
@@ -346,16 +326,6 @@ impl PoissonSolver {
             Ok(SolveStats { iterations, residual_rel, initial_residual_rel: initial, levels: nlev })
         } else {
             Err(FlowError::NotConverged { iterations, residual_rel, tol_rel })
-        }
-    }
-
-    /// `z = B r`: one V-cycle (mean removed when singular).
-    fn precondition(&mut self) {
-        let nu = self.smoothing;
-        vcycle(&mut self.levels, &mut self.coarse, nu, &self.r, &mut self.z);
-        if self.singular {
-            let mean = sum_with(&self.z, &mut self.partial) / self.z.len() as f64;
-            self.z.par_iter_mut().for_each(|v| *v -= mean);
         }
     }
 
@@ -452,6 +422,30 @@ pub fn apply_operator(
     level.apply(p, out);
     out.iter_mut().zip(&source).for_each(|(o, s)| *o = s - *o);
     Ok(())
+}
+
+/// The fine-level operator with one V-cycle as its preconditioner (mean
+/// removed when the system is singular), for [`pcg`].
+struct Multigrid<'a> {
+    levels: &'a mut [Level],
+    coarse: &'a mut Dense,
+    smoothing: usize,
+    singular: bool,
+    partial: &'a mut [f64],
+}
+
+impl SpdSystem for Multigrid<'_> {
+    fn apply(&mut self, x: &[f64], out: &mut [f64]) {
+        self.levels[0].apply(x, out);
+    }
+
+    fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
+        vcycle(self.levels, self.coarse, self.smoothing, r, z);
+        if self.singular {
+            let mean = sum_with(z, self.partial) / z.len() as f64;
+            z.par_iter_mut().for_each(|v| *v -= mean);
+        }
+    }
 }
 
 /// One V-cycle for `M x = b` from `x = 0` on `levels[0]`.
