@@ -58,8 +58,6 @@ use setup::{boundary_value, dirichlet_source, fill_fine, side_faces, validate};
 /// dominated the step of a small grid refactored every time step).
 pub const COARSEST_CELLS: usize = 64;
 
-/// Vector length per partial sum of the deterministic dot products.
-
 /// What lies beyond one side of the box.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Side {
