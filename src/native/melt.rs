@@ -9,7 +9,7 @@
 //! bounds below stops the run with the limit that was broken named. The
 //! pipeline and `bench melt` both advance through it.
 
-use super::flow::melt::{MeltFlow, MeltFlowError};
+use super::flow::melt::{MeltFlow, MeltFlowError, MeltFlowStats};
 use super::flow::{MeltPhases, MomentumPhases};
 use super::thermal::{ImplicitSettings, ImplicitStats, ThermalError, ThermalSolver};
 use crate::scene::scan::BeamState;
@@ -136,72 +136,92 @@ impl Stepper {
         match self {
             Stepper::Conduction(s) => {
                 let beam = beam_at(s.time + 0.5 * dt);
-                match scheme {
+                let implicit = match scheme {
                     TimeScheme::Explicit => {
                         s.step(dt, &beam)?;
-                        Ok(StepInfo { substeps: 1, ..StepInfo::default() })
+                        None
                     }
-                    TimeScheme::Implicit => {
-                        let (_, st) = s.step_implicit(dt, &beam, implicit)?;
-                        Ok(StepInfo { implicit: Some(st), substeps: 1, ..StepInfo::default() })
-                    }
-                }
+                    TimeScheme::Implicit => Some(s.step_implicit(dt, &beam, implicit)?.1),
+                };
+                Ok(StepInfo { implicit, substeps: 1, ..StepInfo::default() })
             }
-            Stepper::Flow(f) => {
-                let h = f.thermal.grid().cell_size;
-                let time = f.thermal.time;
-                // Sub-steps, each re-checked against the current speed (the
-                // flow can speed up within a stage step), at 0.8 of the limit.
-                let limit = f.vof.max_courant;
-                // The active region follows the melt pool, once per stage step.
-                f.update_region().map_err(MeltFlowError::Flow)?;
-                let stage_step = f.thermal.steps;
-                let end = time + dt;
-                let mut info = StepInfo::default();
-                let mut remaining = dt;
-                while remaining > 1e-12 * dt {
-                    let speed = f.max_speed();
-                    if !speed.is_finite() || speed > SPEED_CEILING_M_S {
-                        let at = f.fastest_face(0.0).map_or_else(String::new, |face| format!(" ({face})"));
-                        let metal = f
-                            .fastest_face(0.5)
-                            .map_or_else(String::new, |face| format!("; fastest in the metal: {face}"));
-                        let at = format!("{at}{metal}");
-                        return Err(StepperError::BlowUp {
-                            time_s: f.thermal.time,
-                            what: format!("|U| = {speed:e} m/s exceeds the sane bound {SPEED_CEILING_M_S} m/s{at}"),
-                        });
-                    }
-                    let allowed = if speed > 0.0 { 0.8 * limit * h / speed } else { f64::INFINITY };
-                    let left = (remaining / allowed).ceil().max(1.0);
-                    if info.substeps as f64 + left > MAX_SUBSTEPS as f64 {
-                        return Err(StepperError::BlowUp {
-                            time_s: f.thermal.time,
-                            what: format!(
-                                "the advection limit (vof.max_courant {limit}) at |U| = {speed:.3e} m/s needs more \
-                                 than {MAX_SUBSTEPS} sub-steps of the stage step {dt:e} s"
-                            ),
-                        });
-                    }
-                    let sub = remaining / left;
-                    let beam = beam_at(f.thermal.time + 0.5 * sub);
-                    let st = f.step(sub, &beam)?;
-                    info.substeps += 1;
-                    info.pressure_iterations += st.flow.pressure_iterations;
-                    info.max_speed_m_s = info.max_speed_m_s.max(st.flow.max_speed_m_s);
-                    info.region_cells += st.region_cells as u64;
-                    info.phases += st.phases;
-                    info.momentum += st.flow.phases;
-                    remaining -= sub;
-                }
-                f.thermal.time = end;
-                // One stage step, however many sub-steps it took.
-                f.thermal.steps = stage_step + 1;
-                if let Some(what) = temperature_out_of_bounds(f.thermal.temperature()) {
-                    return Err(StepperError::BlowUp { time_s: f.thermal.time, what });
-                }
-                Ok(info)
-            }
+            Stepper::Flow(f) => flow_stage_step(f, dt, beam_at),
         }
+    }
+}
+
+/// One stage step of the coupled flow: the region follows the melt pool,
+/// then equal sub-steps within the interface Courant limit, each after the
+/// speed check; the temperature is checked at the end.
+fn flow_stage_step(f: &mut MeltFlow, dt: f64, beam_at: &dyn Fn(f64) -> BeamState) -> Result<StepInfo, StepperError> {
+    let (start, stage_step) = (f.thermal.time, f.thermal.steps);
+    // The active region follows the melt pool and unresolved debris goes,
+    // once per stage step.
+    f.update_region().map_err(MeltFlowError::Flow)?;
+    let mut info = StepInfo::default();
+    let mut remaining = dt;
+    while remaining > 1e-12 * dt {
+        let speed = checked_speed(f)?;
+        let sub = sub_step(f, speed, remaining, dt, info.substeps)?;
+        let beam = beam_at(f.thermal.time + 0.5 * sub);
+        let st = f.step(sub, &beam)?;
+        info.add(&st);
+        remaining -= sub;
+    }
+    f.thermal.time = start + dt;
+    // One stage step, however many sub-steps it took.
+    f.thermal.steps = stage_step + 1;
+    if let Some(what) = temperature_out_of_bounds(f.thermal.temperature()) {
+        return Err(StepperError::BlowUp { time_s: f.thermal.time, what });
+    }
+    Ok(info)
+}
+
+/// The flow's largest face speed, or the blow-up that names where it broke
+/// the ceiling.
+fn checked_speed(f: &MeltFlow) -> Result<f64, StepperError> {
+    let speed = f.max_speed();
+    if speed.is_finite() && speed <= SPEED_CEILING_M_S {
+        return Ok(speed);
+    }
+    let at = f.fastest_face(0.0).map_or_else(String::new, |face| format!(" ({face})"));
+    let metal = f.fastest_face(0.5).map_or_else(String::new, |face| format!("; fastest in the metal: {face}"));
+    Err(StepperError::BlowUp {
+        time_s: f.thermal.time,
+        what: format!("|U| = {speed:e} m/s exceeds the sane bound {SPEED_CEILING_M_S} m/s{at}{metal}"),
+    })
+}
+
+/// The next sub-step: `remaining` split into as many equal parts as keep
+/// the interface Courant number at 0.8 of `vof.max_courant` at `speed`
+/// (re-checked at every sub-step: the flow can speed up within a stage
+/// step); a blow-up when the stage step of `dt` would need more than
+/// [`MAX_SUBSTEPS`] (`done` taken so far).
+fn sub_step(f: &MeltFlow, speed: f64, remaining: f64, dt: f64, done: u32) -> Result<f64, StepperError> {
+    let h = f.thermal.grid().cell_size;
+    let limit = f.vof.max_courant;
+    let allowed = if speed > 0.0 { 0.8 * limit * h / speed } else { f64::INFINITY };
+    let left = (remaining / allowed).ceil().max(1.0);
+    if done as f64 + left > MAX_SUBSTEPS as f64 {
+        return Err(StepperError::BlowUp {
+            time_s: f.thermal.time,
+            what: format!(
+                "the advection limit (vof.max_courant {limit}) at |U| = {speed:.3e} m/s needs more than \
+                 {MAX_SUBSTEPS} sub-steps of the stage step {dt:e} s"
+            ),
+        });
+    }
+    Ok(remaining / left)
+}
+
+impl StepInfo {
+    /// Book one sub-step of the coupled flow.
+    fn add(&mut self, st: &MeltFlowStats) {
+        self.substeps += 1;
+        self.pressure_iterations += st.flow.pressure_iterations;
+        self.max_speed_m_s = self.max_speed_m_s.max(st.flow.max_speed_m_s);
+        self.region_cells += st.region_cells as u64;
+        self.phases += st.phases;
+        self.momentum += st.flow.phases;
     }
 }
