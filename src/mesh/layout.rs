@@ -77,8 +77,7 @@ impl Layout {
     /// number: face `q[d]` lies below cell `q[d]` along `d`).
     #[inline]
     pub fn face(&self, d: usize, q: [usize; 3]) -> usize {
-        let f = self.face_dims(d);
-        q[0] + f[0] * (q[1] + f[1] * q[2])
+        face_index(self.n, d, q)
     }
 
     /// Centre of the face normal to `d` at `q`, m.
@@ -89,6 +88,16 @@ impl Layout {
         x[d] = (o[d] + q[d]) as f64 * self.h;
         x
     }
+}
+
+/// Index of the face normal to `d` at position `q` on a grid of `n` cells
+/// (`q[d]` in `0..=n[d]`): the one face indexing of the crate, x fastest
+/// over the face counts `n` with `n[d] + 1` along `d`.
+#[inline]
+pub fn face_index(n: [usize; 3], d: usize, q: [usize; 3]) -> usize {
+    let mut f = n;
+    f[d] += 1;
+    q[0] + f[0] * (q[1] + f[1] * q[2])
 }
 
 /// `q` moved by `s` (+1 or -1) along `d`; `None` when it leaves `0..lim`.

@@ -12,6 +12,7 @@
 //! recovered from the enthalpy with the new metal fraction.
 
 use super::{ThermalError, ThermalSolver};
+use crate::mesh::layout::face_index;
 use crate::mesh::CellBox;
 use crate::native::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
 
@@ -142,7 +143,7 @@ impl ThermalSolver {
             for k in 0..fd[2] {
                 for j in 0..fd[1] {
                     for i in 0..fd[0] {
-                        let f = i + fd[0] * (j + fd[1] * k);
+                        let f = face_index(region.n, d, [i, j, k]);
                         let phi = fluxes.volume[d][f];
                         if phi == 0.0 {
                             continue;

@@ -11,6 +11,7 @@
 //! divergence theorem applied to each cell.
 
 use super::VofError;
+use crate::mesh::layout::face_index;
 use crate::mesh::Grid;
 use std::f64::consts::PI;
 
@@ -59,19 +60,19 @@ impl FaceVelocity {
     /// Index of x-face `i` (left of cell `i`) of row (j, k).
     #[inline]
     pub fn iu(grid: &Grid, i: usize, j: usize, k: usize) -> usize {
-        i + (grid.nx + 1) * (j + grid.ny * k)
+        face_index([grid.nx, grid.ny, grid.nz], 0, [i, j, k])
     }
 
     /// Index of y-face `j` (below cell row `j`) at (i, k).
     #[inline]
     pub fn iv(grid: &Grid, i: usize, j: usize, k: usize) -> usize {
-        i + grid.nx * (j + (grid.ny + 1) * k)
+        face_index([grid.nx, grid.ny, grid.nz], 1, [i, j, k])
     }
 
     /// Index of z-face `k` (below cell layer `k`) at (i, j).
     #[inline]
     pub fn iw(grid: &Grid, i: usize, j: usize, k: usize) -> usize {
-        i + grid.nx * (j + grid.ny * k)
+        face_index([grid.nx, grid.ny, grid.nz], 2, [i, j, k])
     }
 
     /// A 2-D field (every z-layer the same, `w = 0`) from the stream function
