@@ -4,14 +4,14 @@
 //! unmelted powder, relative density), cool through the dwell, and hand the
 //! state to the next layer in its frame.
 
-use super::artifacts::{AlphaField, MeltState, ParticleBed};
+use super::artifacts::{AlphaField, ArtifactError, MeltState, ParticleBed};
 use super::deposit::{floor_geometry, FloorGeometry};
 use super::layer_state::{self, LayerState, FLOOR_FILE, STATE_FILE};
 use super::outputs::OutputError;
 use super::plan::Plan;
 use super::rundir::{write_atomic, RunDir, StageRecord};
 use super::{product_hash, PipelineError, RunReport};
-use crate::geometry::layer_metrics::{self, HeightMap, Roughness, Track, TrackMetrics};
+use crate::geometry::layer_metrics::{self, HeightMap, ParticleMeltSummary, Roughness, Track, TrackMetrics};
 use crate::geometry::pores::{self, PoreReport};
 use crate::geometry::surface::{self, Surface, SurfaceOptions};
 use crate::material::thermal::ThermalLaw;
@@ -180,30 +180,96 @@ pub fn run(
 ) -> Result<(LayerState, String), PipelineError> {
     let layer = job.layer;
     let stage_dir = dir.stage_dir(layer, "surface")?;
-    let art = |source| PipelineError::Artifact { layer, stage: "surface", source };
     if let Some(rec) = dir.completed(layer, "surface", hash) {
-        if let Ok(s) = serde_json::from_value(rec.summary.clone()) {
-            report.layers.push(s);
-        }
-        let product = surface_product(rec);
-        report.stages_skipped.push(format!("layer-{layer:02}/surface"));
-        return Ok((LayerState::load(&stage_dir).map_err(art)?, product));
+        return reuse_completed(rec, layer, &stage_dir, report);
     }
     let t0 = Instant::now();
-    let scene = job.scene;
     let grid = job.melt.grid;
-    let h = grid.cell_size;
-    let m = &scene.material;
-    let law = ThermalLaw::new(m, scene.spec.physics.has(PhysicsModel::LatentHeat));
     let mut alpha = job.melt.alpha.clone();
     let mut temperature = job.melt.temperature.clone();
-    let peak = &job.melt.peak_temperature;
     // 1. Consolidation of the molten powder (conduction-only scenes).
+    let consolidation = consolidate_powder(job, &mut alpha, &mut temperature);
+    let mut files: Vec<PathBuf> = Vec::new();
+    // 2. The solidified surface.
+    let solid = write_solid_surface(layer, &grid, &alpha, &stage_dir, &mut files)?;
+    // 3. Metrics.
+    let metrics = measure_layer(job, &grid, &alpha, &stage_dir, &mut files)?;
+    // 4. Dwell: laser off, backward Euler.
+    let dwell = if job.last { 0.0 } else { job.scene.spec.layers.dwell_time };
+    let dwell_out = if dwell > 0.0 {
+        cool_through_dwell(job, &grid, &alpha, &mut temperature, dwell, metrics.roughness.mean_height_m)?
+    } else {
+        0.0
+    };
+    // 5. Hand-over in the next layer's frame.
+    let (state, handover) = hand_over(job, grid, alpha, temperature, &solid.surface, &stage_dir, &mut files)?;
+    let ps = metrics.particles.unwrap_or_default();
+    let summary = LayerSummary {
+        layer,
+        hatch_angle_deg: hatch_angle(job.path),
+        previous_surface_height_m: job.alpha.surface_height,
+        roughness: metrics.roughness,
+        roughness_box: metrics.roughness_box,
+        tracks: metrics.tracks,
+        pores: metrics.pores.pores.len(),
+        pore_volume_m3: metrics.pores.total_volume_m3,
+        largest_pore_diameter_m: metrics.pores.pores.iter().map(|p| p.equivalent_diameter_m).fold(0.0, f64::max),
+        particles: ps.particles,
+        unmelted_particles: ps.unmelted,
+        partly_melted_particles: ps.partly_melted,
+        fully_melted_particles: ps.fully_melted,
+        unmelted_volume_m3: ps.unmelted_volume_m3,
+        relative_density: metrics.relative_density,
+        consolidation,
+        surface_triangles: solid.surface.triangles.len(),
+        surface_open_edges_inside: solid.open_inside,
+        dwell_time_s: dwell,
+        dwell_energy_out_j: dwell_out,
+        metal_left_domain_m3: handover.metal_left_m3,
+        next_gap_volume_m3: handover.gap_volume_m3,
+        wall_time_s: t0.elapsed().as_secs_f64(),
+    };
+    let product = record_summary(dir, hash, &stage_dir, &summary, files)?;
+    report.layers.push(summary);
+    report.stages_run.push(format!("layer-{layer:02}/surface"));
+    Ok((state, product))
+}
+
+/// The error of a state file of the stage.
+fn art_err(layer: u32) -> impl Fn(ArtifactError) -> PipelineError {
+    move |source| PipelineError::Artifact { layer, stage: "surface", source }
+}
+
+/// A completed stage: its summary goes into `report`, its carried state is
+/// loaded from `stage_dir`.
+fn reuse_completed(
+    rec: &StageRecord,
+    layer: u32,
+    stage_dir: &Path,
+    report: &mut RunReport,
+) -> Result<(LayerState, String), PipelineError> {
+    if let Ok(s) = serde_json::from_value(rec.summary.clone()) {
+        report.layers.push(s);
+    }
+    let product = surface_product(rec);
+    report.stages_skipped.push(format!("layer-{layer:02}/surface"));
+    Ok((LayerState::load(stage_dir).map_err(art_err(layer))?, product))
+}
+
+/// Consolidates the molten powder of `alpha` and `temperature` when the
+/// scene names `consolidation`, and logs what it did.
+fn consolidate_powder(job: &SurfaceJob, alpha: &mut [f64], temperature: &mut [f64]) -> Option<ConsolidationReport> {
+    let layer = job.layer;
+    let scene = job.scene;
+    let grid = job.melt.grid;
+    let m = &scene.material;
+    let law = ThermalLaw::new(m, scene.spec.physics.has(PhysicsModel::LatentHeat));
+    let peak = &job.melt.peak_temperature;
     let consolidation = scene
         .spec
         .physics
         .has(PhysicsModel::Consolidation)
-        .then(|| consolidate(&grid, &mut alpha, &mut temperature, peak, &law, m.liquidus));
+        .then(|| consolidate(&grid, alpha, temperature, peak, &law, m.liquidus));
     if let Some(c) = &consolidation {
         tracing::info!(
             layer,
@@ -213,10 +279,28 @@ pub fn run(
             "consolidation"
         );
     }
-    let mut files: Vec<PathBuf> = Vec::new();
-    // 2. The solidified surface.
-    let surf = surface::isosurface(&grid, &alpha, &SurfaceOptions::floor())
-        .map_err(|e| out_err(layer, &stage_dir, format!("surface reconstruction: {e}")))?;
+    consolidation
+}
+
+/// The solidified alpha = 0.5 surface and its open edges away from the four
+/// periodic box sides.
+struct SolidSurface {
+    surface: Surface,
+    open_inside: usize,
+}
+
+/// Reconstructs the solidified surface of `alpha` and writes it to
+/// `surface.stl` (added to `files`).
+fn write_solid_surface(
+    layer: u32,
+    grid: &Grid,
+    alpha: &[f64],
+    stage_dir: &Path,
+    files: &mut Vec<PathBuf>,
+) -> Result<SolidSurface, PipelineError> {
+    let h = grid.cell_size;
+    let surf = surface::isosurface(grid, alpha, &SurfaceOptions::floor())
+        .map_err(|e| out_err(layer, stage_dir, format!("surface reconstruction: {e}")))?;
     let ext = grid.extent();
     let open_inside = surf.edge_report_excluding_box(ext[0], ext[1]).boundary_edges;
     let stl = stage_dir.join("surface.stl");
@@ -232,67 +316,135 @@ pub fn run(
         .collect();
     write_stl(&stl, triangles, layer)?;
     files.push(stl);
-    // 3. Metrics.
-    let heights = layer_metrics::height_map(&grid, &alpha, 0.5);
+    Ok(SolidSurface { surface: surf, open_inside })
+}
+
+/// The measurements of the solidified layer that go into its summary.
+struct LayerMetrics {
+    roughness: Roughness,
+    roughness_box: Roughness,
+    tracks: Vec<TrackMetrics>,
+    pores: PoreReport,
+    particles: Option<ParticleMeltSummary>,
+    relative_density: f64,
+}
+
+/// Measures the solidified layer (height map, roughness, tracks, pores,
+/// particles, relative density) and writes the tables, and the height-map
+/// plot when the scene asks for plots (added to `files`).
+fn measure_layer(
+    job: &SurfaceJob,
+    grid: &Grid,
+    alpha: &[f64],
+    stage_dir: &Path,
+    files: &mut Vec<PathBuf>,
+) -> Result<LayerMetrics, PipelineError> {
+    let layer = job.layer;
+    let scene = job.scene;
+    let m = &scene.material;
+    let peak = &job.melt.peak_temperature;
+    let heights = layer_metrics::height_map(grid, alpha, 0.5);
     let tracks = tracks_of(job.path);
     let hatch = scene.spec.scan.hatch_spacing;
     let reach = (0.5 * hatch).max(scene.spec.laser.radius);
-    let mask = scanned_mask(&grid, &tracks, reach);
+    let mask = scanned_mask(grid, &tracks, reach);
     let roughness = layer_metrics::roughness_masked(&heights, &mask);
     let roughness_box = layer_metrics::roughness_masked(&heights, &vec![true; grid.plane()]);
     let reference = job.alpha.surface_height;
-    let track_metrics = layer_metrics::track_metrics(&grid, &alpha, peak, m.liquidus, &tracks, reference, TRACK_TRIM);
+    let track_metrics = layer_metrics::track_metrics(grid, alpha, peak, m.liquidus, &tracks, reference, TRACK_TRIM);
     let pore_report =
-        pores::find_pores(&grid, &alpha, 0.5).map_err(|e| out_err(layer, &stage_dir, format!("pore search: {e}")))?;
+        pores::find_pores(grid, alpha, 0.5).map_err(|e| out_err(layer, stage_dir, format!("pore search: {e}")))?;
     let (fractions, particles) = match job.bed {
         Some(b) => {
-            let f = layer_metrics::particle_melt_fractions(&grid, &b.centres, &b.radii, peak, m.liquidus);
+            let f = layer_metrics::particle_melt_fractions(grid, &b.centres, &b.radii, peak, m.liquidus);
             let s = layer_metrics::summarize_particles(&f, &b.radii, UNMELTED_BELOW, MELTED_ABOVE);
             (f, Some(s))
         }
         None => (Vec::new(), None),
     };
     let relative_density =
-        layer_metrics::relative_density_masked(&grid, &alpha, &mask, reference, roughness.mean_height_m);
-    files.extend(write_metrics(&stage_dir, layer, &grid, &heights, &track_metrics, &pore_report, job.bed, &fractions)?);
+        layer_metrics::relative_density_masked(grid, alpha, &mask, reference, roughness.mean_height_m);
+    files.extend(write_metrics(stage_dir, layer, grid, &heights, &track_metrics, &pore_report, job.bed, &fractions)?);
     if scene.spec.output.plots {
-        files.push(height_map_png(&stage_dir, layer, &grid, &heights, job.path)?);
+        files.push(height_map_png(stage_dir, layer, grid, &heights, job.path)?);
     }
-    // 4. Dwell: laser off, backward Euler.
+    Ok(LayerMetrics {
+        roughness,
+        roughness_box,
+        tracks: track_metrics,
+        pores: pore_report,
+        particles,
+        relative_density,
+    })
+}
+
+/// Cools the layer through a dwell of `dwell` s (laser off, backward Euler
+/// in `layers.dwell_steps` steps) from `temperature`, which it replaces by
+/// the end temperature; returns the energy that left, J.
+fn cool_through_dwell(
+    job: &SurfaceJob,
+    grid: &Grid,
+    alpha: &[f64],
+    temperature: &mut Vec<f64>,
+    dwell: f64,
+    surface_height: f64,
+) -> Result<f64, PipelineError> {
+    let layer = job.layer;
+    let scene = job.scene;
     let layers = &scene.spec.layers;
-    let mut dwell_out = 0.0;
-    let dwell = if job.last { 0.0 } else { layers.dwell_time };
-    if dwell > 0.0 {
-        let field = AlphaField { grid, alpha: alpha.clone(), surface_height: roughness.mean_height_m };
-        let mut solver = super::melt::build_solver(scene, &field, Some(&temperature))
-            .map_err(|source| PipelineError::Melt { layer, source: source.into() })?;
-        let off = BeamState { position: [0.0, 0.0], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
-        let dt = dwell / f64::from(layers.dwell_steps);
-        let settings = ImplicitSettings::default();
-        let before = solver.ledger;
-        let mut done = 0.0;
-        let mut step = dt;
-        // A step whose Newton iteration fails (it leaves the state as it
-        // was) is retried in halves; the step grows back after a success.
-        while done < dwell * (1.0 - 1e-12) {
-            let try_dt = step.min(dwell - done);
-            match solver.step_implicit(try_dt, &off, &settings) {
-                Ok(_) => {
-                    done += try_dt;
-                    step = (2.0 * step).min(dt);
-                }
-                Err(e) if try_dt > dt * 1e-6 => {
-                    tracing::debug!(layer, dt_s = try_dt, "dwell step retried in halves: {e}");
-                    step = 0.5 * try_dt;
-                }
-                Err(e) => return Err(PipelineError::Melt { layer, source: e.into() }),
+    let field = AlphaField { grid: *grid, alpha: alpha.to_vec(), surface_height };
+    let mut solver = super::melt::build_solver(scene, &field, Some(temperature.as_slice()))
+        .map_err(|source| PipelineError::Melt { layer, source: source.into() })?;
+    let off = BeamState { position: [0.0, 0.0], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
+    let dt = dwell / f64::from(layers.dwell_steps);
+    let settings = ImplicitSettings::default();
+    let before = solver.ledger;
+    let mut done = 0.0;
+    let mut step = dt;
+    // A step whose Newton iteration fails (it leaves the state as it
+    // was) is retried in halves; the step grows back after a success.
+    while done < dwell * (1.0 - 1e-12) {
+        let try_dt = step.min(dwell - done);
+        match solver.step_implicit(try_dt, &off, &settings) {
+            Ok(_) => {
+                done += try_dt;
+                step = (2.0 * step).min(dt);
             }
+            Err(e) if try_dt > dt * 1e-6 => {
+                tracing::debug!(layer, dt_s = try_dt, "dwell step retried in halves: {e}");
+                step = 0.5 * try_dt;
+            }
+            Err(e) => return Err(PipelineError::Melt { layer, source: e.into() }),
         }
-        let spent = solver.ledger.since(before);
-        dwell_out = -spent.net_in_j();
-        temperature = solver.temperature().to_vec();
     }
-    // 5. Hand-over in the next layer's frame.
+    let spent = solver.ledger.since(before);
+    let dwell_out = -spent.net_in_j();
+    *temperature = solver.temperature().to_vec();
+    Ok(dwell_out)
+}
+
+/// What the hand-over to the next layer measured.
+struct HandOver {
+    /// Metal shifted out at the bottom (platform frame), m3.
+    metal_left_m3: f64,
+    /// Room between the surface and the next recoat plane, m3.
+    gap_volume_m3: f64,
+}
+
+/// Hands the fields to the next layer in its frame: shifts them down
+/// (platform frame), builds the floor the next powder settles on, saves the
+/// state (added to `files`) and returns it as read back from the files.
+fn hand_over(
+    job: &SurfaceJob,
+    grid: Grid,
+    mut alpha: Vec<f64>,
+    mut temperature: Vec<f64>,
+    surf: &Surface,
+    stage_dir: &Path,
+    files: &mut Vec<PathBuf>,
+) -> Result<(LayerState, HandOver), PipelineError> {
+    let layer = job.layer;
+    let scene = job.scene;
     let mut metal_left = 0.0;
     let cells = metal_left_cells(scene, &grid, job.last);
     if cells > 0 {
@@ -300,22 +452,7 @@ pub fn run(
         layer_state::shift_down(&grid, &mut temperature, cells, scene.spec.domain.initial_temperature);
     }
     let next_heights = layer_metrics::height_map(&grid, &alpha, 0.5);
-    let floor = match layers.floor_mesh {
-        FloorMesh::HeightMap => {
-            crate::mesh::triangle::triangulate_height_field(ext[0], ext[1], grid.nx, grid.ny, |x, y| {
-                next_heights.sample(x, y)
-            })
-        }
-        FloorMesh::Isosurface => {
-            let mesh = floor_surface(&surf, ext[0], ext[1], layers.floor_tolerance_cells * h).to_triangles();
-            let dz = cells as f64 * h;
-            if dz > 0.0 {
-                layer_state::shift_triangles(&mesh, dz)
-            } else {
-                mesh
-            }
-        }
-    };
+    let floor = next_floor(scene, &grid, surf, &next_heights, cells);
     tracing::info!(layer, triangles = surf.triangles.len(), floor_triangles = floor.len(), "surface reconstructed");
     let known: Vec<f64> = next_heights.heights.iter().cloned().filter(|z| z.is_finite()).collect();
     let surface_height = if known.is_empty() { 0.0 } else { known.iter().sum::<f64>() / known.len() as f64 };
@@ -331,38 +468,50 @@ pub fn run(
         gap_volume_m3: gap,
         floor: FloorGeometry::Mesh { path: stage_dir.join(FLOOR_FILE), scale: 1.0, triangles: floor },
     };
-    files.extend(state.save(&stage_dir).map_err(art)?);
+    files.extend(state.save(stage_dir).map_err(art_err(layer))?);
     // Hand over what the files hold (the STL keeps 9 digits), exactly what a
     // resumed run reads back, so both continue from the same floor.
-    let state = LayerState::load(&stage_dir).map_err(art)?;
-    let ps = particles.unwrap_or_default();
-    let summary = LayerSummary {
-        layer,
-        hatch_angle_deg: hatch_angle(job.path),
-        previous_surface_height_m: reference,
-        roughness,
-        roughness_box,
-        tracks: track_metrics,
-        pores: pore_report.pores.len(),
-        pore_volume_m3: pore_report.total_volume_m3,
-        largest_pore_diameter_m: pore_report.pores.iter().map(|p| p.equivalent_diameter_m).fold(0.0, f64::max),
-        particles: ps.particles,
-        unmelted_particles: ps.unmelted,
-        partly_melted_particles: ps.partly_melted,
-        fully_melted_particles: ps.fully_melted,
-        unmelted_volume_m3: ps.unmelted_volume_m3,
-        relative_density,
-        consolidation,
-        surface_triangles: surf.triangles.len(),
-        surface_open_edges_inside: open_inside,
-        dwell_time_s: dwell,
-        dwell_energy_out_j: dwell_out,
-        metal_left_domain_m3: metal_left,
-        next_gap_volume_m3: gap,
-        wall_time_s: t0.elapsed().as_secs_f64(),
-    };
+    let state = LayerState::load(stage_dir).map_err(art_err(layer))?;
+    Ok((state, HandOver { metal_left_m3: metal_left, gap_volume_m3: gap }))
+}
+
+/// The floor mesh of the next layer (`layers.floor_mesh`): the next height
+/// map triangulated, or the floor surface of `surf` moved down by the
+/// `cells` the fields moved.
+fn next_floor(scene: &Scene, grid: &Grid, surf: &Surface, next_heights: &HeightMap, cells: usize) -> Vec<Tri> {
+    let layers = &scene.spec.layers;
+    let ext = grid.extent();
+    let h = grid.cell_size;
+    match layers.floor_mesh {
+        FloorMesh::HeightMap => {
+            crate::mesh::triangle::triangulate_height_field(ext[0], ext[1], grid.nx, grid.ny, |x, y| {
+                next_heights.sample(x, y)
+            })
+        }
+        FloorMesh::Isosurface => {
+            let mesh = floor_surface(surf, ext[0], ext[1], layers.floor_tolerance_cells * h).to_triangles();
+            let dz = cells as f64 * h;
+            if dz > 0.0 {
+                layer_state::shift_triangles(&mesh, dz)
+            } else {
+                mesh
+            }
+        }
+    }
+}
+
+/// Writes `layer.json` (added to `files`), logs the layer and records the
+/// finished stage; returns its product hash.
+fn record_summary(
+    dir: &mut RunDir,
+    hash: &str,
+    stage_dir: &Path,
+    summary: &LayerSummary,
+    mut files: Vec<PathBuf>,
+) -> Result<String, PipelineError> {
+    let layer = summary.layer;
     let json = stage_dir.join("layer.json");
-    let text = serde_json::to_string_pretty(&summary).map_err(|e| out_err(layer, &json, e))?;
+    let text = serde_json::to_string_pretty(summary).map_err(|e| out_err(layer, &json, e))?;
     write_atomic(&json, text.as_bytes()).map_err(|e| out_err(layer, &json, e))?;
     files.push(json);
     tracing::info!(
@@ -380,14 +529,10 @@ pub fn run(
         hash,
         files.iter().map(|f| dir.relative(f)).collect(),
         summary.wall_time_s,
-        serde_json::to_value(&summary).unwrap_or_default(),
+        serde_json::to_value(summary).unwrap_or_default(),
     );
-    let product = surface_product(dir.record(rec)?);
-    report.layers.push(summary);
-    report.stages_run.push(format!("layer-{layer:02}/surface"));
-    Ok((state, product))
+    Ok(surface_product(dir.record(rec)?))
 }
-
 /// Cells the fields move down before the next layer (platform frame).
 fn metal_left_cells(scene: &Scene, grid: &Grid, last: bool) -> usize {
     if last || scene.spec.layers.frame != LayerFrame::Platform {
