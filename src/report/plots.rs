@@ -568,6 +568,29 @@ fn heat_map_with(
     levels: &[f64],
     text: bool,
 ) -> Result<(), PlotError> {
+    check_heat_map_inputs(path, slice, contour_field)?;
+    let [x0, x1, y0, y1] = slice.extent;
+    let (pw, ph) = heat_map_plot_size((x1 - x0) / (y1 - y0));
+    let main_w = HM_MARGIN_L + HM_LABEL_L + pw + HM_MARGIN_R;
+    let width = main_w + CB_W;
+    let height = TITLE_H + HM_MARGIN_T + ph + HM_LABEL_B + HM_MARGIN_B;
+    let plan = HeatMapPlan::new(slice, value_label, contour_field, levels, text);
+
+    render_png(path, (width, height), |root| {
+        let (title_area, body) = root.split_vertically(TITLE_H);
+        if text {
+            draw_title(&title_area, title, path)?;
+        }
+        let (main, bar) = body.split_horizontally(main_w);
+        draw_heat_map_main(root, &main, &plan, path)?;
+        draw_colour_bar(root, &bar, &plan, path)
+    })
+}
+
+/// Refuses an empty slice, values or a contour field that are not
+/// `nx * ny` long, an extent that is not finite and increasing, and a path
+/// that does not end in `.png`.
+fn check_heat_map_inputs(path: &Path, slice: &Slice, contour_field: Option<&[f64]>) -> Result<(), PlotError> {
     let (nx, ny) = (slice.nx, slice.ny);
     if slice.values.is_empty() || nx == 0 || ny == 0 {
         return Err(PlotError::Empty { path: path.to_path_buf(), what: "slice".into() });
@@ -595,152 +618,199 @@ fn heat_map_with(
     if !(slice.extent.iter().all(|v| v.is_finite()) && x0 < x1 && y0 < y1) {
         return Err(PlotError::InvalidExtent { path: path.to_path_buf(), extent: slice.extent });
     }
-    check_png(path)?;
+    check_png(path)
+}
 
-    let (lo, hi) = value_range(slice.values);
-    let (pw, ph) = heat_map_plot_size((x1 - x0) / (y1 - y0));
-    let main_w = HM_MARGIN_L + HM_LABEL_L + pw + HM_MARGIN_R;
-    let width = main_w + CB_W;
-    let height = TITLE_H + HM_MARGIN_T + ph + HM_LABEL_B + HM_MARGIN_B;
+/// What a heat map draws, worked out before drawing: the colour scale, the
+/// contours and the axes in their display unit.
+struct HeatMapPlan<'a> {
+    slice: &'a Slice<'a>,
+    value_label: &'a str,
+    levels: &'a [f64],
+    text: bool,
+    /// The colour scale: the finite range of the values.
+    lo: f64,
+    hi: f64,
+    /// Contour lines per level index, in grid-index space.
+    contours: Vec<(usize, Vec<Polyline>)>,
+    /// Whether the contours are of the slice itself (then the levels are
+    /// marked on the colour bar).
+    same_field: bool,
+    /// The axis unit (`µm`, or `m` for large boxes), the extent in it and
+    /// the sample spacing in it.
+    unit: &'static str,
+    ux0: f64,
+    ux1: f64,
+    uy0: f64,
+    uy1: f64,
+    dx: f64,
+    dy: f64,
+}
 
-    // Contours in grid-index space (computed before drawing).
-    let contours: Vec<(usize, Vec<Polyline>)> = match contour_field {
-        Some(cf) => levels
-            .iter()
-            .enumerate()
-            .filter(|(_, l)| l.is_finite())
-            .map(|(k, &l)| (k, contour_lines(cf, nx, ny, l)))
-            .collect(),
-        None => Vec::new(),
-    };
-    let same_field = contour_field.is_some_and(|cf| std::ptr::eq(cf.as_ptr(), slice.values.as_ptr()));
+impl<'a> HeatMapPlan<'a> {
+    fn new(
+        slice: &'a Slice<'a>,
+        value_label: &'a str,
+        contour_field: Option<&[f64]>,
+        levels: &'a [f64],
+        text: bool,
+    ) -> Self {
+        let (nx, ny) = (slice.nx, slice.ny);
+        let [x0, x1, y0, y1] = slice.extent;
+        let (lo, hi) = value_range(slice.values);
 
-    // Axes in µm for melt-pool scales; boxes larger than 5 cm (e.g. the unit
-    // square of the advection benchmarks) stay in m.
-    let big = [x0, x1, y0, y1].iter().fold(0.0_f64, |m, v| m.max(v.abs())) > 0.05;
-    let (um, unit) = if big { (1.0, "m") } else { (1e6, "µm") };
-    let (ux0, ux1, uy0, uy1) = (x0 * um, x1 * um, y0 * um, y1 * um);
-    let (dx, dy) = ((ux1 - ux0) / nx as f64, (uy1 - uy0) / ny as f64);
+        // Contours in grid-index space (computed before drawing).
+        let contours: Vec<(usize, Vec<Polyline>)> = match contour_field {
+            Some(cf) => levels
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| l.is_finite())
+                .map(|(k, &l)| (k, contour_lines(cf, nx, ny, l)))
+                .collect(),
+            None => Vec::new(),
+        };
+        let same_field = contour_field.is_some_and(|cf| std::ptr::eq(cf.as_ptr(), slice.values.as_ptr()));
 
-    render_png(path, (width, height), |root| {
-        let (title_area, body) = root.split_vertically(TITLE_H);
-        if text {
-            draw_title(&title_area, title, path)?;
-        }
-        let (main, bar) = body.split_horizontally(main_w);
+        // Axes in µm for melt-pool scales; boxes larger than 5 cm (e.g. the unit
+        // square of the advection benchmarks) stay in m.
+        let big = [x0, x1, y0, y1].iter().fold(0.0_f64, |m, v| m.max(v.abs())) > 0.05;
+        let (um, unit) = if big { (1.0, "m") } else { (1e6, "µm") };
+        let (ux0, ux1, uy0, uy1) = (x0 * um, x1 * um, y0 * um, y1 * um);
+        let (dx, dy) = ((ux1 - ux0) / nx as f64, (uy1 - uy0) / ny as f64);
+        HeatMapPlan { slice, value_label, levels, text, lo, hi, contours, same_field, unit, ux0, ux1, uy0, uy1, dx, dy }
+    }
+}
 
-        // --- main plot ---
-        let mut chart = ChartBuilder::on(&main)
-            .margin_left(HM_MARGIN_L)
-            .margin_right(HM_MARGIN_R)
-            .margin_top(HM_MARGIN_T)
-            .margin_bottom(HM_MARGIN_B)
-            .set_label_area_size(LabelAreaPosition::Left, HM_LABEL_L)
-            .set_label_area_size(LabelAreaPosition::Bottom, HM_LABEL_B)
-            .build_cartesian_2d(ux0..ux1, uy0..uy1)
+/// The main plot of a heat map in `main`: the coloured samples, the axes,
+/// the contours (drawn on `root`) and the frame.
+fn draw_heat_map_main(root: &Area<'_>, main: &Area<'_>, p: &HeatMapPlan, path: &Path) -> Result<(), PlotError> {
+    let slice = p.slice;
+    let (ux0, ux1, uy0, uy1) = (p.ux0, p.ux1, p.uy0, p.uy1);
+    let mut chart = ChartBuilder::on(main)
+        .margin_left(HM_MARGIN_L)
+        .margin_right(HM_MARGIN_R)
+        .margin_top(HM_MARGIN_T)
+        .margin_bottom(HM_MARGIN_B)
+        .set_label_area_size(LabelAreaPosition::Left, HM_LABEL_L)
+        .set_label_area_size(LabelAreaPosition::Bottom, HM_LABEL_B)
+        .build_cartesian_2d(ux0..ux1, uy0..uy1)
+        .map_err(draw_err(path))?;
+
+    let plot = chart.plotting_area().strip_coord_spec();
+    let (aw, ah) = plot.dim_in_pixel();
+    let img = heat_map_pixels(slice, p.lo, p.hi, aw, ah);
+    if let Some(elem) = BitMapElement::with_owned_buffer((0, 0), (aw, ah), img) {
+        plot.draw(&elem).map_err(draw_err(path))?;
+    }
+
+    if p.text {
+        let unit = p.unit;
+        let xl = format!("{} [{unit}]", slice.axis_labels[0]);
+        let yl = format!("{} [{unit}]", slice.axis_labels[1]);
+        let xfmt = |v: &f64| tick_label(*v, ux0, ux1);
+        let yfmt = |v: &f64| tick_label(*v, uy0, uy1);
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .set_all_tick_mark_size(5)
+            .x_labels(8)
+            .y_labels(6)
+            .x_label_formatter(&xfmt)
+            .y_label_formatter(&yfmt)
+            .label_style((FAMILY, 14))
+            .axis_desc_style((FAMILY, 17))
+            .x_desc(xl)
+            .y_desc(yl)
+            .draw()
             .map_err(draw_err(path))?;
+    }
 
-        let plot = chart.plotting_area().strip_coord_spec();
-        let (aw, ah) = plot.dim_in_pixel();
-        let mut img = Vec::with_capacity(aw as usize * ah as usize * 3);
-        for r in 0..ah {
-            let ty = pixel_fraction(ah - 1 - r, ah);
-            let j = ((ty * ny as f64) as usize).min(ny - 1);
-            for c in 0..aw {
-                let tx = pixel_fraction(c, aw);
-                let i = ((tx * nx as f64) as usize).min(nx - 1);
-                let (cr, cg, cb) = colour_of(slice.values[j * nx + i], lo, hi);
-                img.extend_from_slice(&[cr, cg, cb]);
-            }
+    for (k, lines) in &p.contours {
+        let style = contour_colours(*k);
+        for line in lines {
+            let mut pts: Vec<(i32, i32)> = line
+                .iter()
+                .map(|&(i, j)| chart.backend_coord(&(ux0 + (i + 0.5) * p.dx, uy0 + (j + 0.5) * p.dy)))
+                .collect();
+            pts.dedup();
+            draw_haloed(root, &pts, style, path)?;
         }
-        if let Some(elem) = BitMapElement::with_owned_buffer((0, 0), (aw, ah), img) {
-            plot.draw(&elem).map_err(draw_err(path))?;
+    }
+
+    chart.plotting_area().draw(&Rectangle::new([(ux0, uy0), (ux1, uy1)], BLACK)).map_err(draw_err(path))?;
+    Ok(())
+}
+
+/// RGB pixels (`aw` x `ah`, top row first) of the plot area: each pixel
+/// takes the colour of the sample under its centre on the scale `[lo, hi]`.
+fn heat_map_pixels(slice: &Slice, lo: f64, hi: f64, aw: u32, ah: u32) -> Vec<u8> {
+    let (nx, ny) = (slice.nx, slice.ny);
+    let mut img = Vec::with_capacity(aw as usize * ah as usize * 3);
+    for r in 0..ah {
+        let ty = pixel_fraction(ah - 1 - r, ah);
+        let j = ((ty * ny as f64) as usize).min(ny - 1);
+        for c in 0..aw {
+            let tx = pixel_fraction(c, aw);
+            let i = ((tx * nx as f64) as usize).min(nx - 1);
+            let (cr, cg, cb) = colour_of(slice.values[j * nx + i], lo, hi);
+            img.extend_from_slice(&[cr, cg, cb]);
         }
+    }
+    img
+}
 
-        if text {
-            let xl = format!("{} [{unit}]", slice.axis_labels[0]);
-            let yl = format!("{} [{unit}]", slice.axis_labels[1]);
-            let xfmt = |v: &f64| tick_label(*v, ux0, ux1);
-            let yfmt = |v: &f64| tick_label(*v, uy0, uy1);
-            chart
-                .configure_mesh()
-                .disable_mesh()
-                .set_all_tick_mark_size(5)
-                .x_labels(8)
-                .y_labels(6)
-                .x_label_formatter(&xfmt)
-                .y_label_formatter(&yfmt)
-                .label_style((FAMILY, 14))
-                .axis_desc_style((FAMILY, 17))
-                .x_desc(xl)
-                .y_desc(yl)
-                .draw()
-                .map_err(draw_err(path))?;
+/// The colour bar of a heat map in `bar`: the colour scale, its ticks and
+/// label, the contour levels (when the contours are of the slice itself,
+/// drawn on `root`) and the frame.
+fn draw_colour_bar(root: &Area<'_>, bar: &Area<'_>, p: &HeatMapPlan, path: &Path) -> Result<(), PlotError> {
+    let (lo, hi) = (p.lo, p.hi);
+    let mut cbar = ChartBuilder::on(bar)
+        .margin_left(CB_MARGIN_L)
+        .margin_right(CB_MARGIN_R)
+        .margin_top(HM_MARGIN_T)
+        .margin_bottom(HM_MARGIN_B + HM_LABEL_B)
+        .set_label_area_size(LabelAreaPosition::Right, CB_LABEL_R)
+        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .map_err(draw_err(path))?;
+    let barea = cbar.plotting_area().strip_coord_spec();
+    let (bw, bh) = barea.dim_in_pixel();
+    let mut img = Vec::with_capacity(bw as usize * bh as usize * 3);
+    for r in 0..bh {
+        let t = pixel_fraction(bh - 1 - r, bh);
+        let (cr, cg, cb) = inferno(t);
+        for _ in 0..bw {
+            img.extend_from_slice(&[cr, cg, cb]);
         }
-
-        for (k, lines) in &contours {
-            let style = contour_colours(*k);
-            for line in lines {
-                let mut pts: Vec<(i32, i32)> = line
-                    .iter()
-                    .map(|&(i, j)| chart.backend_coord(&(ux0 + (i + 0.5) * dx, uy0 + (j + 0.5) * dy)))
-                    .collect();
-                pts.dedup();
-                draw_haloed(root, &pts, style, path)?;
-            }
-        }
-
-        chart.plotting_area().draw(&Rectangle::new([(ux0, uy0), (ux1, uy1)], BLACK)).map_err(draw_err(path))?;
-
-        // --- colour bar ---
-        let mut cbar = ChartBuilder::on(&bar)
-            .margin_left(CB_MARGIN_L)
-            .margin_right(CB_MARGIN_R)
-            .margin_top(HM_MARGIN_T)
-            .margin_bottom(HM_MARGIN_B + HM_LABEL_B)
-            .set_label_area_size(LabelAreaPosition::Right, CB_LABEL_R)
-            .build_cartesian_2d(0.0..1.0, lo..hi)
+    }
+    if let Some(elem) = BitMapElement::with_owned_buffer((0, 0), (bw, bh), img) {
+        barea.draw(&elem).map_err(draw_err(path))?;
+    }
+    if p.text {
+        let fmt = |v: &f64| tick_label(*v, lo, hi);
+        cbar.configure_mesh()
+            .disable_mesh()
+            // plotters' default is min(5 px, 5 % of the area) = 1 px here
+            .set_all_tick_mark_size(5)
+            .y_labels(8)
+            .y_label_formatter(&fmt)
+            .label_style((FAMILY, 14))
+            .axis_desc_style((FAMILY, 17))
+            .y_desc(p.value_label)
+            .draw()
             .map_err(draw_err(path))?;
-        let barea = cbar.plotting_area().strip_coord_spec();
-        let (bw, bh) = barea.dim_in_pixel();
-        let mut img = Vec::with_capacity(bw as usize * bh as usize * 3);
-        for r in 0..bh {
-            let t = pixel_fraction(bh - 1 - r, bh);
-            let (cr, cg, cb) = inferno(t);
-            for _ in 0..bw {
-                img.extend_from_slice(&[cr, cg, cb]);
+    }
+    if p.same_field {
+        for (k, _) in &p.contours {
+            let l = p.levels[*k];
+            if (lo..=hi).contains(&l) {
+                let a = cbar.backend_coord(&(0.0, l));
+                let b = cbar.backend_coord(&(1.0, l));
+                draw_haloed(root, &[a, b], contour_colours(*k), path)?;
             }
         }
-        if let Some(elem) = BitMapElement::with_owned_buffer((0, 0), (bw, bh), img) {
-            barea.draw(&elem).map_err(draw_err(path))?;
-        }
-        if text {
-            let fmt = |v: &f64| tick_label(*v, lo, hi);
-            cbar.configure_mesh()
-                .disable_mesh()
-                // plotters' default is min(5 px, 5 % of the area) = 1 px here
-                .set_all_tick_mark_size(5)
-                .y_labels(8)
-                .y_label_formatter(&fmt)
-                .label_style((FAMILY, 14))
-                .axis_desc_style((FAMILY, 17))
-                .y_desc(value_label)
-                .draw()
-                .map_err(draw_err(path))?;
-        }
-        if same_field {
-            for (k, _) in &contours {
-                let l = levels[*k];
-                if (lo..=hi).contains(&l) {
-                    let a = cbar.backend_coord(&(0.0, l));
-                    let b = cbar.backend_coord(&(1.0, l));
-                    draw_haloed(root, &[a, b], contour_colours(*k), path)?;
-                }
-            }
-        }
-        cbar.plotting_area().draw(&Rectangle::new([(0.0, lo), (1.0, hi)], BLACK)).map_err(draw_err(path))?;
-        Ok(())
-    })
+    }
+    cbar.plotting_area().draw(&Rectangle::new([(0.0, lo), (1.0, hi)], BLACK)).map_err(draw_err(path))?;
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------
@@ -786,58 +856,10 @@ fn line_plot_with(
     y_label: &str,
     text: bool,
 ) -> Result<(), PlotError> {
-    if x.is_empty() {
-        return Err(PlotError::Empty { path: path.to_path_buf(), what: "x".into() });
-    }
-    if series.is_empty() {
-        return Err(PlotError::Empty { path: path.to_path_buf(), what: "series list".into() });
-    }
-    for (name, ys) in series {
-        if ys.len() != x.len() {
-            return Err(PlotError::LengthMismatch {
-                path: path.to_path_buf(),
-                what: format!("series {name:?}"),
-                expected: x.len(),
-                found: ys.len(),
-            });
-        }
-    }
-    check_png(path)?;
-
-    let max_abs = |v: &mut dyn Iterator<Item = f64>| v.filter(|a| a.is_finite()).fold(0.0f64, |m, a| m.max(a.abs()));
-    let (fx, xl) = si_prefixed(x_label, max_abs(&mut x.iter().copied()));
-    let (fy, yl) = si_prefixed(y_label, max_abs(&mut series.iter().flat_map(|(_, y)| y.iter().copied())));
-    let (xlo, xhi) = value_range(x);
-    let (ylo, yhi) = value_range(series.iter().flat_map(|(_, y)| y.iter()));
-    let pad = 0.05 * (yhi - ylo);
-    let (xlo, xhi) = (xlo * fx, xhi * fx);
-    let (ylo, yhi) = ((ylo - pad) * fy, (yhi + pad) * fy);
-
-    // Legend corner: the one with the fewest data points.
-    let mut counts = [0usize; 4]; // UR, UL, LR, LL
-    for (_, ys) in series {
-        for (&xv, &yv) in x.iter().zip(ys.iter()) {
-            if !(xv.is_finite() && yv.is_finite()) {
-                continue;
-            }
-            let u = (xv * fx - xlo) / (xhi - xlo);
-            let v = (yv * fy - ylo) / (yhi - ylo);
-            let right = u > 0.55;
-            let left = u < 0.45;
-            let upper = v > 0.6;
-            let lower = v < 0.4;
-            for (k, hit) in [right && upper, left && upper, right && lower, left && lower].into_iter().enumerate() {
-                counts[k] += hit as usize;
-            }
-        }
-    }
-    let corner = (0..4).min_by_key(|&k| (counts[k], k)).unwrap_or(0);
-    let legend_pos = match corner {
-        0 => SeriesLabelPosition::UpperRight,
-        1 => SeriesLabelPosition::UpperLeft,
-        2 => SeriesLabelPosition::LowerRight,
-        _ => SeriesLabelPosition::LowerLeft,
-    };
+    check_line_plot_inputs(path, x, series)?;
+    let a = LinePlotAxes::new(x, x_label, series, y_label);
+    let (xlo, xhi, ylo, yhi) = (a.xlo, a.xhi, a.ylo, a.yhi);
+    let legend_pos = legend_corner(x, series, &a);
 
     render_png(path, LP_SIZE, |root| {
         let (title_area, body) = root.split_vertically(TITLE_H);
@@ -868,8 +890,8 @@ fn line_plot_with(
                 .set_all_tick_mark_size(5)
                 .label_style((FAMILY, 14))
                 .axis_desc_style((FAMILY, 17))
-                .x_desc(xl)
-                .y_desc(yl)
+                .x_desc(a.x_label.as_str())
+                .y_desc(a.y_label.as_str())
                 .draw()
                 .map_err(draw_err(path))?;
         }
@@ -877,32 +899,8 @@ fn line_plot_with(
         for (k, (name, ys)) in series.iter().enumerate() {
             let (r, g, b) = TAB10[k % TAB10.len()];
             let colour = RGBColor(r, g, b);
-
-            // Runs of finite points, each drawn as a 2 px line (four offset
-            // 1 px lines: plotters' wide-line polygoniser makes visible kinks
-            // on densely sampled curves) or, if alone, as a dot.
-            let mut runs: Vec<Vec<(i32, i32)>> = vec![Vec::new()];
-            for (&xv, &yv) in x.iter().zip(ys.iter()) {
-                if xv.is_finite() && yv.is_finite() {
-                    let p = chart.backend_coord(&(xv * fx, yv * fy));
-                    let run = runs.last_mut().unwrap();
-                    if run.last() != Some(&p) {
-                        run.push(p);
-                    }
-                } else if !runs.last().unwrap().is_empty() {
-                    runs.push(Vec::new());
-                }
-            }
-            for run in runs.iter().filter(|r| !r.is_empty()) {
-                if run.len() == 1 {
-                    root.draw(&Circle::new(run[0], 3, colour.filled())).map_err(draw_err(path))?;
-                    continue;
-                }
-                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                    let pts: Vec<_> = run.iter().map(|&(px, py)| (px + dx, py + dy)).collect();
-                    root.draw(&PathElement::new(pts, colour)).map_err(draw_err(path))?;
-                }
-            }
+            let runs = finite_runs(x, ys, a.fx, a.fy, |p| chart.backend_coord(&p));
+            draw_runs(root, &runs, colour, path)?;
             if text && !name.is_empty() {
                 // An empty series carries the legend entry.
                 let style = colour.stroke_width(2);
@@ -929,6 +927,127 @@ fn line_plot_with(
         }
         Ok(())
     })
+}
+
+/// Refuses an empty `x` or `series`, a series whose length differs from
+/// `x`, and a path that does not end in `.png`.
+fn check_line_plot_inputs(path: &Path, x: &[f64], series: &[(&str, &[f64])]) -> Result<(), PlotError> {
+    if x.is_empty() {
+        return Err(PlotError::Empty { path: path.to_path_buf(), what: "x".into() });
+    }
+    if series.is_empty() {
+        return Err(PlotError::Empty { path: path.to_path_buf(), what: "series list".into() });
+    }
+    for (name, ys) in series {
+        if ys.len() != x.len() {
+            return Err(PlotError::LengthMismatch {
+                path: path.to_path_buf(),
+                what: format!("series {name:?}"),
+                expected: x.len(),
+                found: ys.len(),
+            });
+        }
+    }
+    check_png(path)
+}
+
+/// The axes of a line plot: the engineering-prefix factors and labels, and
+/// the ranges in the scaled units (y padded by 5 %).
+struct LinePlotAxes {
+    fx: f64,
+    fy: f64,
+    x_label: String,
+    y_label: String,
+    xlo: f64,
+    xhi: f64,
+    ylo: f64,
+    yhi: f64,
+}
+
+impl LinePlotAxes {
+    fn new(x: &[f64], x_label: &str, series: &[(&str, &[f64])], y_label: &str) -> Self {
+        let max_abs =
+            |v: &mut dyn Iterator<Item = f64>| v.filter(|a| a.is_finite()).fold(0.0f64, |m, a| m.max(a.abs()));
+        let (fx, xl) = si_prefixed(x_label, max_abs(&mut x.iter().copied()));
+        let (fy, yl) = si_prefixed(y_label, max_abs(&mut series.iter().flat_map(|(_, y)| y.iter().copied())));
+        let (xlo, xhi) = value_range(x);
+        let (ylo, yhi) = value_range(series.iter().flat_map(|(_, y)| y.iter()));
+        let pad = 0.05 * (yhi - ylo);
+        let (xlo, xhi) = (xlo * fx, xhi * fx);
+        let (ylo, yhi) = ((ylo - pad) * fy, (yhi + pad) * fy);
+        LinePlotAxes { fx, fy, x_label: xl, y_label: yl, xlo, xhi, ylo, yhi }
+    }
+}
+
+/// Legend corner: the one with the fewest data points.
+fn legend_corner(x: &[f64], series: &[(&str, &[f64])], a: &LinePlotAxes) -> SeriesLabelPosition {
+    let (fx, fy, xlo, xhi, ylo, yhi) = (a.fx, a.fy, a.xlo, a.xhi, a.ylo, a.yhi);
+    let mut counts = [0usize; 4]; // UR, UL, LR, LL
+    for (_, ys) in series {
+        for (&xv, &yv) in x.iter().zip(ys.iter()) {
+            if !(xv.is_finite() && yv.is_finite()) {
+                continue;
+            }
+            let u = (xv * fx - xlo) / (xhi - xlo);
+            let v = (yv * fy - ylo) / (yhi - ylo);
+            let right = u > 0.55;
+            let left = u < 0.45;
+            let upper = v > 0.6;
+            let lower = v < 0.4;
+            for (k, hit) in [right && upper, left && upper, right && lower, left && lower].into_iter().enumerate() {
+                counts[k] += hit as usize;
+            }
+        }
+    }
+    let corner = (0..4).min_by_key(|&k| (counts[k], k)).unwrap_or(0);
+    match corner {
+        0 => SeriesLabelPosition::UpperRight,
+        1 => SeriesLabelPosition::UpperLeft,
+        2 => SeriesLabelPosition::LowerRight,
+        _ => SeriesLabelPosition::LowerLeft,
+    }
+}
+
+/// Runs of finite points of one series in backend pixels (`to_pixel` maps
+/// scaled data coordinates), consecutive duplicates dropped; a non-finite
+/// point ends a run.
+fn finite_runs(
+    x: &[f64],
+    ys: &[f64],
+    fx: f64,
+    fy: f64,
+    to_pixel: impl Fn((f64, f64)) -> (i32, i32),
+) -> Vec<Vec<(i32, i32)>> {
+    let mut runs: Vec<Vec<(i32, i32)>> = vec![Vec::new()];
+    for (&xv, &yv) in x.iter().zip(ys.iter()) {
+        if xv.is_finite() && yv.is_finite() {
+            let p = to_pixel((xv * fx, yv * fy));
+            let run = runs.last_mut().unwrap();
+            if run.last() != Some(&p) {
+                run.push(p);
+            }
+        } else if !runs.last().unwrap().is_empty() {
+            runs.push(Vec::new());
+        }
+    }
+    runs
+}
+
+/// Each run drawn as a 2 px line (four offset 1 px lines: plotters'
+/// wide-line polygoniser makes visible kinks on densely sampled curves) or,
+/// if alone, as a dot.
+fn draw_runs(root: &Area<'_>, runs: &[Vec<(i32, i32)>], colour: RGBColor, path: &Path) -> Result<(), PlotError> {
+    for run in runs.iter().filter(|r| !r.is_empty()) {
+        if run.len() == 1 {
+            root.draw(&Circle::new(run[0], 3, colour.filled())).map_err(draw_err(path))?;
+            continue;
+        }
+        for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            let pts: Vec<_> = run.iter().map(|&(px, py)| (px + dx, py + dy)).collect();
+            root.draw(&PathElement::new(pts, colour)).map_err(draw_err(path))?;
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
