@@ -1025,33 +1025,15 @@ fn study_convergence(
     show_progress: bool,
     json: bool,
 ) -> ExitCode {
-    use slmsim::studies::convergence::{parse_cell_sizes, run_study, ConvergenceSetup, DtChoice, METRICS};
+    use slmsim::studies::convergence::{run_study, ConvergenceSetup};
     let scene = match load(path) {
         Ok(s) => s,
         Err(c) => return c,
     };
-    let bad = |msg: String| {
-        eprintln!("error: {msg}");
-        ExitCode::from(EXIT_BAD_INPUT)
-    };
-    let cell_sizes = match parse_cell_sizes(cell_sizes) {
+    let (cell_sizes, dt) = match convergence_args(&scene, cell_sizes, dt, profile_height) {
         Ok(v) => v,
-        Err(e) => return bad(e.to_string()),
+        Err(c) => return c,
     };
-    let dt = match dt {
-        None => DtChoice::Scene,
-        Some("auto") => DtChoice::Auto,
-        Some(t) => match t.parse::<f64>() {
-            Ok(v) if v.is_finite() && v > 0.0 && v <= 1e-3 => DtChoice::Fixed(v),
-            _ => return bad(format!("--dt = {t}: allowed (0, 1e-3] s or \"auto\"")),
-        },
-    };
-    if let Some(z) = profile_height {
-        let top = scene.spec.domain.size[2];
-        if !(z.is_finite() && (0.0..=top).contains(&z)) {
-            return bad(format!("--profile-height = {z}: allowed [0, {top:e}] m (inside the box)"));
-        }
-    }
     let stem = path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().to_string());
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("study-convergence-{stem}")));
     let cancel = cancel_flag();
@@ -1089,6 +1071,54 @@ fn study_convergence(
         return ExitCode::SUCCESS;
     }
     println!("convergence study of {} in {}", report.scene, out.display());
+    print_convergence_runs(&report.runs);
+    match &report.summary {
+        None => println!("fewer than three grids: no observed order"),
+        Some(s) => print_convergence_summary(s),
+    }
+    for f in &report.files {
+        println!("  {}", f.display());
+    }
+    ExitCode::SUCCESS
+}
+
+/// The cell sizes and the time-step choice of `study convergence`, with
+/// `--profile-height` checked against the box; a refusal is printed and
+/// returned as the exit code.
+fn convergence_args(
+    scene: &Scene,
+    cell_sizes: &str,
+    dt: Option<&str>,
+    profile_height: Option<f64>,
+) -> Result<(Vec<f64>, slmsim::studies::convergence::DtChoice), ExitCode> {
+    use slmsim::studies::convergence::{parse_cell_sizes, DtChoice};
+    let bad = |msg: String| {
+        eprintln!("error: {msg}");
+        ExitCode::from(EXIT_BAD_INPUT)
+    };
+    let cell_sizes = match parse_cell_sizes(cell_sizes) {
+        Ok(v) => v,
+        Err(e) => return Err(bad(e.to_string())),
+    };
+    let dt = match dt {
+        None => DtChoice::Scene,
+        Some("auto") => DtChoice::Auto,
+        Some(t) => match t.parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 && v <= 1e-3 => DtChoice::Fixed(v),
+            _ => return Err(bad(format!("--dt = {t}: allowed (0, 1e-3] s or \"auto\""))),
+        },
+    };
+    if let Some(z) = profile_height {
+        let top = scene.spec.domain.size[2];
+        if !(z.is_finite() && (0.0..=top).contains(&z)) {
+            return Err(bad(format!("--profile-height = {z}: allowed [0, {top:e}] m (inside the box)")));
+        }
+    }
+    Ok((cell_sizes, dt))
+}
+
+/// The table of the study's runs, one line per grid.
+fn print_convergence_runs(runs: &[slmsim::studies::convergence::ConvergenceRun]) {
     println!(
         "{:>8} {:>10} {:>9} {:>7} {:>9} {:>9} {:>9} {:>8} {:>9} {:>9} {:>9} {:>10} {:>9} {:>9}",
         "h [um]",
@@ -1107,7 +1137,7 @@ fn study_convergence(
         "plan [MiB]"
     );
     let mib = |b: f64| b / (1024.0 * 1024.0);
-    for r in &report.runs {
+    for r in runs {
         println!(
             "{:>8.3} {:>10.3e} {:>9} {:>7} {:>9.2} {:>9.2} {:>9.2} {:>8.0} {:>9.2} {:>9.2} {:>9.2} {:>10.3e} {:>9} {:>9.1}{}",
             r.cell_size_m * 1e6,
@@ -1127,37 +1157,30 @@ fn study_convergence(
             if r.reused { "  (reused)" } else { "" }
         );
     }
-    match &report.summary {
-        None => println!("fewer than three grids: no observed order"),
-        Some(s) => {
-            println!(
-                "finest three grids (r21 = {:.3}, r32 = {:.3}):",
-                s.r21.unwrap_or(f64::NAN),
-                s.r32.unwrap_or(f64::NAN)
-            );
-            println!(
-                "{:<20} {:>8} {:>14} {:>9} {:>10} {:>14}",
-                "metric", "order p", "Richardson", "GCI [%]", "asym.", "behaviour"
-            );
-            let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
-            for m in METRICS {
-                let b = s.behaviour.get(m).map_or("-".into(), |b| format!("{b:?}").to_lowercase());
-                println!(
-                    "{:<20} {:>8} {:>14} {:>9} {:>10} {:>14}",
-                    m,
-                    f(s.observed_order.get(m).copied().flatten(), 2),
-                    s.extrapolated.get(m).copied().flatten().map_or("-".into(), |x| format!("{x:.5e}")),
-                    f(s.gci.get(m).copied().flatten().map(|g| g * 100.0), 2),
-                    f(s.asymptotic_ratio.get(m).copied().flatten(), 3),
-                    b
-                );
-            }
-        }
+}
+
+/// The observed order, Richardson value, GCI and asymptotic ratio per
+/// metric of the finest three grids.
+fn print_convergence_summary(s: &slmsim::studies::convergence::Summary) {
+    use slmsim::studies::convergence::METRICS;
+    println!("finest three grids (r21 = {:.3}, r32 = {:.3}):", s.r21.unwrap_or(f64::NAN), s.r32.unwrap_or(f64::NAN));
+    println!(
+        "{:<20} {:>8} {:>14} {:>9} {:>10} {:>14}",
+        "metric", "order p", "Richardson", "GCI [%]", "asym.", "behaviour"
+    );
+    let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
+    for m in METRICS {
+        let b = s.behaviour.get(m).map_or("-".into(), |b| format!("{b:?}").to_lowercase());
+        println!(
+            "{:<20} {:>8} {:>14} {:>9} {:>10} {:>14}",
+            m,
+            f(s.observed_order.get(m).copied().flatten(), 2),
+            s.extrapolated.get(m).copied().flatten().map_or("-".into(), |x| format!("{x:.5e}")),
+            f(s.gci.get(m).copied().flatten().map(|g| g * 100.0), 2),
+            f(s.asymptotic_ratio.get(m).copied().flatten(), 3),
+            b
+        );
     }
-    for f in &report.files {
-        println!("  {}", f.display());
-    }
-    ExitCode::SUCCESS
 }
 
 fn study_extremes(reduced: bool, only: Option<&str>, out: Option<PathBuf>, json: bool) -> ExitCode {

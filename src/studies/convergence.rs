@@ -265,103 +265,13 @@ pub fn run_study(
             return Err(ConvergenceError::Dt(d));
         }
     }
-    let mut sizes = setup.cell_sizes.clone();
-    sizes.sort_by(|a, b| b.total_cmp(a));
-    // Validate every grid before running any (a refused fine grid should not
-    // cost the coarse runs first).
-    let mut scenes = Vec::new();
-    for &h in &sizes {
-        let s = scene_at(scene, h, setup.dt).map_err(|source| ConvergenceError::Scene { cell_size_m: h, source })?;
-        let plan = Plan::new(&s).map_err(|source| ConvergenceError::Scene { cell_size_m: h, source })?;
-        scenes.push((h, s, plan));
-    }
+    let grids = grid_cases(scene, setup)?;
     std::fs::create_dir_all(&setup.out)
         .map_err(|e| ConvergenceError::Output { path: setup.out.clone(), reason: e.to_string() })?;
     let mut runs = Vec::new();
     let mut frame = None;
-    for (k, (h, s, plan)) in scenes.iter().enumerate() {
-        let dir = setup.out.join(run_dir_name(*h));
-        let fresh = !dir.join("manifest.json").exists();
-        let rss_ok = reset_peak_rss();
-        tracing::info!(cell_size_m = h, cells = plan.cells, steps = plan.steps, dt_s = plan.dt_s, "convergence run");
-        let hh = *h;
-        let mut cb = |_layer: u32, p: StepProgress| progress(k, hh, p);
-        let report = pipeline::run_scene(
-            s,
-            RunOptions {
-                out: dir.clone(),
-                resume: true,
-                cancel,
-                progress: &mut cb,
-                deposit_bar: None,
-                until: Some(Stage::Melt),
-            },
-        )
-        .map_err(|source| ConvergenceError::Run { cell_size_m: *h, source })?;
-        let reused = report.stages_run.iter().all(|st| !st.ends_with("/melt")) && !fresh;
-        // The measured peak RSS is kept beside the run, so a reused run
-        // reports what it measured when it ran.
-        let rss_file = dir.join("study_run.json");
-        let (rss, run_wall) = if reused {
-            let v = std::fs::read_to_string(&rss_file)
-                .ok()
-                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                .unwrap_or_default();
-            (v["peak_rss_bytes"].as_u64(), v["run_wall_time_s"].as_f64().unwrap_or(f64::NAN))
-        } else {
-            let rss = if rss_ok { peak_rss() } else { None };
-            let text = serde_json::json!({ "peak_rss_bytes": rss, "run_wall_time_s": report.wall_time_s }).to_string();
-            if let Err(e) = crate::pipeline::rundir::write_atomic(&rss_file, text.as_bytes()) {
-                tracing::warn!("{e}");
-            }
-            (rss, report.wall_time_s)
-        };
-        let m = report.melt.first().cloned().ok_or_else(|| ConvergenceError::Fields {
-            cell_size_m: *h,
-            path: dir.clone(),
-            reason: "no melt stage in the run".into(),
-        })?;
-        let state = dir.join("layer-01/melt/state.bin");
-        let bad = |reason: String| ConvergenceError::Fields { cell_size_m: hh, path: state.clone(), reason };
-        let (_, fields) = read_fields(&state).map_err(|e| bad(e.to_string()))?;
-        let get = |name: &str| {
-            fields.iter().find(|(n, _)| n == name).map(|(_, v)| v.clone()).ok_or_else(|| bad(format!("no {name}")))
-        };
-        let (peak, end_t, alpha) = (get("peak_temperature")?, get("scan_end_temperature")?, get("alpha")?);
-        let alpha0 = crate::pipeline::artifacts::AlphaField::load(&dir.join("layer-01/alpha/alpha.bin"))
-            .map_err(|e| bad(e.to_string()))?;
-        let f = *frame.get_or_insert_with(|| track_frame(s, alpha0.surface_height, setup.profile_height));
-        let grid = plan.grid;
-        if peak.len() != grid.cells() || end_t.len() != grid.cells() || alpha.len() != grid.cells() {
-            return Err(bad("fields do not match the grid".into()));
-        }
-        let c = curves::measure(&grid, &peak, &end_t, &alpha, s.material.liquidus, &f);
-        runs.push(ConvergenceRun {
-            cell_size_m: *h,
-            dt_s: m.dt_s,
-            dt_set_by: plan.dt_set_by.clone(),
-            cells: m.cells,
-            steps: m.steps,
-            melt_length_m: m.max_melt.length_m,
-            melt_width_m: m.max_melt.width_m,
-            melt_depth_m: m.max_melt.depth_m,
-            peak_temperature_k: m.peak_temperature_k,
-            track_width_m: m.melted_track_width_m,
-            track_depth_m: m.melted_track_depth_m,
-            energy_balance_error: m.energy_balance_error,
-            wall_time_s: m.wall_time_s,
-            run_wall_time_s: run_wall,
-            cell_updates_per_s: m.cell_updates_per_s,
-            peak_rss_bytes: rss,
-            planned_memory_bytes: plan.memory_bytes,
-            reused,
-            run_dir: dir,
-            track_edge_rms_diff_m: None,
-            section_depth_rms_diff_m: None,
-            temperature_profile_rms_diff_k: None,
-            relative_error: BTreeMap::new(),
-            curves: c,
-        });
+    for (k, grid) in grids.iter().enumerate() {
+        runs.push(run_grid(k, grid, setup, cancel, progress, &mut frame)?);
     }
     let summary = summarize(&mut runs)?;
     let frame = frame.unwrap_or_else(|| track_frame(scene, scene.spec.domain.substrate_thickness, None));
@@ -375,6 +285,147 @@ pub fn run_study(
     };
     write_outputs(&mut report, scene.spec.output.plots)?;
     Ok(report)
+}
+
+/// One grid of the study: its cell size (m), scene and plan.
+struct GridCase {
+    h: f64,
+    scene: Scene,
+    plan: Plan,
+}
+
+/// The study's grids, coarse to fine, every one validated and planned
+/// before any runs (a refused fine grid should not cost the coarse runs
+/// first).
+fn grid_cases(scene: &Scene, setup: &ConvergenceSetup) -> Result<Vec<GridCase>, ConvergenceError> {
+    let mut sizes = setup.cell_sizes.clone();
+    sizes.sort_by(|a, b| b.total_cmp(a));
+    let mut grids = Vec::new();
+    for &h in &sizes {
+        let s = scene_at(scene, h, setup.dt).map_err(|source| ConvergenceError::Scene { cell_size_m: h, source })?;
+        let plan = Plan::new(&s).map_err(|source| ConvergenceError::Scene { cell_size_m: h, source })?;
+        grids.push(GridCase { h, scene: s, plan });
+    }
+    Ok(grids)
+}
+
+/// Runs (or reuses) grid `k` in its folder of the study directory and
+/// measures it; the first grid's run sets the track `frame` of all.
+fn run_grid(
+    k: usize,
+    grid_case: &GridCase,
+    setup: &ConvergenceSetup,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(usize, f64, StepProgress),
+    frame: &mut Option<TrackFrame>,
+) -> Result<ConvergenceRun, ConvergenceError> {
+    let GridCase { h, scene: s, plan } = grid_case;
+    let dir = setup.out.join(run_dir_name(*h));
+    let fresh = !dir.join("manifest.json").exists();
+    let rss_ok = reset_peak_rss();
+    tracing::info!(cell_size_m = h, cells = plan.cells, steps = plan.steps, dt_s = plan.dt_s, "convergence run");
+    let hh = *h;
+    let mut cb = |_layer: u32, p: StepProgress| progress(k, hh, p);
+    let report = pipeline::run_scene(
+        s,
+        RunOptions {
+            out: dir.clone(),
+            resume: true,
+            cancel,
+            progress: &mut cb,
+            deposit_bar: None,
+            until: Some(Stage::Melt),
+        },
+    )
+    .map_err(|source| ConvergenceError::Run { cell_size_m: *h, source })?;
+    let reused = report.stages_run.iter().all(|st| !st.ends_with("/melt")) && !fresh;
+    let (rss, run_wall) = run_measurements(&dir, reused, rss_ok, report.wall_time_s);
+    let m = report.melt.first().cloned().ok_or_else(|| ConvergenceError::Fields {
+        cell_size_m: *h,
+        path: dir.clone(),
+        reason: "no melt stage in the run".into(),
+    })?;
+    let grid = plan.grid;
+    let end = read_end_fields(&dir, hh, grid.cells())?;
+    let f = *frame.get_or_insert_with(|| track_frame(s, end.alpha0.surface_height, setup.profile_height));
+    let c = curves::measure(&grid, &end.peak, &end.end_t, &end.alpha, s.material.liquidus, &f);
+    Ok(ConvergenceRun {
+        cell_size_m: *h,
+        dt_s: m.dt_s,
+        dt_set_by: plan.dt_set_by.clone(),
+        cells: m.cells,
+        steps: m.steps,
+        melt_length_m: m.max_melt.length_m,
+        melt_width_m: m.max_melt.width_m,
+        melt_depth_m: m.max_melt.depth_m,
+        peak_temperature_k: m.peak_temperature_k,
+        track_width_m: m.melted_track_width_m,
+        track_depth_m: m.melted_track_depth_m,
+        energy_balance_error: m.energy_balance_error,
+        wall_time_s: m.wall_time_s,
+        run_wall_time_s: run_wall,
+        cell_updates_per_s: m.cell_updates_per_s,
+        peak_rss_bytes: rss,
+        planned_memory_bytes: plan.memory_bytes,
+        reused,
+        run_dir: dir,
+        track_edge_rms_diff_m: None,
+        section_depth_rms_diff_m: None,
+        temperature_profile_rms_diff_k: None,
+        relative_error: BTreeMap::new(),
+        curves: c,
+    })
+}
+
+/// The peak RSS and whole-run wall time of the run in `dir`: for a reused
+/// run as it measured them when it ran (`study_run.json`), else measured
+/// now (the RSS only when its counter was reset, `rss_ok`) and kept there.
+fn run_measurements(dir: &Path, reused: bool, rss_ok: bool, wall_time_s: f64) -> (Option<u64>, f64) {
+    // The measured peak RSS is kept beside the run, so a reused run
+    // reports what it measured when it ran.
+    let rss_file = dir.join("study_run.json");
+    if reused {
+        let v = std::fs::read_to_string(&rss_file)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .unwrap_or_default();
+        (v["peak_rss_bytes"].as_u64(), v["run_wall_time_s"].as_f64().unwrap_or(f64::NAN))
+    } else {
+        let rss = if rss_ok { peak_rss() } else { None };
+        let text = serde_json::json!({ "peak_rss_bytes": rss, "run_wall_time_s": wall_time_s }).to_string();
+        if let Err(e) = crate::pipeline::rundir::write_atomic(&rss_file, text.as_bytes()) {
+            tracing::warn!("{e}");
+        }
+        (rss, wall_time_s)
+    }
+}
+
+/// The end fields of a run that the curves are measured on, and the alpha
+/// field it started from.
+struct EndFields {
+    peak: Vec<f64>,
+    end_t: Vec<f64>,
+    alpha: Vec<f64>,
+    alpha0: crate::pipeline::artifacts::AlphaField,
+}
+
+/// Reads the end fields of the run in `dir` (cell size `h`) from its melt
+/// state and the start alpha from its alpha stage; refuses fields that are
+/// not `cells` long.
+fn read_end_fields(dir: &Path, h: f64, cells: usize) -> Result<EndFields, ConvergenceError> {
+    let state = dir.join("layer-01/melt/state.bin");
+    let bad = |reason: String| ConvergenceError::Fields { cell_size_m: h, path: state.clone(), reason };
+    let (_, fields) = read_fields(&state).map_err(|e| bad(e.to_string()))?;
+    let get = |name: &str| {
+        fields.iter().find(|(n, _)| n == name).map(|(_, v)| v.clone()).ok_or_else(|| bad(format!("no {name}")))
+    };
+    let (peak, end_t, alpha) = (get("peak_temperature")?, get("scan_end_temperature")?, get("alpha")?);
+    let alpha0 = crate::pipeline::artifacts::AlphaField::load(&dir.join("layer-01/alpha/alpha.bin"))
+        .map_err(|e| bad(e.to_string()))?;
+    if peak.len() != cells || end_t.len() != cells || alpha.len() != cells {
+        return Err(bad("fields do not match the grid".into()));
+    }
+    Ok(EndFields { peak, end_t, alpha, alpha0 })
 }
 
 /// The value of metric `name` of a run.
