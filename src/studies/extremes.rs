@@ -23,7 +23,7 @@
 
 use super::scene_edit::{with_values, SetValue};
 use crate::native::melt::{StepperError, TEMPERATURE_CEILING_K};
-use crate::pipeline::artifacts::{read_fields, AlphaField};
+use crate::pipeline::artifacts::{read_fields, AlphaField, MeltSummary};
 use crate::pipeline::melt::MeltError;
 use crate::pipeline::plan::Plan;
 use crate::pipeline::{self, PipelineError, RunOptions, Stage};
@@ -338,49 +338,21 @@ fn metal_volume(alpha: &[f64]) -> f64 {
 /// Run one case into `dir` and judge it.
 pub fn run_case(c: &Case, dir: &Path, cancel: &AtomicBool) -> CaseRow {
     let t0 = std::time::Instant::now();
-    let scene = match case_scene(c) {
-        Ok(s) => s,
-        Err(e) => return row(c, Verdict::Refused, e),
+    let (scene, plan) = match prepare_case(c, dir) {
+        Ok(v) => v,
+        Err(reason) => return row(c, Verdict::Refused, reason),
     };
-    let plan = match Plan::new(&scene) {
-        Ok(p) => p,
-        Err(e) => return row(c, Verdict::Refused, e.to_string()),
-    };
-    if let Err(e) = pipeline::check_supported(&scene) {
-        return row(c, Verdict::Refused, e.to_string());
-    }
-    if dir.join("manifest.json").is_file() {
-        // A run of an earlier study in this directory: start it again.
-        let _ = std::fs::remove_dir_all(dir);
-    }
     let mut r = row(c, Verdict::Fail, String::new());
     r.cells = Some(plan.cells);
     r.dt_s = Some(plan.dt_s);
     r.dt_set_by = Some(plan.dt_set_by.clone());
-    let mut progress = |_: u32, _: crate::pipeline::melt::StepProgress| {};
-    let result = pipeline::run_scene(
-        &scene,
-        RunOptions {
-            out: dir.to_path_buf(),
-            resume: false,
-            cancel,
-            progress: &mut progress,
-            deposit_bar: None,
-            until: Some(Stage::Melt),
-        },
-    );
+    let result = run_to_melt(&scene, dir, cancel);
     r.wall_time_s = t0.elapsed().as_secs_f64();
     let report = match result {
         Ok(rep) => rep,
         Err(e) => {
             let msg = e.to_string();
-            r.verdict = match &e {
-                PipelineError::Melt { source: MeltError::Flow { source: StepperError::BlowUp { .. }, .. }, .. }
-                | PipelineError::Melt { source: MeltError::Unbounded { .. }, .. } => Verdict::Stopped,
-                PipelineError::Melt { source: MeltError::TimeStep { .. }, .. } => Verdict::Refused,
-                e if e.is_bad_input() => Verdict::Refused,
-                _ => Verdict::Fail,
-            };
+            r.verdict = error_verdict(&e);
             r.reason = msg;
             return r;
         }
@@ -395,20 +367,91 @@ pub fn run_case(c: &Case, dir: &Path, cancel: &AtomicBool) -> CaseRow {
     r.energy_balance_error = Some(m.energy_balance_error);
     r.max_speed_m_s = m.flow.map(|f| f.max_speed_m_s);
     r.melt_depth_m = Some(m.max_melt.depth_m);
+    judge(&mut r, m, dir, plan.cells);
+    r
+}
+
+/// The case's scene and plan, or why validation, the plan or the
+/// pipeline's support check refused it; an earlier study's run in `dir` is
+/// removed.
+fn prepare_case(c: &Case, dir: &Path) -> Result<(Scene, Plan), String> {
+    let scene = case_scene(c)?;
+    let plan = Plan::new(&scene).map_err(|e| e.to_string())?;
+    if let Err(e) = pipeline::check_supported(&scene) {
+        return Err(e.to_string());
+    }
+    if dir.join("manifest.json").is_file() {
+        // A run of an earlier study in this directory: start it again.
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    Ok((scene, plan))
+}
+
+/// Runs `scene` into `dir` up to its first melt stage.
+fn run_to_melt(scene: &Scene, dir: &Path, cancel: &AtomicBool) -> Result<pipeline::RunReport, PipelineError> {
+    let mut progress = |_: u32, _: crate::pipeline::melt::StepProgress| {};
+    pipeline::run_scene(
+        scene,
+        RunOptions {
+            out: dir.to_path_buf(),
+            resume: false,
+            cancel,
+            progress: &mut progress,
+            deposit_bar: None,
+            until: Some(Stage::Melt),
+        },
+    )
+}
+
+/// The verdict of a run that ended in `e`: `stopped` where it named the
+/// bound it broke, `refused` for a refused time step or input, else `fail`.
+fn error_verdict(e: &PipelineError) -> Verdict {
+    match e {
+        PipelineError::Melt { source: MeltError::Flow { source: StepperError::BlowUp { .. }, .. }, .. }
+        | PipelineError::Melt { source: MeltError::Unbounded { .. }, .. } => Verdict::Stopped,
+        PipelineError::Melt { source: MeltError::TimeStep { .. }, .. } => Verdict::Refused,
+        e if e.is_bad_input() => Verdict::Refused,
+        _ => Verdict::Fail,
+    }
+}
+
+/// Judges a finished run by its end state in `dir` (`cells` cells): `ok`
+/// with notes when it stayed sane, else `fail` naming every problem.
+fn judge(r: &mut CaseRow, m: &MeltSummary, dir: &Path, cells: usize) {
     let state = dir.join("layer-01/melt/state.bin");
     let fields = match read_fields(&state) {
         Ok((_, f)) => f,
         Err(e) => {
             r.reason = format!("cannot read the end state: {e}");
-            return r;
+            return;
         }
     };
     let get = |n: &str| fields.iter().find(|(k, _)| k == n).map(|(_, v)| v.as_slice()).unwrap_or(&[]);
     let (t, peak, alpha) = (get("temperature"), get("peak_temperature"), get("alpha"));
     let alpha0 = AlphaField::load(&dir.join("layer-01/alpha/alpha.bin")).map(|a| metal_volume(&a.alpha));
+    let mut problems = end_state_problems(m, cells, t, peak, alpha);
+    problems.extend(metal_problem(r, m, alpha0, alpha));
+    if m.energy_balance_error.is_nan() || m.energy_balance_error.abs() > ENERGY_TOLERANCE {
+        problems.push(format!(
+            "energy balance error {:.3e} beyond the tolerance {ENERGY_TOLERANCE:e}",
+            m.energy_balance_error
+        ));
+    }
+    if problems.is_empty() {
+        r.verdict = Verdict::Ok;
+        r.reason = ok_notes(m);
+    } else {
+        r.verdict = Verdict::Fail;
+        r.reason = problems.join("; ");
+    }
+}
+
+/// What is wrong with the end fields: a length other than `cells`,
+/// non-finite cells, a peak temperature beyond the ceiling.
+fn end_state_problems(m: &MeltSummary, cells: usize, t: &[f64], peak: &[f64], alpha: &[f64]) -> Vec<String> {
     let mut problems = Vec::new();
     let nan = |v: &[f64]| v.iter().filter(|x| !x.is_finite()).count();
-    if t.len() != plan.cells || alpha.len() != plan.cells {
+    if t.len() != cells || alpha.len() != cells {
         problems.push("end state does not match the grid".to_string());
     }
     for (name, v) in [("temperature", t), ("peak temperature", peak), ("alpha", alpha)] {
@@ -421,6 +464,19 @@ pub fn run_case(c: &Case, dir: &Path, cancel: &AtomicBool) -> CaseRow {
     if !(m.peak_temperature_k.is_finite() && peak_t <= TEMPERATURE_CEILING_K) {
         problems.push(format!("peak T {:.0} K beyond the ceiling {TEMPERATURE_CEILING_K} K", m.peak_temperature_k));
     }
+    problems
+}
+
+/// Books the metal volume change and the spatter of the run in `r` (from
+/// the initial metal volume `alpha0` and the end `alpha`); the problem, if
+/// the change beyond the booked spatter exceeds [`METAL_TOLERANCE`] or the
+/// initial volume is missing.
+fn metal_problem(
+    r: &mut CaseRow,
+    m: &MeltSummary,
+    alpha0: Result<f64, impl std::fmt::Display>,
+    alpha: &[f64],
+) -> Option<String> {
     match alpha0 {
         Ok(a0) if a0 > 0.0 => {
             // Spatter through the open top and removed debris are booked
@@ -430,47 +486,40 @@ pub fn run_case(c: &Case, dir: &Path, cancel: &AtomicBool) -> CaseRow {
             r.metal_volume_change_rel = Some(change);
             r.spatter_rel = m.flow.map(|f| f.metal_left_rel);
             if change.is_nan() || change.abs() > METAL_TOLERANCE {
-                problems.push(format!(
+                return Some(format!(
                     "metal volume changed by {change:.3e} beyond the booked spatter {booked:.3e} (tolerance \
                      {METAL_TOLERANCE:e})"
                 ));
             }
+            None
         }
-        Ok(_) => problems.push("no metal at the start".into()),
-        Err(e) => problems.push(format!("cannot read the initial alpha: {e}")),
+        Ok(_) => Some("no metal at the start".into()),
+        Err(e) => Some(format!("cannot read the initial alpha: {e}")),
     }
-    if m.energy_balance_error.is_nan() || m.energy_balance_error.abs() > ENERGY_TOLERANCE {
-        problems.push(format!(
-            "energy balance error {:.3e} beyond the tolerance {ENERGY_TOLERANCE:e}",
-            m.energy_balance_error
+}
+
+/// The notes of an `ok` run: a peak above the boiling point, no melting,
+/// metal left as spatter.
+fn ok_notes(m: &MeltSummary) -> String {
+    let mut notes = Vec::new();
+    if m.peak_temperature_k > BOILING_K {
+        notes.push(format!(
+            "peak T above the boiling point ({BOILING_K} K): outside the model without `evaporation`, numerically sane"
         ));
     }
-    if problems.is_empty() {
-        r.verdict = Verdict::Ok;
-        let mut notes = Vec::new();
-        if m.peak_temperature_k > BOILING_K {
-            notes.push(format!(
-                "peak T above the boiling point ({BOILING_K} K): outside the model without `evaporation`, numerically sane"
-            ));
-        }
-        if m.max_melt.depth_m <= 0.0 {
-            notes.push("no melting".into());
-        }
-        if let Some(f) = m.flow.filter(|f| f.metal_left_rel > 0.0) {
-            notes.push(format!(
-                "{:.2} % of the metal left as spatter (booked; {:.2} % through the open top, {:.2} % removed as \
-                 unresolved debris)",
-                100.0 * f.metal_left_rel,
-                100.0 * (f.metal_left_rel - f.debris_removed_rel),
-                100.0 * f.debris_removed_rel
-            ));
-        }
-        r.reason = notes.join("; ");
-    } else {
-        r.verdict = Verdict::Fail;
-        r.reason = problems.join("; ");
+    if m.max_melt.depth_m <= 0.0 {
+        notes.push("no melting".into());
     }
-    r
+    if let Some(f) = m.flow.filter(|f| f.metal_left_rel > 0.0) {
+        notes.push(format!(
+            "{:.2} % of the metal left as spatter (booked; {:.2} % through the open top, {:.2} % removed as \
+             unresolved debris)",
+            100.0 * f.metal_left_rel,
+            100.0 * (f.metal_left_rel - f.debris_removed_rel),
+            100.0 * f.debris_removed_rel
+        ));
+    }
+    notes.join("; ")
 }
 
 /// Run the matrix (or its reduced part, or the cases whose name contains
