@@ -158,103 +158,13 @@ impl LiggghtsCase {
         };
         let seeds = prime_seeds(self.seed, 3);
         let drop_velocity = e(-c.drop_speed);
-        let particles = match self.insertion {
-            Insertion::Exact => render(
-                "particles-data.in",
-                PARTICLES_DATA,
-                &BTreeMap::from([
-                    ("data_file", super::DATA_FILE.to_string()),
-                    ("drop_velocity", drop_velocity.clone()),
-                ]),
-            )?,
-            Insertion::Pack => render(
-                "particles-pack.in",
-                PARTICLES_PACK,
-                &BTreeMap::from([
-                    ("lx", e(self.lx)),
-                    ("ly", e(self.ly)),
-                    ("zlo", e(self.zlo)),
-                    ("zhi", e(self.zhi)),
-                    ("types", "1".to_string()),
-                ]),
-            )?,
-        };
+        let particles = self.render_particles(&drop_velocity)?;
         let insert = match self.insertion {
             Insertion::Exact => String::new(),
-            Insertion::Pack => {
-                let diameters: Vec<f64> = self.particles.radii.iter().map(|r| 2.0 * r).collect();
-                let classes = crate::geometry::powder::size_classes(&diameters, c.size_classes as usize);
-                let template_seeds = prime_seeds(self.seed.wrapping_add(101), classes.len());
-                let templates: Vec<String> = classes
-                    .iter()
-                    .zip(&template_seeds)
-                    .enumerate()
-                    .map(|(i, ((d, _), s))| {
-                        format!(
-                            "fix             pts{} all particletemplate/sphere {s} atom_type 1 density constant {} \
-                             radius constant {} volume_limit 1e-18",
-                            i + 1,
-                            e(self.density),
-                            e(0.5 * d)
-                        )
-                    })
-                    .collect();
-                let weights: Vec<String> =
-                    classes.iter().enumerate().map(|(i, (_, w))| format!("pts{} {w:.12}", i + 1)).collect();
-                render(
-                    "insert-pack.in",
-                    INSERT_PACK,
-                    &BTreeMap::from([
-                        ("classes", classes.len().to_string()),
-                        ("templates", templates.join("\n")),
-                        ("seed_distribution", seeds[0].to_string()),
-                        ("template_weights", weights.join(" ")),
-                        ("lx", e(self.lx)),
-                        ("ly", e(self.ly)),
-                        ("cloud_bottom", e(self.cloud[0])),
-                        ("cloud_top", e(self.cloud[1])),
-                        ("seed_insert", seeds[1].to_string()),
-                        ("drop_velocity", drop_velocity.clone()),
-                        ("count", self.particle_count().to_string()),
-                    ]),
-                )?
-            }
+            Insertion::Pack => self.render_insert_pack(&seeds, &drop_velocity)?,
         };
-        let floor = match &self.floor {
-            Floor::Plate { z } => render(
-                "floor-plate.in",
-                FLOOR_PLATE,
-                &BTreeMap::from([("rolling_pair", rolling_pair.clone()), ("floor_z", e(*z))]),
-            )?,
-            Floor::Mesh { scale, .. } => render(
-                "floor-mesh.in",
-                FLOOR_MESH,
-                &BTreeMap::from([
-                    ("rolling_pair", rolling_pair.clone()),
-                    ("floor_stl", super::FLOOR_FILE.to_string()),
-                    ("floor_scale", e(*scale)),
-                ]),
-            )?,
-        };
-        let drag = match &c.drag {
-            None => String::new(),
-            Some(d) => {
-                let mut v = BTreeMap::from([
-                    ("density", e(self.density)),
-                    ("gas_viscosity", e(self.gas_viscosity)),
-                    ("gas_ux", e(d.gas_velocity[0])),
-                    ("gas_uy", e(d.gas_velocity[1])),
-                    ("gas_uz", e(d.gas_velocity[2])),
-                ]);
-                match d.law {
-                    DragLaw::Stokes => render("drag-stokes.in", DRAG_STOKES, &v)?,
-                    DragLaw::SchillerNaumann => {
-                        v.insert("gas_density", e(self.gas_density));
-                        render("drag-schiller-naumann.in", DRAG_SN, &v)?
-                    }
-                }
-            }
-        };
+        let floor = self.render_floor(&rolling_pair)?;
+        let drag = self.render_drag()?;
         let hard = if c.young_modulus > 1.0e9 { "hard_particles   yes" } else { "" };
         let values = BTreeMap::from([
             ("title", self.title.replace('\n', " ")),
@@ -269,17 +179,7 @@ impl LiggghtsCase {
             ("friction_matrix", format!("{}", c.friction)),
             ("rolling_matrix", format!("{}", c.rolling_friction)),
             ("rolling_pair", rolling_pair),
-            (
-                "rolling_damping",
-                if c.rolling_model == RollingModel::Epsd {
-                    format!(
-                        "fix             m6 all property/global coefficientRollingViscousDamping peratomtypepair 1 {}",
-                        c.rolling_damping
-                    )
-                } else {
-                    String::new()
-                },
-            ),
+            ("rolling_damping", rolling_damping(c)),
             ("dt", e(self.dt)),
             ("floor", floor),
             ("drag", drag),
@@ -292,6 +192,128 @@ impl LiggghtsCase {
             ("dump_file", super::DUMP_FILE.to_string()),
         ]);
         render("deposit.in", DEPOSIT, &values)
+    }
+
+    /// The particle definition: the data file read in (exact insertion) or
+    /// the empty region the pack fills.
+    fn render_particles(&self, drop_velocity: &str) -> Result<String, TemplateError> {
+        match self.insertion {
+            Insertion::Exact => render(
+                "particles-data.in",
+                PARTICLES_DATA,
+                &BTreeMap::from([
+                    ("data_file", super::DATA_FILE.to_string()),
+                    ("drop_velocity", drop_velocity.to_string()),
+                ]),
+            ),
+            Insertion::Pack => render(
+                "particles-pack.in",
+                PARTICLES_PACK,
+                &BTreeMap::from([
+                    ("lx", e(self.lx)),
+                    ("ly", e(self.ly)),
+                    ("zlo", e(self.zlo)),
+                    ("zhi", e(self.zhi)),
+                    ("types", "1".to_string()),
+                ]),
+            ),
+        }
+    }
+
+    /// The pack insertion: one particle template per size class of the
+    /// sampled diameters, weighted, inserted in the cloud region.
+    fn render_insert_pack(&self, seeds: &[u64], drop_velocity: &str) -> Result<String, TemplateError> {
+        let c = &self.contact;
+        let diameters: Vec<f64> = self.particles.radii.iter().map(|r| 2.0 * r).collect();
+        let classes = crate::geometry::powder::size_classes(&diameters, c.size_classes as usize);
+        let template_seeds = prime_seeds(self.seed.wrapping_add(101), classes.len());
+        let templates: Vec<String> = classes
+            .iter()
+            .zip(&template_seeds)
+            .enumerate()
+            .map(|(i, ((d, _), s))| {
+                format!(
+                    "fix             pts{} all particletemplate/sphere {s} atom_type 1 density constant {} \
+                     radius constant {} volume_limit 1e-18",
+                    i + 1,
+                    e(self.density),
+                    e(0.5 * d)
+                )
+            })
+            .collect();
+        let weights: Vec<String> =
+            classes.iter().enumerate().map(|(i, (_, w))| format!("pts{} {w:.12}", i + 1)).collect();
+        render(
+            "insert-pack.in",
+            INSERT_PACK,
+            &BTreeMap::from([
+                ("classes", classes.len().to_string()),
+                ("templates", templates.join("\n")),
+                ("seed_distribution", seeds[0].to_string()),
+                ("template_weights", weights.join(" ")),
+                ("lx", e(self.lx)),
+                ("ly", e(self.ly)),
+                ("cloud_bottom", e(self.cloud[0])),
+                ("cloud_top", e(self.cloud[1])),
+                ("seed_insert", seeds[1].to_string()),
+                ("drop_velocity", drop_velocity.to_string()),
+                ("count", self.particle_count().to_string()),
+            ]),
+        )
+    }
+
+    /// The floor: a plane wall or the STL mesh.
+    fn render_floor(&self, rolling_pair: &str) -> Result<String, TemplateError> {
+        match &self.floor {
+            Floor::Plate { z } => render(
+                "floor-plate.in",
+                FLOOR_PLATE,
+                &BTreeMap::from([("rolling_pair", rolling_pair.to_string()), ("floor_z", e(*z))]),
+            ),
+            Floor::Mesh { scale, .. } => render(
+                "floor-mesh.in",
+                FLOOR_MESH,
+                &BTreeMap::from([
+                    ("rolling_pair", rolling_pair.to_string()),
+                    ("floor_stl", super::FLOOR_FILE.to_string()),
+                    ("floor_scale", e(*scale)),
+                ]),
+            ),
+        }
+    }
+
+    /// The gas drag on the particles (empty without drag).
+    fn render_drag(&self) -> Result<String, TemplateError> {
+        let Some(d) = &self.contact.drag else {
+            return Ok(String::new());
+        };
+        let mut v = BTreeMap::from([
+            ("density", e(self.density)),
+            ("gas_viscosity", e(self.gas_viscosity)),
+            ("gas_ux", e(d.gas_velocity[0])),
+            ("gas_uy", e(d.gas_velocity[1])),
+            ("gas_uz", e(d.gas_velocity[2])),
+        ]);
+        match d.law {
+            DragLaw::Stokes => render("drag-stokes.in", DRAG_STOKES, &v),
+            DragLaw::SchillerNaumann => {
+                v.insert("gas_density", e(self.gas_density));
+                render("drag-schiller-naumann.in", DRAG_SN, &v)
+            }
+        }
+    }
+}
+
+/// The rolling viscous damping coefficient (EPSD rolling model only; empty
+/// otherwise).
+fn rolling_damping(c: &DepositSpec) -> String {
+    if c.rolling_model == RollingModel::Epsd {
+        format!(
+            "fix             m6 all property/global coefficientRollingViscousDamping peratomtypepair 1 {}",
+            c.rolling_damping
+        )
+    } else {
+        String::new()
     }
 }
 
