@@ -15,7 +15,7 @@ use super::artifacts::{AlphaField, FlowFields, FlowSummary, MeltResult, MeltSumm
 use super::history::HistoryRow;
 use super::melt::{MeltError, MeltRun, Snapshot};
 use super::plan::Plan;
-use crate::engines::openfoam::melt::{self, MeltCase, RunSettings};
+use crate::engines::openfoam::melt::{self, FoamMeltRun, MeltCase, RunSettings};
 use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
 use crate::native::thermal::Ledger;
 use crate::scene::scan::ScanPath;
@@ -45,20 +45,60 @@ pub fn run_openfoam_melt(
     cancel: &AtomicBool,
     bar: Option<indicatif::ProgressBar>,
 ) -> Result<MeltRun, MeltError> {
-    let ignored: Vec<&str> =
-        scene.spec.physics.models.iter().filter(|m| NOT_IN_REFERENCE.contains(m)).map(|m| m.name()).collect();
-    if !ignored.is_empty() {
-        tracing::warn!(?ignored, "the OpenFOAM melt reference has no counterpart for these models; they are left out");
-    }
+    warn_models_left_out(scene);
     let mut case = MeltCase::from_scene(scene, alpha.grid, alpha.alpha.clone(), path, plan.dt_s, plan.end_time_s);
     case.initial_temperature_field = initial_temperature.map(<[f64]>::to_vec);
     let case_dir = dir.join("case");
     let _ = std::fs::remove_dir_all(&case_dir);
     let run = melt::run_case(&case, &case_dir, &RunSettings { cancel: Some(cancel), progress: bar, timeout: None })?;
     let g = alpha.grid;
-    let m = &scene.material;
-    let direction = path.beam_at(0.0).direction;
-    let surface = alpha.surface_height;
+    let history = history_rows(&run, path, plan);
+    // MULES keeps each fraction within round-off of [0, 1]; the surface stage wants it exact.
+    let metal: Vec<f64> = run.last.metal().iter().map(|a| a.clamp(0.0, 1.0)).collect();
+    let summary = melt_summary(scene, plan, alpha, path, &run, &metal);
+    let n = g.cells();
+    let mut velocity: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n]);
+    for (c, u) in run.last.velocity.iter().enumerate() {
+        for d in 0..3 {
+            velocity[d][c] = u[d];
+        }
+    }
+    tracing::info!(
+        steps = run.steps,
+        wall_time_s = run.wall_time_s,
+        metal_mass_change_rel = run.metal_mass_change_rel,
+        absorbed_energy_j = run.absorbed_energy_j,
+        "OpenFOAM melt stage read back"
+    );
+    let scan_end = Snapshot {
+        time_s: run.scan_end.0,
+        temperature: run.scan_end.1.clone(),
+        laser: path.beam_at(run.scan_end.0).position,
+    };
+    let result = MeltResult {
+        grid: g,
+        temperature: run.last.temperature.clone(),
+        peak_temperature: run.peak_temperature.clone(),
+        alpha: metal,
+        summary,
+        flow: Some(FlowFields { velocity, pressure_rgh: run.last_pressure_rgh.clone() }),
+    };
+    Ok(MeltRun { result, history, scan_end })
+}
+
+/// Warns of the scene's models the reference has no counterpart for.
+fn warn_models_left_out(scene: &Scene) {
+    let ignored: Vec<&str> =
+        scene.spec.physics.models.iter().filter(|m| NOT_IN_REFERENCE.contains(m)).map(|m| m.name()).collect();
+    if !ignored.is_empty() {
+        tracing::warn!(?ignored, "the OpenFOAM melt reference has no counterpart for these models; they are left out");
+    }
+}
+
+/// One history row per written time of the reference: the beam there, the
+/// pool sizes, the absorbed energy integrated by the trapezoidal rule over
+/// the written times; NaN where the reference books nothing.
+fn history_rows(run: &FoamMeltRun, path: &ScanPath, plan: &Plan) -> Vec<HistoryRow> {
     let mut absorbed = 0.0;
     let mut history = Vec::with_capacity(run.frames.len());
     for (i, f) in run.frames.iter().enumerate() {
@@ -91,9 +131,25 @@ pub fn run_openfoam_melt(
             wall_time_s: f64::NAN,
         });
     }
-    // MULES keeps each fraction within round-off of [0, 1]; the surface stage wants it exact.
-    let metal: Vec<f64> = run.last.metal().iter().map(|a| a.clamp(0.0, 1.0)).collect();
-    let track = isotherm_extents(&g, &run.peak_temperature, &metal, m.liquidus);
+    history
+}
+
+/// The stage summary of the reference's run: the largest pools over its
+/// written times, the melted track of its peak temperature on the end
+/// `metal`, the absorbed energy; NaN for what the reference does not book.
+fn melt_summary(
+    scene: &Scene,
+    plan: &Plan,
+    alpha: &AlphaField,
+    path: &ScanPath,
+    run: &FoamMeltRun,
+    metal: &[f64],
+) -> MeltSummary {
+    let g = alpha.grid;
+    let m = &scene.material;
+    let direction = path.beam_at(0.0).direction;
+    let surface = alpha.surface_height;
+    let track = isotherm_extents(&g, &run.peak_temperature, metal, m.liquidus);
     let track_size = pool_size(track, direction, surface);
     let largest = |sel: fn(&melt::FrameMetrics) -> PoolSize| {
         run.frames.iter().map(sel).fold(PoolSize::default(), |a, b| PoolSize {
@@ -103,7 +159,7 @@ pub fn run_openfoam_melt(
         })
     };
     let max_speed = run.frames.iter().map(|f| f.max_speed_m_s).fold(0.0, f64::max);
-    let summary = MeltSummary {
+    MeltSummary {
         steps: run.steps,
         dt_s: plan.dt_s,
         end_time_s: plan.end_time_s,
@@ -133,33 +189,5 @@ pub fn run_openfoam_melt(
             metal_left_rel: 0.0,
             debris_removed_rel: 0.0,
         }),
-    };
-    let n = g.cells();
-    let mut velocity: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n]);
-    for (c, u) in run.last.velocity.iter().enumerate() {
-        for d in 0..3 {
-            velocity[d][c] = u[d];
-        }
     }
-    tracing::info!(
-        steps = run.steps,
-        wall_time_s = run.wall_time_s,
-        metal_mass_change_rel = run.metal_mass_change_rel,
-        absorbed_energy_j = run.absorbed_energy_j,
-        "OpenFOAM melt stage read back"
-    );
-    let scan_end = Snapshot {
-        time_s: run.scan_end.0,
-        temperature: run.scan_end.1.clone(),
-        laser: path.beam_at(run.scan_end.0).position,
-    };
-    let result = MeltResult {
-        grid: g,
-        temperature: run.last.temperature.clone(),
-        peak_temperature: run.peak_temperature.clone(),
-        alpha: metal,
-        summary,
-        flow: Some(FlowFields { velocity, pressure_rgh: run.last_pressure_rgh.clone() }),
-    };
-    Ok(MeltRun { result, history, scan_end })
 }

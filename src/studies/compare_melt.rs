@@ -18,12 +18,13 @@
 //! against isoAdvector; a closed lid against the native open top; rays
 //! without the native beam's defocus.
 
-use crate::engines::openfoam::melt::{self, MeltCase, OpenFoamMeltError, RunSettings};
+use crate::engines::openfoam::melt::{self, FoamMeltRun, MeltCase, OpenFoamMeltError, RunSettings};
 use crate::geometry::surface::{self, SurfaceOptions};
 use crate::pipeline::artifacts::AlphaField;
-use crate::pipeline::melt::{run_melt, MeltError, MeltJob};
+use crate::pipeline::melt::{run_melt, MeltError, MeltJob, MeltRun};
 use crate::pipeline::plan::Plan;
 use crate::report::plots::{heat_map, Slice};
+use crate::scene::scan::ScanPath;
 use crate::scene::schema::{Deposition, PhysicsModel};
 use crate::scene::{Scene, SceneError};
 use serde::Serialize;
@@ -130,21 +131,51 @@ pub fn compare_melt(scene: &Scene, out: &Path, cancel: &AtomicBool) -> Result<Me
     let foam_dir = out.join("openfoam");
     mkdir(&native_dir)?;
     mkdir(&foam_dir)?;
-    // Native.
+    let (native, native_row) = run_native(&scene, &plan, &alpha, &path, &native_dir, cancel)?;
+    let (foam, foam_row) = run_openfoam(&scene, &plan, &alpha, &path, &foam_dir, cancel)?;
+    let mut files = write_surfaces(out, &foam_dir, &grid, &native.result.alpha, &foam)?;
+    files.extend(write_pool_pngs(out, &scene, &alpha, &native.result.peak_temperature, &foam.peak_temperature, &path)?);
+    let rows = vec![native_row, foam_row];
+    let json = out.join("compare.json");
+    let text = serde_json::to_string_pretty(&rows).unwrap_or_default();
+    crate::pipeline::rundir::write_atomic(&json, text.as_bytes())
+        .map_err(|e| CompareMeltError::Output { path: json.clone(), reason: e.to_string() })?;
+    files.push(json);
+    let models = scene.spec.physics.models.iter().map(|m| m.name()).collect();
+    Ok(MeltComparison { rows, models, dropped_models, out: out.to_path_buf(), files })
+}
+
+/// Runs the native melt solver on `alpha` in `dir` (no checkpoint kept)
+/// and measures its row.
+fn run_native(
+    scene: &Scene,
+    plan: &Plan,
+    alpha: &AlphaField,
+    path: &ScanPath,
+    dir: &Path,
+    cancel: &AtomicBool,
+) -> Result<(MeltRun, MeltCompareRow), CompareMeltError> {
     tracing::info!(cells = plan.cells, steps = plan.steps, dt_s = plan.dt_s, "compare melt: native");
-    let checkpoint = native_dir.join("checkpoint.bin");
+    let checkpoint = dir.join("checkpoint.bin");
     let _ = std::fs::remove_file(&checkpoint);
     let job = MeltJob {
-        scene: &scene,
-        plan: &plan,
-        alpha: &alpha,
-        path: &path,
+        scene,
+        plan,
+        alpha,
+        path,
         checkpoint: &checkpoint,
         inputs_hash: "compare-melt",
         initial_temperature: None,
     };
     let native = run_melt(&job, cancel, &mut |_| {})?;
     let _ = std::fs::remove_file(&checkpoint);
+    let row = native_row(&native, alpha, &plan.grid);
+    Ok((native, row))
+}
+
+/// The native run's row: the largest pool of its summary, the peak of its
+/// history rows, the metal mass change from `alpha`.
+fn native_row(native: &MeltRun, alpha: &AlphaField, grid: &crate::mesh::Grid) -> MeltCompareRow {
     let ns = &native.result.summary;
     let v = grid.cell_volume();
     let m0: f64 = alpha.alpha.iter().sum::<f64>() * v;
@@ -160,7 +191,7 @@ pub fn compare_melt(scene: &Scene, out: &Path, cancel: &AtomicBool) -> Result<Me
             melt_depth_m: r.melt_depth_m,
         })
         .collect();
-    let native_row = MeltCompareRow {
+    MeltCompareRow {
         backend: "native".into(),
         melt_length_m: ns.max_melt.length_m,
         melt_width_m: ns.max_melt.width_m,
@@ -175,11 +206,23 @@ pub fn compare_melt(scene: &Scene, out: &Path, cancel: &AtomicBool) -> Result<Me
         dt_s: ns.dt_s,
         max_speed_m_s: ns.flow.map_or(0.0, |f| f.max_speed_m_s),
         history,
-    };
-    // OpenFOAM.
-    let case = MeltCase::from_scene(&scene, grid, alpha.alpha.clone(), &path, plan.dt_s, plan.end_time_s);
+    }
+}
+
+/// Runs the OpenFOAM reference on `alpha` in `dir/case` and measures its
+/// row (the largest pool and peak over its written times).
+fn run_openfoam(
+    scene: &Scene,
+    plan: &Plan,
+    alpha: &AlphaField,
+    path: &ScanPath,
+    dir: &Path,
+    cancel: &AtomicBool,
+) -> Result<(FoamMeltRun, MeltCompareRow), CompareMeltError> {
+    let grid = plan.grid;
+    let case = MeltCase::from_scene(scene, grid, alpha.alpha.clone(), path, plan.dt_s, plan.end_time_s);
     tracing::info!(cells = plan.cells, dt_s = plan.dt_s, "compare melt: OpenFOAM icoReactingMultiphaseInterFoam");
-    let case_dir = foam_dir.join("case");
+    let case_dir = dir.join("case");
     let _ = std::fs::remove_dir_all(&case_dir);
     let foam = melt::run_case(&case, &case_dir, &RunSettings { cancel: Some(cancel), ..Default::default() })?;
     let fh: Vec<PoolSample> = foam
@@ -194,7 +237,7 @@ pub fn compare_melt(scene: &Scene, out: &Path, cancel: &AtomicBool) -> Result<Me
         })
         .collect();
     let max = |g: fn(&PoolSample) -> f64| fh.iter().map(g).fold(0.0, f64::max);
-    let foam_row = MeltCompareRow {
+    let row = MeltCompareRow {
         backend: "openfoam".into(),
         melt_length_m: max(|s| s.melt_length_m),
         melt_width_m: max(|s| s.melt_width_m),
@@ -210,16 +253,27 @@ pub fn compare_melt(scene: &Scene, out: &Path, cancel: &AtomicBool) -> Result<Me
         max_speed_m_s: foam.frames.iter().map(|f| f.max_speed_m_s).fold(0.0, f64::max),
         history: fh,
     };
+    Ok((foam, row))
+}
+
+/// Solidified surfaces: ours on both metal fields (`out/<backend>/surface.stl`),
+/// OpenFOAM's isoSurface on its own (a failure of it is logged, not an error).
+fn write_surfaces(
+    out: &Path,
+    foam_dir: &Path,
+    grid: &crate::mesh::Grid,
+    native_metal: &[f64],
+    foam: &FoamMeltRun,
+) -> Result<Vec<PathBuf>, CompareMeltError> {
     let mut files = Vec::new();
-    // Solidified surfaces: ours on both metal fields, OpenFOAM's isoSurface on its own.
     let foam_metal = foam.last.metal();
-    for (name, metal) in [("native", &native.result.alpha), ("openfoam", &foam_metal)] {
+    for (name, metal) in [("native", native_metal), ("openfoam", foam_metal.as_slice())] {
         let p = out.join(name).join("surface.stl");
-        write_surface(&grid, metal, &p)?;
+        write_surface(grid, metal, &p)?;
         files.push(p);
     }
     match crate::engines::openfoam::isosurface::openfoam_isosurface(
-        &grid,
+        grid,
         &foam_metal,
         0.5,
         &foam_dir.join("isosurface"),
@@ -233,15 +287,7 @@ pub fn compare_melt(scene: &Scene, out: &Path, cancel: &AtomicBool) -> Result<Me
         }
         Err(e) => tracing::warn!("OpenFOAM isoSurface of the solidified metal failed: {e}"),
     }
-    files.extend(write_pool_pngs(out, &scene, &alpha, &native.result.peak_temperature, &foam.peak_temperature, &path)?);
-    let rows = vec![native_row, foam_row];
-    let json = out.join("compare.json");
-    let text = serde_json::to_string_pretty(&rows).unwrap_or_default();
-    crate::pipeline::rundir::write_atomic(&json, text.as_bytes())
-        .map_err(|e| CompareMeltError::Output { path: json.clone(), reason: e.to_string() })?;
-    files.push(json);
-    let models = scene.spec.physics.models.iter().map(|m| m.name()).collect();
-    Ok(MeltComparison { rows, models, dropped_models, out: out.to_path_buf(), files })
+    Ok(files)
 }
 
 fn write_stl(mesh: &crate::formats::stl::StlMesh, p: &Path) -> Result<(), CompareMeltError> {
