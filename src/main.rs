@@ -704,17 +704,28 @@ fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool, until: Optio
                         m.energy_balance_error
                     );
                 }
+                for (i, m) in report.melt.iter().enumerate() {
+                    for w in &m.warnings {
+                        println!("  layer {} warning: {w}", i + 1);
+                    }
+                }
                 for l in &report.layers {
+                    // A bare plate has no powder: no particle counts and no
+                    // relative density of a powder layer to report.
+                    let powder = if l.particles == 0 {
+                        "no powder".to_string()
+                    } else {
+                        format!("{} of {} particles unmelted", l.unmelted_particles, l.particles)
+                    };
                     println!(
-                        "  layer {} surface: Sa {:.2} um, Sq {:.2} um over the scanned area, {} pores ({:.3e} m3), {} of {} particles unmelted, relative density {:.3}",
+                        "  layer {} surface: Sa {:.2} um, Sq {:.2} um over the scanned area, {} pores ({:.3e} m3), {powder}, relative density {}",
                         l.layer,
                         l.roughness.sa_m * 1e6,
                         l.roughness.sq_m * 1e6,
                         l.pores,
-                        l.pore_volume_m3,
-                        l.unmelted_particles,
-                        l.particles,
-                        l.relative_density
+                        // + 0.0 prints an empty sum's -0 as 0.
+                        l.pore_volume_m3 + 0.0,
+                        or_na(l.relative_density, 3)
                     );
                 }
                 if !report.layers.is_empty() {
@@ -734,6 +745,17 @@ fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool, until: Optio
                 ExitCode::from(EXIT_FAILURE)
             }
         }
+    }
+}
+
+/// A number with `digits` decimals, or "n/a" when it is not finite (a
+/// quantity that does not apply to this run, such as the relative density
+/// of a layer without powder).
+fn or_na(v: f64, digits: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.digits$}")
+    } else {
+        "n/a".into()
     }
 }
 

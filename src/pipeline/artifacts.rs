@@ -83,6 +83,10 @@ pub struct MeltSummary {
     /// The flow solve, when the scene names `flow` (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub flow: Option<FlowSummary>,
+    /// What the user should know about the physics of this run, each once
+    /// (e.g. metal above boiling with `evaporation` off); empty when none.
+    #[serde(default)]
+    pub warnings: Vec<String>,
 }
 
 /// The numbers of the flow solve of a melt stage (since it (re)started).

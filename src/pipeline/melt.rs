@@ -369,7 +369,12 @@ fn finish(
     let track = isotherm_extents(&g, solver.peak_temperature(), solver.alpha(), m.liquidus);
     let track_size = pool_size(track, path.beam_at(0.0).direction, surface);
     let stored = solver.stored_enthalpy_j();
+    let warnings = physics_warnings(scene, peak_metal_temperature(solver.peak_temperature(), solver.alpha()));
+    for w in &warnings {
+        tracing::warn!("{w}");
+    }
     let summary = MeltSummary {
+        warnings,
         steps: solver.steps,
         dt_s: ends.dt,
         end_time_s: solver.time,
@@ -416,6 +421,28 @@ fn finish(
         summary,
     };
     MeltRun { result, history, scan_end }
+}
+
+/// Largest temperature any metal cell (alpha >= 1/2 at the end) reached, K.
+pub fn peak_metal_temperature(peak_temperature: &[f64], alpha: &[f64]) -> f64 {
+    peak_temperature.iter().zip(alpha).filter(|(_, &a)| a >= 0.5).map(|(&t, _)| t).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// The physics warnings of a finished melt stage: metal that passed the
+/// boiling temperature with `evaporation` off, naming the term to turn on
+/// (without it nothing takes the latent heat of vaporisation, so the
+/// surface heats far beyond boiling).
+pub fn physics_warnings(scene: &Scene, peak_metal_k: f64) -> Vec<String> {
+    let mut out = Vec::new();
+    let boiling = scene.material.boiling_temperature;
+    if peak_metal_k > boiling && !scene.spec.physics.has(PhysicsModel::Evaporation) {
+        out.push(format!(
+            "the metal reached {peak_metal_k:.0} K, above its boiling temperature {boiling:.0} K, with evaporation \
+             off: nothing takes the heat of vaporisation, so temperatures and pool sizes are too high; add \
+             \"evaporation\" to physics.models"
+        ));
+    }
+    out
 }
 
 /// Largest length, width and depth over the history rows' pool sizes.

@@ -13,7 +13,7 @@
 
 use super::artifacts::{AlphaField, FlowFields, FlowSummary, MeltResult, MeltSummary};
 use super::history::HistoryRow;
-use super::melt::{MeltError, MeltRun, Snapshot};
+use super::melt::{peak_metal_temperature, physics_warnings, MeltError, MeltRun, Snapshot};
 use super::plan::Plan;
 use crate::engines::openfoam::melt::{self, FoamMeltRun, MeltCase, RunSettings};
 use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
@@ -159,7 +159,9 @@ fn melt_summary(
         })
     };
     let max_speed = run.frames.iter().map(|f| f.max_speed_m_s).fold(0.0, f64::max);
+    let warnings = physics_warnings(scene, peak_metal_temperature(&run.peak_temperature, metal));
     MeltSummary {
+        warnings,
         steps: run.steps,
         dt_s: plan.dt_s,
         end_time_s: plan.end_time_s,
