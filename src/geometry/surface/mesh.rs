@@ -1,6 +1,7 @@
 //! The indexed triangle mesh and its checks.
 
 use crate::formats::stl::StlMesh;
+use crate::mesh::vector::{cross, dot, sub};
 
 /// An indexed triangle mesh; coordinates in m.
 ///
@@ -40,21 +41,6 @@ impl EdgeReport {
     pub fn is_clean_manifold(&self) -> bool {
         self.boundary_edges == 0 && self.non_manifold_edges == 0 && self.inconsistent_orientation_edges == 0
     }
-}
-
-#[inline]
-pub(super) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-#[inline]
-pub(super) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-#[inline]
-pub(super) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 impl Surface {

@@ -5,9 +5,9 @@ use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use super::clip::compact;
-use super::mesh::{cross, dot, sub};
 use super::Surface;
 use crate::mesh::triangle::closest_point_on_triangle;
+use crate::mesh::vector::{cross, dot, sub};
 
 /// Collapse candidates (cost bits, u, v, version of u, version of v), cheapest first.
 type Queue = BinaryHeap<Reverse<(u64, u32, u32, u32, u32)>>;

@@ -1,9 +1,9 @@
 use std::f64::consts::PI;
 
 use super::march::{symmetric_tets, KUHN};
-use super::mesh::{cross, dot, sub};
 use super::*;
 use crate::geometry::alpha::add_spheres;
+use crate::mesh::vector::{cross, dot, sub};
 
 const H: f64 = 1e-6;
 

@@ -29,35 +29,11 @@
 //! - `beta = ln e / sqrt(ln^2 e + pi^2)`; `Y* = 1/((1-nu^2)/E + (1-nu^2)/E)`,
 //!   `G* = 1/(2(2-nu)(1+nu)/E + 2(2-nu)(1+nu)/E)` (`mech_param_gran.h`).
 
+use crate::mesh::vector::{add, cross, dot, norm, scale, sub};
 use crate::scene::deposit::RollingModel;
 
 /// sqrt(5/6), as in LIGGGHTS.
 const SQRT_FIVE_OVER_SIX: f64 = 0.912_870_929_175_276_9;
-
-#[inline]
-pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-#[inline]
-pub(crate) fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-#[inline]
-pub(crate) fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-#[inline]
-pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-#[inline]
-pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-#[inline]
-pub(crate) fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
 
 /// Material constants of one contact law (equal materials everywhere).
 #[derive(Debug, Clone, Copy)]

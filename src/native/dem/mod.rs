@@ -19,9 +19,10 @@ mod neighbours;
 mod tests;
 mod walls;
 
+use crate::mesh::vector::{add, dot, scale, sub};
 pub use crate::scene::deposit::rayleigh_time;
 pub use crate::scene::deposit::{DragLaw, RollingModel};
-use contact::{add, contact_force, dot, scale, sub, Contact, History, Model};
+use contact::{contact_force, Contact, History, Model};
 use neighbours::{min_image, PairList};
 use rayon::prelude::*;
 use walls::{BinnedMesh, Found, WallState};

@@ -3,8 +3,9 @@
 //! with the neighbour list, and the merging of the contacts a sphere makes
 //! with several triangles of one mesh at a shared edge, vertex or seam.
 
-use super::contact::{dot, norm, sub, History};
+use super::contact::History;
 use crate::mesh::triangle::closest_point_on_triangle;
+use crate::mesh::vector::{dot, norm, sub};
 use rayon::prelude::*;
 
 /// Most contacts one particle keeps with one mesh after merging (a sphere in

@@ -5,6 +5,7 @@
 //! J. Comput. Phys. 183:400 for the idea).
 
 use super::column::{youngs_gradient, Ghosted};
+use crate::mesh::vector::dot;
 use crate::native::vof::plic::cut_geometry;
 use crate::native::vof::plic3d::cube_cell_alpha;
 
@@ -63,11 +64,6 @@ pub(crate) fn facet_centroid3(n: [f64; 3], f: f64) -> Option<([f64; 3], f64)> {
         return Some((m, 0.0));
     }
     Some(([c[0] / area, c[1] / area, c[2] / area], area))
-}
-
-#[inline]
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// An orthonormal pair perpendicular to the unit-ish vector `n`.

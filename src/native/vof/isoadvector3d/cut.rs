@@ -33,6 +33,8 @@
 
 #![allow(clippy::needless_range_loop)] // small fixed tables indexed by corner/edge/face
 
+use crate::mesh::vector::{cross, dot, sub};
+
 /// Edges as corner pairs: 4 x-edges, 4 y-edges, 4 z-edges.
 pub const EDGES: [[usize; 2]; 12] =
     [[0, 1], [2, 3], [4, 5], [6, 7], [0, 2], [1, 3], [4, 6], [5, 7], [0, 4], [1, 5], [2, 6], [3, 7]];
@@ -74,21 +76,6 @@ pub const FACE_EDGES: [[usize; 4]; 6] = face_edges();
 #[inline]
 fn corner(b: usize) -> [f64; 3] {
     [(b & 1) as f64, ((b >> 1) & 1) as f64, ((b >> 2) & 1) as f64]
-}
-
-#[inline]
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-#[inline]
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-#[inline]
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// The submerged polyhedron of the unit cube at one iso-value.
