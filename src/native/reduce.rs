@@ -32,12 +32,6 @@ pub fn sum_with(a: &[f64], partial: &mut [f64]) -> f64 {
     partial.iter().sum()
 }
 
-/// `sum_i a_i b_i` (allocates the partial sums).
-pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut partial = vec![0.0; partials(a.len().min(b.len()))];
-    dot_with(a, b, &mut partial)
-}
-
 /// `sum_i f(a_i, b_i)` over two fields of one grid (allocates the partial
 /// sums).
 pub fn sum_zip(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64 + Sync) -> f64 {
@@ -96,15 +90,7 @@ mod tests {
             pool.install(|| {
                 let mut p = vec![0.0; partials(a.len())];
                 let [s0, s1, s2] = sum3_indexed(a.len(), |c| [a[c], a[c] * b[c], -b[c]]);
-                [
-                    dot(&a, &b),
-                    sum_with(&a, &mut p),
-                    sum_zip(&a, &b, |x, y| x * y + y),
-                    dot_with(&a, &b, &mut p),
-                    s0,
-                    s1,
-                    s2,
-                ]
+                [sum_with(&a, &mut p), sum_zip(&a, &b, |x, y| x * y + y), dot_with(&a, &b, &mut p), s0, s1, s2]
             })
         };
         let one = run(1);
@@ -116,6 +102,7 @@ mod tests {
         }
         // The chunked order is the serial order inside each chunk.
         let serial: f64 = a[..CHUNK].iter().zip(&b[..CHUNK]).map(|(x, y)| x * y).sum();
-        assert_eq!(dot(&a[..CHUNK], &b[..CHUNK]).to_bits(), serial.to_bits());
+        let mut p = vec![0.0; 1];
+        assert_eq!(dot_with(&a[..CHUNK], &b[..CHUNK], &mut p).to_bits(), serial.to_bits());
     }
 }

@@ -12,7 +12,7 @@
 //! Newton tolerance. Unconditionally stable: dt is set by accuracy (the
 //! laser travel per step), not by the diffusion limit.
 
-use super::{Face, Ledger, ThermalError, ThermalSolver, STEFAN_BOLTZMANN};
+use super::{Face, Ledger, LossConstants, ThermalError, ThermalSolver};
 use crate::native::cg::{pcg, CgWork, SpdSystem};
 use crate::native::reduce::sum3_indexed;
 use crate::scene::scan::BeamState;
@@ -53,6 +53,12 @@ struct LinearLosses {
     beta: Vec<f64>,
     /// Intercept of the loss, W/m3.
     loss0: Vec<f64>,
+}
+
+/// `(q_e(T^n), dq_e/dT)` of cell `c`: zero without evaporation (an empty
+/// list).
+fn evaporation_at(evaporation: &[(f64, f64)], c: usize) -> (f64, f64) {
+    evaporation.get(c).copied().unwrap_or((0.0, 0.0))
 }
 
 /// The Newton step's Jacobian `J x = d0 x - dt / h^2 face_sum(x)` with the
@@ -126,10 +132,7 @@ impl ThermalSolver {
     /// `loss(T) = beta T + loss0` (radiation, convection and, when on,
     /// evaporation with its exact slope).
     fn linearised_losses(&self, t_old: &[f64]) -> LinearLosses {
-        let eps_sigma = self.losses.emissivity * STEFAN_BOLTZMANN;
-        let hc = self.losses.convection_coefficient;
-        let t_ref = self.losses.ambient_temperature;
-        let t_ref4 = t_ref.powi(4);
+        let LossConstants { eps_sigma, hc, t_ref, t_ref4 } = self.losses.constants();
         // Evaporation q_e(T^n) and dq_e/dT per cell, once (empty when off).
         let evaporation: Vec<(f64, f64)> = match &self.losses.evaporation {
             Some(vap) => self
@@ -140,7 +143,7 @@ impl ThermalSolver {
                 .collect(),
             None => Vec::new(),
         };
-        let evap = |c: usize| evaporation.get(c).copied().unwrap_or((0.0, 0.0));
+        let evap = |c: usize| evaporation_at(&evaporation, c);
         let beta: Vec<f64> = self
             .surface
             .par_iter()
@@ -317,11 +320,8 @@ impl ThermalSolver {
         let g = self.grid;
         let v = g.cell_volume();
         let inv_h2 = 1.0 / (g.cell_size * g.cell_size);
-        let eps_sigma = self.losses.emissivity * STEFAN_BOLTZMANN;
-        let hc = self.losses.convection_coefficient;
-        let t_ref = self.losses.ambient_temperature;
-        let t_ref4 = t_ref.powi(4);
-        let evap = |c: usize| losses.evaporation.get(c).copied().unwrap_or((0.0, 0.0));
+        let LossConstants { eps_sigma, hc, t_ref, t_ref4 } = self.losses.constants();
+        let evap = |c: usize| evaporation_at(&losses.evaporation, c);
         let surface = &self.surface;
         let [rad, conv, evaporated] = sum3_indexed(g.cells(), |c| {
             let (a, to, tn) = (surface[c], t_old[c], t[c]);

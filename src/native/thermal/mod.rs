@@ -83,6 +83,32 @@ pub struct SurfaceLosses {
     pub evaporation: Option<Vapour>,
 }
 
+/// The constants of the linearised radiation and convection losses.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LossConstants {
+    /// eps sigma_SB, W/(m2 K4).
+    pub eps_sigma: f64,
+    /// h_c, W/(m2 K).
+    pub hc: f64,
+    /// T_ref, K.
+    pub t_ref: f64,
+    /// T_ref^4, K^4.
+    pub t_ref4: f64,
+}
+
+impl SurfaceLosses {
+    /// The radiation and convection constants, once per step.
+    pub(crate) fn constants(&self) -> LossConstants {
+        let t_ref = self.ambient_temperature;
+        LossConstants {
+            eps_sigma: self.emissivity * STEFAN_BOLTZMANN,
+            hc: self.convection_coefficient,
+            t_ref,
+            t_ref4: t_ref.powi(4),
+        }
+    }
+}
+
 /// Everything the thermal solver needs.
 #[derive(Debug, Clone)]
 pub struct ThermalSetup {
@@ -612,10 +638,7 @@ impl ThermalSolver {
         let t = &self.temperature;
         let kk = &self.conductivity;
         let law = &self.law;
-        let eps_sigma = self.losses.emissivity * STEFAN_BOLTZMANN;
-        let hc = self.losses.convection_coefficient;
-        let t_ref = self.losses.ambient_temperature;
-        let t_ref4 = t_ref.powi(4);
+        let LossConstants { eps_sigma, hc, t_ref, t_ref4 } = self.losses.constants();
         let mut div = vec![0.0; nx];
         let mut deltas = vec![0.0; nx];
         let mut betas = vec![0.0; nx];
