@@ -22,4 +22,9 @@ if ! python3 -c "import meshio" >/dev/null 2>&1 && [ "${SLMSIM_NO_INSTALL:-0}" !
     python3 -m pip install -q meshio numpy
 fi
 
+# The wall-time estimates of `check` and `run` come from a throughput
+# measured once per machine and cached; the suite measures its own (under its
+# own load) apart from the user's cache.
+export SLMSIM_CACHE_DIR="${SLMSIM_CACHE_DIR:-$PWD/target/test-cache}"
+
 cargo test --release --all-targets

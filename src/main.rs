@@ -2,7 +2,7 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use slmsim::pipeline::{self, plan::Plan, RunOptions};
+use slmsim::pipeline::{self, estimate, plan::Plan, RunOptions};
 use slmsim::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -31,6 +31,10 @@ enum Command {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        /// Measure this machine's throughput again (a few seconds; the
+        /// reference engines too where the scene uses them) and cache it.
+        #[arg(long)]
+        calibrate: bool,
     },
     /// Run a scene: every stage of every layer, into a run directory.
     Run {
@@ -49,6 +53,11 @@ enum Command {
         /// powder bed without melting it).
         #[arg(long, value_enum)]
         until: Option<pipeline::Stage>,
+        /// Refuse to start a plan estimated (as `check` prints it) beyond
+        /// this wall time on this machine: seconds, or a number with s, min,
+        /// h or d; `none` for no limit.
+        #[arg(long, default_value = "7d", value_parser = estimate::parse_duration)]
+        max_estimate: f64,
     },
     /// Native against reference engine on the same inputs.
     Compare {
@@ -229,8 +238,10 @@ enum Bench {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Check { scene, json } => check(&scene, json),
-        Command::Run { scene, out, resume, json, until } => run(&scene, out, resume, json, until),
+        Command::Check { scene, json, calibrate } => check(&scene, json, calibrate),
+        Command::Run { scene, out, resume, json, until, max_estimate } => {
+            run(&scene, out, resume, json, until, max_estimate)
+        }
         Command::Compare { which: Compare::Deposit { scene, out, json } } => {
             init_stderr_logging();
             compare_deposit(&scene, out, json)
@@ -294,7 +305,7 @@ fn load(scene: &Path) -> Result<Scene, ExitCode> {
     })
 }
 
-fn check(path: &Path, json: bool) -> ExitCode {
+fn check(path: &Path, json: bool, calibrate: bool) -> ExitCode {
     let scene = match load(path) {
         Ok(s) => s,
         Err(c) => return c,
@@ -318,6 +329,17 @@ fn check(path: &Path, json: bool) -> ExitCode {
     } else {
         None
     };
+    let deposit_plan = match &scene.spec.powder {
+        Some(_) => pipeline::deposit::plan_deposit(&scene, &plan.grid, 1).ok(),
+        None => None,
+    };
+    let estimate = match estimate_for(&scene, &plan, deposit_plan.as_ref(), calibrate) {
+        Ok(e) => Some(e),
+        Err(e) => {
+            eprintln!("warning: no wall-time estimate: {e}");
+            None
+        }
+    };
     if json {
         let v = serde_json::json!({
             "scene_file": path.display().to_string(),
@@ -326,6 +348,8 @@ fn check(path: &Path, json: bool) -> ExitCode {
             "scan_segments": scene.scan.segments.len(),
             "plan": plan,
             "deposit": deposit,
+            "estimate": estimate,
+            "estimated_wall_time_s": estimate.as_ref().map(|e| e.estimated_wall_time_s),
             "runnable": supported.is_none(),
             "not_runnable_because": supported,
         });
@@ -404,10 +428,84 @@ fn check(path: &Path, json: bool) -> ExitCode {
         );
         println!("  settled no sooner {:e} s ({} steps: the cloud's fall)", d.min_time_s, d.min_steps);
     }
+    if let Some(e) = &estimate {
+        print_estimate(e);
+    }
     if let Some(why) = supported {
         println!("\nnote: valid, but this build cannot run it yet: {why}");
     }
     ExitCode::SUCCESS
+}
+
+/// This machine's throughput: the cache when it holds what the scene needs,
+/// else measured now (and cached).
+fn throughput_for(
+    scene: &Scene,
+    refresh: bool,
+) -> Result<(estimate::Throughput, PathBuf), slmsim::studies::calibrate::CalibrateError> {
+    let path = estimate::cache_path();
+    let needs = estimate::EngineNeeds::of(scene);
+    let cached = if refresh { None } else { estimate::load_cached(&path) };
+    if let Some(t) = cached.as_ref().filter(|t| !needs.missing_in(t)) {
+        return Ok((t.clone(), path));
+    }
+    eprintln!("measuring this machine's throughput with the real stages (once; cached in {})", path.display());
+    let started = std::time::Instant::now();
+    let t = slmsim::studies::calibrate::calibrate(cached, needs)?;
+    eprintln!("  measured in {:.1} s", started.elapsed().as_secs_f64());
+    for n in &t.engines_not_measured {
+        eprintln!("  not measured: {n}");
+    }
+    if let Err(e) = estimate::store(&path, &t) {
+        eprintln!("warning: {}: cannot cache the throughput: {e}", path.display());
+    }
+    Ok((t, path))
+}
+
+fn estimate_for(
+    scene: &Scene,
+    plan: &Plan,
+    deposit: Option<&pipeline::deposit::DepositPlan>,
+    refresh: bool,
+) -> Result<estimate::Estimate, slmsim::studies::calibrate::CalibrateError> {
+    let (t, path) = throughput_for(scene, refresh)?;
+    Ok(estimate::estimate(scene, plan, deposit, &t, &path))
+}
+
+/// What `compare melt` will take: the melt stage on both sides of the
+/// matched scene (`None` when a side cannot be estimated).
+fn compare_melt_estimate(scene: &Scene) -> Option<String> {
+    let (matched, _) = slmsim::studies::compare_melt::matched_scene(scene);
+    let foam = slmsim::studies::scene_edit::with_values(&matched, &[("backend.melt", "openfoam".into())]).ok()?;
+    let melt = |s: &Scene| {
+        let plan = Plan::new(s).ok()?;
+        let e = estimate_for(s, &plan, None, false).ok()?;
+        e.stages.iter().find(|st| st.stage == "melt").and_then(|st| st.estimated_wall_time_s)
+    };
+    let native = melt(&matched)?;
+    let reference = melt(&foam).map_or("not measured here".to_string(), estimate::human_duration);
+    Some(format!(
+        "estimated on this machine: native melt {}, OpenFOAM melt {reference}",
+        estimate::human_duration(native)
+    ))
+}
+
+fn print_estimate(e: &estimate::Estimate) {
+    println!("## Estimated wall time on this machine");
+    for s in &e.stages {
+        let each = s.per_layer_s.map_or("not measured here".to_string(), estimate::human_duration);
+        let all = s.estimated_wall_time_s.map_or(String::new(), |t| {
+            if s.layers > 1 {
+                format!("  ({} layers: {})", s.layers, estimate::human_duration(t))
+            } else {
+                String::new()
+            }
+        });
+        println!("  {:<8} {:<9} {each:>12}{all}   {}", s.stage, s.backend, s.basis);
+    }
+    let bound = if e.complete { "" } else { " at least (an engine is not measured here)" };
+    println!("  total              {:>12}{bound}", estimate::human_duration(e.estimated_wall_time_s));
+    println!("  (from {}; `check --calibrate` measures again)", e.throughput_file.display());
 }
 
 fn compare_deposit(path: &Path, out: Option<PathBuf>, json: bool) -> ExitCode {
@@ -495,6 +593,9 @@ fn compare_melt(path: &Path, out: Option<PathBuf>, json: bool) -> ExitCode {
     {
         let c = cancel.clone();
         let _ = ctrlc::set_handler(move || c.store(true, Ordering::SeqCst));
+    }
+    if let Some(line) = compare_melt_estimate(&scene) {
+        eprintln!("{line}");
     }
     match slmsim::studies::compare_melt::compare_melt(&scene, &out, &cancel) {
         Ok(c) => {
@@ -633,10 +734,21 @@ fn bench_alpha(size_x: f64, size_y: f64, layer: f64, cell_size: f64, repeats: us
     ExitCode::SUCCESS
 }
 
-fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool, until: Option<pipeline::Stage>) -> ExitCode {
+fn run(
+    path: &Path,
+    out: Option<PathBuf>,
+    resume: bool,
+    json: bool,
+    until: Option<pipeline::Stage>,
+    max_estimate: f64,
+) -> ExitCode {
     let scene = match load(path) {
         Ok(s) => s,
         Err(c) => return c,
+    };
+    let estimated = match refuse_beyond_estimate(path, &scene, max_estimate) {
+        Ok(e) => e,
+        Err(code) => return code,
     };
     let out = out.unwrap_or_else(|| pipeline::default_out(path));
     if let Err(e) = std::fs::create_dir_all(&out) {
@@ -646,6 +758,9 @@ fn run(path: &Path, out: Option<PathBuf>, resume: bool, json: bool, until: Optio
     if let Err(e) = init_file_logging(&out) {
         eprintln!("error: {e:#}");
         return ExitCode::from(EXIT_FAILURE);
+    }
+    if let Some(e) = estimated {
+        tracing::info!(estimated_wall_time_s = e, "estimated wall time {}", estimate::human_duration(e));
     }
     let cancel = Arc::new(AtomicBool::new(false));
     {
@@ -760,6 +875,57 @@ fn or_na(v: f64, digits: usize) -> String {
 }
 
 /// Log INFO and above to `<out>/slmsim.log`, warnings also to stderr.
+/// The run's estimated wall time (`None` when it cannot be made: the plan
+/// fails, which `run_scene` reports, or no throughput could be measured);
+/// refuses, naming the estimate and the override, beyond `max_estimate`
+/// seconds; warns past an hour.
+fn refuse_beyond_estimate(path: &Path, scene: &Scene, max_estimate: f64) -> Result<Option<f64>, ExitCode> {
+    let Ok(plan) = Plan::new(scene) else { return Ok(None) };
+    let deposit = match scene.spec.powder {
+        Some(_) => match pipeline::deposit::plan_deposit(scene, &plan.grid, 1) {
+            Ok(d) => Some(d),
+            Err(_) => return Ok(None),
+        },
+        None => None,
+    };
+    let e = match estimate_for(scene, &plan, deposit.as_ref(), false) {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("warning: no wall-time estimate: {e}");
+            return Ok(None);
+        }
+    };
+    let total = e.estimated_wall_time_s;
+    let largest = e
+        .stages
+        .iter()
+        .filter_map(|s| s.estimated_wall_time_s.map(|t| (t, s)))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map_or(String::new(), |(t, s)| {
+            format!("; most of it the {} stage, {}: {}", s.stage, estimate::human_duration(t), s.basis)
+        });
+    if total > max_estimate {
+        eprintln!(
+            "error: {}: the run is estimated at {} ({total:.3e} s) on this machine{largest}; that is beyond \
+             --max-estimate {}. Shorten the plan (time.dt, time.end, mesh.cell_size, domain.size; `slmsim check` \
+             prints it), or raise the limit: --max-estimate {:.0}s (or none)",
+            path.display(),
+            estimate::human_duration(total),
+            estimate::human_duration(max_estimate),
+            (total * 1.1).ceil()
+        );
+        return Err(ExitCode::from(EXIT_BAD_INPUT));
+    }
+    if total > estimate::WARN_ESTIMATE_S {
+        eprintln!(
+            "warning: {}: the run is estimated at {} on this machine{largest}",
+            path.display(),
+            estimate::human_duration(total)
+        );
+    }
+    Ok(Some(total))
+}
+
 fn init_file_logging(out: &Path) -> anyhow::Result<()> {
     use tracing_subscriber::layer::SubscriberExt;
     use tracing_subscriber::util::SubscriberInitExt;

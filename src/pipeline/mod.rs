@@ -6,6 +6,7 @@ pub mod artifacts;
 pub mod deposit;
 pub mod deposit_outputs;
 pub mod deposit_run;
+pub mod estimate;
 pub mod history;
 pub mod layer_state;
 pub mod layers_table;

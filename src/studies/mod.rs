@@ -3,6 +3,7 @@
 pub mod advect;
 pub mod alpha_bench;
 pub mod bench;
+pub mod calibrate;
 pub mod compare_deposit;
 pub mod compare_melt;
 pub mod convergence;
