@@ -58,6 +58,10 @@ enum Command {
         /// h or d; `none` for no limit.
         #[arg(long, default_value = "7d", value_parser = estimate::parse_duration)]
         max_estimate: f64,
+        /// Start even when the plan's memory estimate exceeds the memory
+        /// this machine has available (swap, or an estimate you know is high).
+        #[arg(long)]
+        allow_oversubscribe: bool,
     },
     /// Native against reference engine on the same inputs.
     Compare {
@@ -239,8 +243,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Check { scene, json, calibrate } => check(&scene, json, calibrate),
-        Command::Run { scene, out, resume, json, until, max_estimate } => {
-            run(&scene, out, resume, json, until, max_estimate)
+        Command::Run { scene, out, resume, json, until, max_estimate, allow_oversubscribe } => {
+            run(&scene, out, resume, json, until, Limits { max_estimate, allow_oversubscribe })
         }
         Command::Compare { which: Compare::Deposit { scene, out, json } } => {
             init_stderr_logging();
@@ -349,6 +353,7 @@ fn check(path: &Path, json: bool, calibrate: bool) -> ExitCode {
             "plan": plan,
             "deposit": deposit,
             "estimate": estimate,
+            "memory": pipeline::plan::MemoryFit::of(&plan),
             "estimated_wall_time_s": estimate.as_ref().map(|e| e.estimated_wall_time_s),
             "runnable": supported.is_none(),
             "not_runnable_because": supported,
@@ -377,7 +382,19 @@ fn check(path: &Path, json: bool, calibrate: bool) -> ExitCode {
         "covered box         {:e} x {:e} x {:e} m",
         plan.covered_size_m[0], plan.covered_size_m[1], plan.covered_size_m[2]
     );
-    println!("memory (native)     {:.1} MiB", plan.memory_bytes as f64 / (1024.0 * 1024.0));
+    let fit = pipeline::plan::MemoryFit::of(&plan);
+    match fit.available_bytes {
+        Some(a) => println!(
+            "memory (native)     {} of {} available now{}",
+            pipeline::plan::human_bytes(plan.memory_bytes as f64),
+            pipeline::plan::human_bytes(a as f64),
+            if fit.fits { "" } else { ": does not fit; `run` refuses it without --allow-oversubscribe" }
+        ),
+        None => println!(
+            "memory (native)     {} (available memory unknown)",
+            pipeline::plan::human_bytes(plan.memory_bytes as f64)
+        ),
+    }
     println!("physics             {}", plan.physics.join(", "));
     if let Some(v) = plan.vof_scheme {
         println!(
@@ -734,19 +751,30 @@ fn bench_alpha(size_x: f64, size_y: f64, layer: f64, cell_size: f64, repeats: us
     ExitCode::SUCCESS
 }
 
+/// What `run` checks before it starts.
+struct Limits {
+    /// `--max-estimate`, s.
+    max_estimate: f64,
+    /// `--allow-oversubscribe`.
+    allow_oversubscribe: bool,
+}
+
 fn run(
     path: &Path,
     out: Option<PathBuf>,
     resume: bool,
     json: bool,
     until: Option<pipeline::Stage>,
-    max_estimate: f64,
+    limits: Limits,
 ) -> ExitCode {
     let scene = match load(path) {
         Ok(s) => s,
         Err(c) => return c,
     };
-    let estimated = match refuse_beyond_estimate(path, &scene, max_estimate) {
+    if let Err(code) = refuse_beyond_memory(path, &scene, limits.allow_oversubscribe) {
+        return code;
+    }
+    let estimated = match refuse_beyond_estimate(path, &scene, limits.max_estimate) {
         Ok(e) => e,
         Err(code) => return code,
     };
@@ -875,6 +903,35 @@ fn or_na(v: f64, digits: usize) -> String {
 }
 
 /// Log INFO and above to `<out>/slmsim.log`, warnings also to stderr.
+/// Refuses, naming both numbers and the override, a plan whose memory
+/// estimate exceeds what the machine has available now.
+fn refuse_beyond_memory(path: &Path, scene: &Scene, allow: bool) -> Result<(), ExitCode> {
+    let Ok(plan) = Plan::new(scene) else { return Ok(()) };
+    let fit = pipeline::plan::MemoryFit::of(&plan);
+    let Some(available) = fit.available_bytes else { return Ok(()) };
+    if fit.fits {
+        return Ok(());
+    }
+    let (need, have) =
+        (pipeline::plan::human_bytes(plan.memory_bytes as f64), pipeline::plan::human_bytes(available as f64));
+    if allow {
+        eprintln!(
+            "warning: {}: the plan needs about {need} and {have} is available; starting (--allow-oversubscribe)",
+            path.display()
+        );
+        return Ok(());
+    }
+    eprintln!(
+        "error: {}: the plan needs about {need} ({} bytes: {} cells) and this machine has {have} ({available} bytes) \
+         available now; use larger cells or a smaller domain (mesh.cell_size, domain.size), free memory, or pass \
+         --allow-oversubscribe to start anyway",
+        path.display(),
+        plan.memory_bytes,
+        plan.cells
+    );
+    Err(ExitCode::from(EXIT_BAD_INPUT))
+}
+
 /// The run's estimated wall time (`None` when it cannot be made: the plan
 /// fails, which `run_scene` reports, or no throughput could be measured);
 /// refuses, naming the estimate and the override, beyond `max_estimate`

@@ -66,6 +66,13 @@ pub enum PipelineError {
     },
     #[error("{}: {field}: {what} is not available yet ({needs})", file.display())]
     Unsupported { file: PathBuf, field: String, what: String, needs: String },
+    /// The fields the plan needs could not be allocated.
+    #[error(
+        "stage {stage}: cannot allocate the {} ({bytes} bytes) its fields need ({cells} cells); use larger cells or a \
+         smaller domain (mesh.cell_size, domain.size), or free memory",
+        plan::human_bytes(*bytes as f64)
+    )]
+    Memory { stage: &'static str, bytes: usize, cells: usize },
 }
 
 impl PipelineError {
@@ -75,6 +82,7 @@ impl PipelineError {
             self,
             PipelineError::Scene(_)
                 | PipelineError::Unsupported { .. }
+                | PipelineError::Memory { .. }
                 | PipelineError::RunDir(RunDirError::Exists { .. })
         )
     }
@@ -153,6 +161,19 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
     Ok(())
 }
 
+/// Reserve (and give back) the memory the plan's fields need before any
+/// stage allocates them, so that a machine or a limit (`ulimit -v`, a
+/// container) that cannot give it ends in an error naming the stage and the
+/// size instead of an abort in the middle of a stage.
+fn probe_memory(plan: &Plan) -> Result<(), PipelineError> {
+    let mut probe: Vec<u8> = Vec::new();
+    probe.try_reserve_exact(plan.memory_bytes).map_err(|_| PipelineError::Memory {
+        stage: "melt",
+        bytes: plan.memory_bytes,
+        cells: plan.cells,
+    })
+}
+
 /// Run every stage of every layer: deposit on the previous layer's surface,
 /// alpha from the new particles plus the solidified metal, melt from the
 /// previous layer's temperature, surface (consolidate, reconstruct,
@@ -160,6 +181,7 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
 pub fn run_scene(scene: &Scene, mut opts: RunOptions) -> Result<RunReport, PipelineError> {
     check_supported(scene)?;
     let plan = Plan::new(scene)?;
+    probe_memory(&plan)?;
     let started = Instant::now();
     let version = env!("CARGO_PKG_VERSION");
     let scene_hash = hash_parts(&[scene.source.as_bytes()]);

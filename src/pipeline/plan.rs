@@ -35,6 +35,64 @@ pub fn thermal_limit_of(scene: &Scene, grid: &Grid, alpha: &[f64]) -> f64 {
     thermal_limit(grid, alpha, &law, t_lo, law.property_cap, faces)
 }
 
+/// Memory this process may still take, bytes: `MemAvailable` of
+/// `/proc/meminfo`, lowered to the control group's limit less its usage
+/// where one is set (cgroup v2 `memory.max`, v1 `memory.limit_in_bytes`);
+/// `None` where neither can be read (not Linux).
+pub fn available_memory_bytes() -> Option<u64> {
+    let meminfo = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines().find_map(|l| {
+            let rest = l.strip_prefix("MemAvailable:")?;
+            let kib: u64 = rest.trim().trim_end_matches("kB").trim().parse().ok()?;
+            Some(kib * 1024)
+        })
+    });
+    let read = |p: &str| std::fs::read_to_string(p).ok().and_then(|t| t.trim().parse::<u64>().ok());
+    let cgroup = [
+        ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+        ("/sys/fs/cgroup/memory/memory.limit_in_bytes", "/sys/fs/cgroup/memory/memory.usage_in_bytes"),
+    ]
+    .iter()
+    .find_map(|(limit, usage)| Some(read(limit)?.saturating_sub(read(usage).unwrap_or(0))));
+    match (meminfo, cgroup) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+/// Whether the plan's memory fits what the machine has available now.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct MemoryFit {
+    /// The plan's native estimate, bytes.
+    pub needed_bytes: usize,
+    /// What the machine has available ([`available_memory_bytes`]), bytes.
+    pub available_bytes: Option<u64>,
+    /// `false` when the estimate exceeds what is available.
+    pub fits: bool,
+}
+
+impl MemoryFit {
+    /// The plan's estimate against this machine now.
+    pub fn of(plan: &Plan) -> MemoryFit {
+        let available = available_memory_bytes();
+        MemoryFit {
+            needed_bytes: plan.memory_bytes,
+            available_bytes: available,
+            fits: available.is_none_or(|a| plan.memory_bytes as u64 <= a),
+        }
+    }
+}
+
+/// Bytes in binary units: "17.1 MiB", "32.8 GiB".
+pub fn human_bytes(b: f64) -> String {
+    const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+    if b >= 0.1 * GIB {
+        format!("{:.1} GiB", b / GIB)
+    } else {
+        format!("{:.1} MiB", b / (1024.0 * 1024.0))
+    }
+}
+
 /// A scene's derived numbers.
 #[derive(Debug, Clone, Serialize)]
 pub struct Plan {
