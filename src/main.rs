@@ -63,6 +63,15 @@ enum Command {
         #[arg(long)]
         allow_oversubscribe: bool,
     },
+    /// What a run in progress or stopped has done: stages, layer, simulated
+    /// time, the last history row, the time left, the last error.
+    Status {
+        /// The run directory (`runs/<scene name>` by default).
+        run_dir: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// Native against reference engine on the same inputs.
     Compare {
         #[command(subcommand)]
@@ -243,6 +252,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Check { scene, json, calibrate } => check(&scene, json, calibrate),
+        Command::Status { run_dir, json } => status(&run_dir, json),
         Command::Run { scene, out, resume, json, until, max_estimate, allow_oversubscribe } => {
             run(&scene, out, resume, json, until, Limits { max_estimate, allow_oversubscribe })
         }
@@ -487,6 +497,66 @@ fn estimate_for(
 ) -> Result<estimate::Estimate, slmsim::studies::calibrate::CalibrateError> {
     let (t, path) = throughput_for(scene, refresh)?;
     Ok(estimate::estimate(scene, plan, deposit, &t, &path))
+}
+
+fn status(dir: &Path, json: bool) -> ExitCode {
+    let st = match pipeline::status::status(dir) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    if json {
+        println!("{}", serde_json::to_string(&st).unwrap_or_default());
+        return ExitCode::SUCCESS;
+    }
+    println!("run directory {} (scene {}: {})", st.run_dir.display(), st.scene_file, st.title);
+    let idle =
+        st.log_idle_s.map_or(String::new(), |s| format!("; log last written {} ago", estimate::human_duration(s)));
+    println!("state: {}, {} layer(s){idle}", st.state, st.layers);
+    for d in &st.stages_done {
+        println!(
+            "  done: layer {} {:<8} {:<9} {}",
+            d.layer,
+            d.stage,
+            d.backend,
+            estimate::human_duration(d.wall_time_s)
+        );
+    }
+    if let Some(u) = &st.under_way {
+        let mut line = format!("  next: layer {} {}", u.layer, u.stage);
+        if let (Some(t), Some(e)) = (u.simulated_time_s, u.end_time_s) {
+            line += &format!(
+                ", checkpoint at t = {t:.4e} of {e:.4e} s ({:.0} %), {} steps, {} wall",
+                100.0 * u.fraction_done.unwrap_or(0.0),
+                u.steps.unwrap_or(0),
+                estimate::human_duration(u.wall_time_s.unwrap_or(0.0))
+            );
+        }
+        println!("{line}");
+        if let Some(r) = &u.last_history_row {
+            println!(
+                "  last history row: t = {:.4e} s, laser at ({:.1}, {:.1}) um, peak {:.0} K, melt pool {:.1} x {:.1} x {:.1} um",
+                r.time_s,
+                r.laser_x_m * 1e6,
+                r.laser_y_m * 1e6,
+                r.peak_temperature_k,
+                r.melt_length_m * 1e6,
+                r.melt_width_m * 1e6,
+                r.melt_depth_m * 1e6
+            );
+        }
+    }
+    println!("wall time so far: {}", estimate::human_duration(st.wall_time_done_s));
+    match st.estimated_wall_time_left_s {
+        Some(t) => println!("estimated time left on this machine: {}", estimate::human_duration(t)),
+        None => println!("estimated time left: unknown (no cached throughput; `slmsim check` measures it)"),
+    }
+    if let Some(e) = &st.last_error {
+        println!("last error in the log: {e}");
+    }
+    ExitCode::SUCCESS
 }
 
 /// What `compare melt` will take: the melt stage on both sides of the

@@ -176,11 +176,16 @@ pub fn write_fields(path: &Path, header: &serde_json::Value, fields: &[(&str, &[
     std::fs::rename(&tmp, path).map_err(io)
 }
 
-/// Read what [`write_fields`] wrote: the header and the arrays by name.
-pub fn read_fields(path: &Path) -> Result<(serde_json::Value, NamedFields), ArtifactError> {
+/// The header [`write_fields`] wrote, without reading the arrays.
+pub fn read_header(path: &Path) -> Result<serde_json::Value, ArtifactError> {
     let io = |source| ArtifactError::Io { path: path.to_path_buf(), source };
-    let bad = |reason: &str| ArtifactError::Format { path: path.to_path_buf(), reason: reason.to_string() };
     let mut f = std::io::BufReader::new(std::fs::File::open(path).map_err(io)?);
+    Ok(read_head(path, &mut f)?["header"].clone())
+}
+
+/// The magic, the length and the JSON head (header and field list).
+fn read_head(path: &Path, f: &mut impl Read) -> Result<serde_json::Value, ArtifactError> {
+    let bad = |reason: &str| ArtifactError::Format { path: path.to_path_buf(), reason: reason.to_string() };
     let mut magic = [0u8; 8];
     f.read_exact(&mut magic).map_err(|_| bad("too short"))?;
     if &magic != MAGIC {
@@ -194,7 +199,15 @@ pub fn read_fields(path: &Path) -> Result<(serde_json::Value, NamedFields), Arti
     }
     let mut head = vec![0u8; len];
     f.read_exact(&mut head).map_err(|_| bad("truncated header"))?;
-    let head: serde_json::Value = serde_json::from_slice(&head).map_err(|_| bad("header is not JSON"))?;
+    serde_json::from_slice(&head).map_err(|_| bad("header is not JSON"))
+}
+
+/// Read what [`write_fields`] wrote: the header and the arrays by name.
+pub fn read_fields(path: &Path) -> Result<(serde_json::Value, NamedFields), ArtifactError> {
+    let io = |source| ArtifactError::Io { path: path.to_path_buf(), source };
+    let bad = |reason: &str| ArtifactError::Format { path: path.to_path_buf(), reason: reason.to_string() };
+    let mut f = std::io::BufReader::new(std::fs::File::open(path).map_err(io)?);
+    let head = read_head(path, &mut f)?;
     let mut out = Vec::new();
     let list = head["fields"].as_array().ok_or_else(|| bad("no field list"))?;
     for entry in list {

@@ -141,6 +141,24 @@ fn read_header(path: &Path, raw: serde_json::Value) -> Result<CheckpointHeader, 
     serde_json::from_value(raw).map_err(|e| bad(format!("header: {e}")))
 }
 
+/// How far a melt stage got, from its checkpoint's header alone (the
+/// fields are not read).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Progress {
+    pub time_s: f64,
+    pub steps: u64,
+    /// Wall time of the stage up to the checkpoint, s.
+    pub wall_time_s: f64,
+    /// The last history row written.
+    pub last_row: Option<HistoryRow>,
+}
+
+/// The progress recorded in the checkpoint at `path`.
+pub fn read_progress(path: &Path) -> Result<Progress, ArtifactError> {
+    let h = read_header(path, super::artifacts::read_header(path)?)?;
+    Ok(Progress { time_s: h.time_s, steps: h.steps, wall_time_s: h.wall_time_s, last_row: h.history.last().cloned() })
+}
+
 /// Restore `stepper` from the checkpoint at `path` when there is one of
 /// these inputs; `None` when there is none or it belongs to other inputs.
 pub fn read_checkpoint(
