@@ -21,6 +21,10 @@ if ! python3 -c "import meshio" >/dev/null 2>&1 && [ "${SLMSIM_NO_INSTALL:-0}" !
     echo "installing meshio (independent VTK reader for the output tests)"
     python3 -m pip install -q meshio numpy
 fi
+if ! python3 -c "import vtk" >/dev/null 2>&1 && [ "${SLMSIM_NO_INSTALL:-0}" != 1 ]; then
+    echo "installing vtk (VTK's own XML reader for the time-series test)"
+    python3 -m pip install -q vtk
+fi
 
 # The wall-time estimates of `check` and `run` come from a throughput
 # measured once per machine and cached; the suite measures its own (under its

@@ -5,5 +5,6 @@ pub mod foam;
 pub mod liggghts;
 pub mod scanpath;
 pub mod stl;
+pub mod vti;
 pub mod vtk;
 pub mod vtk_particles;

@@ -87,6 +87,9 @@ pub struct MeltSummary {
     /// (e.g. metal above boiling with `evaporation` off); empty when none.
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// The ParaView time series (`output.vtk_interval`), when written.
+    #[serde(default)]
+    pub series: Option<super::series::SeriesStats>,
 }
 
 /// The numbers of the flow solve of a melt stage (since it (re)started).

@@ -42,6 +42,8 @@ pub enum MeltError {
     Interrupted { step: u64, time_s: f64 },
     #[error("melt stage: {0}")]
     Artifact(#[from] ArtifactError),
+    #[error("melt stage, time series: {0}")]
+    Series(#[from] super::series::SeriesError),
     #[error("melt stage, {0}")]
     OpenFoam(#[from] crate::engines::openfoam::melt::OpenFoamMeltError),
     #[error(
@@ -237,6 +239,13 @@ pub fn run_melt(
     let metal_0: f64 = alpha.alpha.iter().sum();
     let implicit = crate::native::thermal::ImplicitSettings::default();
     let mut totals = Totals::default();
+    let mut series = (out.vtk_interval > 0.0).then(|| {
+        let dir = checkpoint.parent().unwrap_or(Path::new("."));
+        super::series::Series::open(dir, out.vtk_interval, stepper.solver().time)
+    });
+    if let Some(s) = series.as_mut() {
+        s.maybe_write(&stepper, stepper.solver().time, false)?;
+    }
     while stepper.solver().steps < steps {
         let beam = path.beam_at(stepper.solver().time + 0.5 * dt);
         let step_no = stepper.solver().steps + 1;
@@ -268,6 +277,9 @@ pub fn run_melt(
             history.push(history_row(solver, scene, path, surface, wall(&start)));
             next_history = next_at(t, out.history_interval);
         }
+        if let Some(s) = series.as_mut() {
+            s.maybe_write(&stepper, t, last)?;
+        }
         let cancelled = cancel.load(Ordering::Relaxed);
         if (t + eps_t >= next_checkpoint && !last) || cancelled {
             write_checkpoint(checkpoint, &stepper, &history, inputs_hash, scan_end.as_ref(), wall(&start))?;
@@ -283,7 +295,18 @@ pub fn run_melt(
         }
     }
     let ends = StageEnd { wall_time_s: wall(&start), dt, metal_0, scheme, totals };
-    Ok(finish(scene, path, surface, &stepper, history, scan_end, &ends))
+    let mut run = finish(scene, path, surface, &stepper, history, scan_end, &ends);
+    if let Some(s) = &series {
+        tracing::info!(
+            frames = s.stats.frames,
+            bytes = s.stats.bytes,
+            write_time_s = s.stats.write_time_s,
+            "time series {}",
+            s.pvd().display()
+        );
+        run.result.summary.series = Some(s.stats);
+    }
+    Ok(run)
 }
 
 /// Solver statistics summed over the stage's steps.
@@ -375,6 +398,7 @@ fn finish(
     }
     let summary = MeltSummary {
         warnings,
+        series: None,
         steps: solver.steps,
         dt_s: ends.dt,
         end_time_s: solver.time,

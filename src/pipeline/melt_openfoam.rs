@@ -162,6 +162,7 @@ fn melt_summary(
     let warnings = physics_warnings(scene, peak_metal_temperature(&run.peak_temperature, metal));
     MeltSummary {
         warnings,
+        series: None,
         steps: run.steps,
         dt_s: plan.dt_s,
         end_time_s: plan.end_time_s,

@@ -17,6 +17,7 @@ pub mod melt_openfoam;
 pub mod outputs;
 pub mod plan;
 pub mod rundir;
+pub mod series;
 pub mod status;
 pub mod surface_stage;
 

@@ -660,6 +660,11 @@ pub struct Output {
     /// Write PNG plots. `plots = true`
     #[serde(default = "yes")]
     pub plots: bool,
+    /// Simulated time between frames of the melt stage's ParaView time
+    /// series (`series.pvd` of `.vti` frames: T, alpha, melt fraction, and
+    /// U and p_rgh with flow), s; 0 writes none. `vtk_interval = 1.0e-5`
+    #[serde(default)]
+    pub vtk_interval: f64,
 }
 
 fn default_history_interval() -> f64 {
@@ -679,6 +684,7 @@ impl Default for Output {
             checkpoint_interval: default_checkpoint_interval(),
             vtk: true,
             plots: true,
+            vtk_interval: 0.0,
         }
     }
 }

@@ -489,7 +489,11 @@ fn boundary(b: &BoundarySpec) -> Check {
 
 fn output(o: &Output) -> Check {
     open_closed("output.history_interval", o.history_interval, 0.0, 10.0, "s")?;
-    open_closed("output.checkpoint_interval", o.checkpoint_interval, 0.0, 1.0e3, "s")
+    open_closed("output.checkpoint_interval", o.checkpoint_interval, 0.0, 1.0e3, "s")?;
+    if o.vtk_interval != 0.0 {
+        open_closed("output.vtk_interval", o.vtk_interval, 0.0, 1.0e3, "s (or 0 for no time series)")?;
+    }
+    Ok(())
 }
 
 fn scan(s: &ScanSpec, l: &LaserSpec, d: &Domain, base: &Path) -> Result<ScanPath, Box<Violation>> {
