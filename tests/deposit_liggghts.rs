@@ -107,7 +107,15 @@ fn check_settled_bed(out: &Path) -> Value {
     let ks = summary["size_ks_distance"].as_f64().expect("ks");
     assert!(ks < 1.628 / (n as f64).sqrt(), "KS distance {ks} for {n} particles");
     // Outputs people open.
-    for f in ["particles.vtk", "bed.json", "packing.csv", "sizes.csv", "top_heights.csv", "size_histogram.png"] {
+    for f in [
+        "particles.vtk",
+        "particles.vtp",
+        "bed.json",
+        "packing.csv",
+        "sizes.csv",
+        "top_heights.csv",
+        "size_histogram.png",
+    ] {
         assert!(dep.join(f).is_file(), "{f} missing");
     }
     summary

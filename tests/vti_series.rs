@@ -157,3 +157,50 @@ fn a_killed_and_resumed_run_writes_the_same_frames() {
         assert!(a == b, "{file} differs after the kill and resume");
     }
 }
+
+#[test]
+fn particles_as_vtp_read_back_in_vtk_point_for_point() {
+    if !readers_available() {
+        return;
+    }
+    let n = 257;
+    let centres: Vec<[f64; 3]> =
+        (0..n).map(|i| [i as f64 * 1e-6, (i % 7) as f64 * 2e-6, (i % 3) as f64 * 3e-6]).collect();
+    let radii: Vec<f64> = (0..n).map(|i| 5e-6 + (i % 11) as f64 * 1e-7).collect();
+    let velocities: Vec<[f64; 3]> = (0..n).map(|i| [0.0, -(i as f64) * 1e-4, 1e-3]).collect();
+    let cloud = slmsim::formats::vti::PointCloud { centres: &centres, radii: &radii, velocities: &velocities };
+    let tmp = tempfile::tempdir().expect("tmp");
+    let path = tmp.path().join("p.vtp");
+    let mut buf = Vec::new();
+    cloud.write(&mut buf).expect("written");
+    std::fs::write(&path, buf).expect("saved");
+    let script = r#"
+import json, sys, vtk
+from vtk.util.numpy_support import vtk_to_numpy
+r = vtk.vtkXMLPolyDataReader()
+r.SetFileName(sys.argv[1])
+r.Update()
+o = r.GetOutput()
+pd = o.GetPointData()
+print(json.dumps({
+    "points": vtk_to_numpy(o.GetPoints().GetData()).tolist(),
+    "verts": int(o.GetNumberOfVerts()),
+    "radius": vtk_to_numpy(pd.GetArray("radius")).tolist(),
+    "id": vtk_to_numpy(pd.GetArray("id")).tolist(),
+    "velocity": vtk_to_numpy(pd.GetArray("velocity")).tolist(),
+}))
+"#;
+    let out = Command::new("python3").args(["-c", script]).arg(&path).output().expect("python3 runs");
+    assert!(out.status.success(), "reader failed: {}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(v["verts"], n);
+    let as_f64 = |x: &serde_json::Value| x.as_f64().expect("number");
+    for i in 0..n {
+        for d in 0..3 {
+            assert_eq!(as_f64(&v["points"][i][d]), centres[i][d], "point {i}");
+            assert_eq!(as_f64(&v["velocity"][i][d]), velocities[i][d], "velocity {i}");
+        }
+        assert_eq!(as_f64(&v["radius"][i]), radii[i]);
+        assert_eq!(v["id"][i], i + 1);
+    }
+}

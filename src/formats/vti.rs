@@ -1,6 +1,7 @@
-//! VTK XML ImageData (`.vti`) with cell data in binary appended form, zlib
-//! compressed where that makes the file smaller, and the ParaView
-//! collection (`.pvd`) that makes a time series of such frames. The layout
+//! VTK XML files in binary appended form, zlib compressed where that makes
+//! the file smaller: ImageData (`.vti`) with cell data, PolyData (`.vtp`)
+//! for particles (vertices with radius, id and velocity), and the ParaView
+//! collection (`.pvd`) that makes a time series of frames. The layout
 //! follows the VTK file-format document ("VTK File Formats", XML, the
 //! `AppendedData` section and the `vtkZLibDataCompressor` block header);
 //! ParaView, VisIt and VTK's own `vtkXMLImageDataReader` read it.
@@ -101,11 +102,7 @@ impl ImageFrame<'_> {
     pub fn write(&self, out: &mut impl Write) -> Result<bool, VtiError> {
         let n = self.check()?;
         let raws: Vec<Vec<u8>> = self.fields.iter().map(|(_, f)| raw_bytes(f, n)).collect();
-        let packed: Vec<Vec<u8>> = raws.iter().map(|r| block(r, true)).collect::<Result<_, _>>()?;
-        let raw_size: usize = raws.iter().map(|r| r.len() + 8).sum();
-        let compress = packed.iter().map(Vec::len).sum::<usize>() * 10 < raw_size * 9;
-        let blocks: Vec<Vec<u8>> =
-            if compress { packed } else { raws.iter().map(|r| block(r, false)).collect::<Result<_, _>>()? };
+        let (blocks, compress) = blocks_of(&raws)?;
         let [nx, ny, nz] = self.cells;
         let [ox, oy, oz] = self.origin;
         let [sx, sy, sz] = self.spacing;
@@ -127,6 +124,84 @@ impl ImageFrame<'_> {
             offset += b.len();
         }
         head.push_str("      </CellData>\n    </Piece>\n  </ImageData>\n  <AppendedData encoding=\"raw\">\n   _");
+        out.write_all(head.as_bytes())?;
+        for b in &blocks {
+            out.write_all(b)?;
+        }
+        out.write_all(b"\n  </AppendedData>\n</VTKFile>\n")?;
+        Ok(compress)
+    }
+}
+
+/// The appended blocks of `raws`, compressed when that saves at least
+/// 10 %: (blocks, whether compressed).
+fn blocks_of(raws: &[Vec<u8>]) -> std::io::Result<(Vec<Vec<u8>>, bool)> {
+    let packed: Vec<Vec<u8>> = raws.iter().map(|r| block(r, true)).collect::<Result<_, _>>()?;
+    let raw_size: usize = raws.iter().map(|r| r.len() + 8).sum();
+    if packed.iter().map(Vec::len).sum::<usize>() * 10 < raw_size * 9 {
+        return Ok((packed, true));
+    }
+    Ok((raws.iter().map(|r| block(r, false)).collect::<Result<_, _>>()?, false))
+}
+
+/// Particles as VTK XML PolyData: one vertex per particle at its centre,
+/// point data `radius` (m), `id` and `velocity` (m/s). In ParaView: Glyph,
+/// Sphere, scale by `radius` with factor 2.
+pub struct PointCloud<'a> {
+    pub centres: &'a [[f64; 3]],
+    pub radii: &'a [f64],
+    pub velocities: &'a [[f64; 3]],
+}
+
+impl PointCloud<'_> {
+    /// Write the file to `out`; returns whether it was compressed.
+    pub fn write(&self, out: &mut impl Write) -> Result<bool, VtiError> {
+        let n = self.centres.len();
+        for (name, len) in [("radius", self.radii.len()), ("velocity", self.velocities.len())] {
+            if len != n {
+                return Err(VtiError::Size { name: name.into(), found: len, expected: n });
+            }
+        }
+        let f64s = |v: &mut dyn Iterator<Item = f64>| v.flat_map(f64::to_le_bytes).collect::<Vec<u8>>();
+        let i64s = |v: &mut dyn Iterator<Item = i64>| v.flat_map(i64::to_le_bytes).collect::<Vec<u8>>();
+        // (tag, name, type, components, bytes), in the file's order.
+        let arrays: Vec<(&str, &str, &str, usize, Vec<u8>)> = vec![
+            ("PointData", "radius", "Float64", 1, f64s(&mut self.radii.iter().copied())),
+            ("PointData", "id", "Int64", 1, i64s(&mut (1..=n as i64))),
+            ("PointData", "velocity", "Float64", 3, f64s(&mut self.velocities.iter().flatten().copied())),
+            ("Points", "points", "Float64", 3, f64s(&mut self.centres.iter().flatten().copied())),
+            ("Verts", "connectivity", "Int64", 1, i64s(&mut (0..n as i64))),
+            ("Verts", "offsets", "Int64", 1, i64s(&mut (1..=n as i64))),
+        ];
+        let raws: Vec<Vec<u8>> = arrays.iter().map(|a| a.4.clone()).collect();
+        let (blocks, compress) = blocks_of(&raws)?;
+        let compressor = if compress { r#" compressor="vtkZLibDataCompressor""# } else { "" };
+        let mut head = format!(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" \
+             header_type=\"UInt64\"{compressor}>\n  <PolyData>\n    <Piece NumberOfPoints=\"{n}\" \
+             NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n"
+        );
+        let mut offset = 0usize;
+        let mut open: Option<&str> = None;
+        for ((tag, name, ty, comps, _), b) in arrays.iter().zip(&blocks) {
+            if open != Some(tag) {
+                if let Some(t) = open {
+                    head.push_str(&format!("      </{t}>\n"));
+                }
+                let attrs = if *tag == "PointData" { r#" Scalars="radius" Vectors="velocity""# } else { "" };
+                head.push_str(&format!("      <{tag}{attrs}>\n"));
+                open = Some(tag);
+            }
+            head.push_str(&format!(
+                "        <DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" \
+                 format=\"appended\" offset=\"{offset}\"/>\n"
+            ));
+            offset += b.len();
+        }
+        if let Some(t) = open {
+            head.push_str(&format!("      </{t}>\n"));
+        }
+        head.push_str("    </Piece>\n  </PolyData>\n  <AppendedData encoding=\"raw\">\n   _");
         out.write_all(head.as_bytes())?;
         for b in &blocks {
             out.write_all(b)?;

@@ -7,6 +7,7 @@ use super::artifacts::ParticleBed;
 use super::deposit::{DepositPlan, DepositSummary};
 use super::outputs::OutputError;
 use super::rundir::write_atomic;
+use crate::formats::vti::PointCloud;
 use crate::formats::vtk_particles::{write_particles, Dataset, VtkParticle};
 use crate::geometry::bed::PackingBin;
 use crate::geometry::powder::truncated_cdf;
@@ -47,6 +48,15 @@ pub fn write_bed_vtk(path: &Path, bed: &ParticleBed, title: &str) -> Result<(), 
     write_atomic(path, &buf).map_err(|e| err(path, e))
 }
 
+/// Write the particles as VTK XML PolyData (`.vtp`: vertices with radius,
+/// id, velocity), the format ParaView's time series and readers prefer.
+pub fn write_bed_vtp(path: &Path, bed: &ParticleBed) -> Result<(), OutputError> {
+    let cloud = PointCloud { centres: &bed.centres, radii: &bed.radii, velocities: &bed.velocities };
+    let mut buf = Vec::new();
+    cloud.write(&mut buf).map_err(|e| err(path, e))?;
+    write_atomic(path, &buf).map_err(|e| err(path, e))
+}
+
 /// The bed (`bed.json`, the alpha stage's input) and everything people look
 /// at; `tops` is the top-height raster of [`super::deposit_run::summarize`].
 /// Returns the files written.
@@ -65,6 +75,9 @@ pub fn write_deposit_outputs(
     let vtk = dir.join("particles.vtk");
     write_bed_vtk(&vtk, bed, &format!("slmsim layer {} bed", plan.layer))?;
     files.push(vtk);
+    let vtp = dir.join("particles.vtp");
+    write_bed_vtp(&vtp, bed)?;
+    files.push(vtp);
     let initial = dir.join("cloud.vtk");
     let cloud = ParticleBed {
         centres: plan.cloud.centres.clone(),
