@@ -456,7 +456,7 @@ pub fn estimate(
             region = Some(share);
             let secs = work * (t.conduction_s_per_cell_step + share * t.flow_extra_s_per_cell_step);
             let basis = format!(
-                "{} cells x {melt_steps} steps, the flow in {:.1} % of them (active region, Rosenthal pool)",
+                "{} cells x {melt_steps} steps, the flow in {:.1} % of them (active region, Rosenthal pool), one sub-step per step",
                 plan.cells,
                 100.0 * share
             );
