@@ -332,9 +332,9 @@ fn check(path: &Path, json: bool, calibrate: bool) -> ExitCode {
         }
     };
     let supported = pipeline::check_supported(&scene).err().map(|e| e.to_string());
-    let deposit = if scene.spec.powder.is_some() {
+    let deposit_plan = if scene.spec.powder.is_some() {
         match pipeline::deposit::plan_deposit(&scene, &plan.grid, 1) {
-            Ok(d) => Some(d.check()),
+            Ok(d) => Some(d),
             Err(e) => {
                 eprintln!("error: {e}");
                 return ExitCode::from(EXIT_BAD_INPUT);
@@ -343,10 +343,7 @@ fn check(path: &Path, json: bool, calibrate: bool) -> ExitCode {
     } else {
         None
     };
-    let deposit_plan = match &scene.spec.powder {
-        Some(_) => pipeline::deposit::plan_deposit(&scene, &plan.grid, 1).ok(),
-        None => None,
-    };
+    let deposit = deposit_plan.as_ref().map(pipeline::deposit::DepositPlan::check);
     let estimate = match estimate_for(&scene, &plan, deposit_plan.as_ref(), calibrate) {
         Ok(e) => Some(e),
         Err(e) => {
@@ -841,12 +838,19 @@ fn run(
         Ok(s) => s,
         Err(c) => return c,
     };
-    if let Err(code) = refuse_beyond_memory(path, &scene, limits.allow_oversubscribe) {
-        return code;
-    }
-    let estimated = match refuse_beyond_estimate(path, &scene, limits.max_estimate) {
-        Ok(e) => e,
-        Err(code) => return code,
+    // A plan that fails is reported by `run_scene`; without one there is
+    // nothing to check here.
+    let estimated = match Plan::new(&scene) {
+        Ok(plan) => {
+            if let Err(code) = refuse_beyond_memory(path, &plan, limits.allow_oversubscribe) {
+                return code;
+            }
+            match refuse_beyond_estimate(path, &scene, &plan, limits.max_estimate) {
+                Ok(e) => e,
+                Err(code) => return code,
+            }
+        }
+        Err(_) => None,
     };
     let out = out.unwrap_or_else(|| pipeline::default_out(path));
     if let Err(e) = std::fs::create_dir_all(&out) {
@@ -975,9 +979,8 @@ fn or_na(v: f64, digits: usize) -> String {
 /// Log INFO and above to `<out>/slmsim.log`, warnings also to stderr.
 /// Refuses, naming both numbers and the override, a plan whose memory
 /// estimate exceeds what the machine has available now.
-fn refuse_beyond_memory(path: &Path, scene: &Scene, allow: bool) -> Result<(), ExitCode> {
-    let Ok(plan) = Plan::new(scene) else { return Ok(()) };
-    let fit = pipeline::plan::MemoryFit::of(&plan);
+fn refuse_beyond_memory(path: &Path, plan: &Plan, allow: bool) -> Result<(), ExitCode> {
+    let fit = pipeline::plan::MemoryFit::of(plan);
     let Some(available) = fit.available_bytes else { return Ok(()) };
     if fit.fits {
         return Ok(());
@@ -1002,12 +1005,11 @@ fn refuse_beyond_memory(path: &Path, scene: &Scene, allow: bool) -> Result<(), E
     Err(ExitCode::from(EXIT_BAD_INPUT))
 }
 
-/// The run's estimated wall time (`None` when it cannot be made: the plan
-/// fails, which `run_scene` reports, or no throughput could be measured);
-/// refuses, naming the estimate and the override, beyond `max_estimate`
-/// seconds; warns past an hour.
-fn refuse_beyond_estimate(path: &Path, scene: &Scene, max_estimate: f64) -> Result<Option<f64>, ExitCode> {
-    let Ok(plan) = Plan::new(scene) else { return Ok(None) };
+/// The run's estimated wall time (`None` when it cannot be made: the
+/// deposit plan fails, which `run_scene` reports, or no throughput could be
+/// measured); refuses, naming the estimate and the override, beyond
+/// `max_estimate` seconds; warns past an hour.
+fn refuse_beyond_estimate(path: &Path, scene: &Scene, plan: &Plan, max_estimate: f64) -> Result<Option<f64>, ExitCode> {
     let deposit = match scene.spec.powder {
         Some(_) => match pipeline::deposit::plan_deposit(scene, &plan.grid, 1) {
             Ok(d) => Some(d),
@@ -1015,7 +1017,7 @@ fn refuse_beyond_estimate(path: &Path, scene: &Scene, max_estimate: f64) -> Resu
         },
         None => None,
     };
-    let e = match estimate_for(scene, &plan, deposit.as_ref(), false) {
+    let e = match estimate_for(scene, plan, deposit.as_ref(), false) {
         Ok(e) => e,
         Err(e) => {
             eprintln!("warning: no wall-time estimate: {e}");

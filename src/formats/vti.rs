@@ -106,31 +106,49 @@ impl ImageFrame<'_> {
         let [nx, ny, nz] = self.cells;
         let [ox, oy, oz] = self.origin;
         let [sx, sy, sz] = self.spacing;
-        let compressor = if compress { r#" compressor="vtkZLibDataCompressor""# } else { "" };
-        let mut head = String::new();
+        let mut head = file_head("ImageData", compress);
         head.push_str(&format!(
-            "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" \
-             header_type=\"UInt64\"{compressor}>\n  <ImageData WholeExtent=\"0 {nx} 0 {ny} 0 {nz}\" \
-             Origin=\"{ox:e} {oy:e} {oz:e}\" Spacing=\"{sx:e} {sy:e} {sz:e}\">\n    <Piece Extent=\"0 {nx} 0 {ny} \
-             0 {nz}\">\n      <CellData>\n"
+            "  <ImageData WholeExtent=\"0 {nx} 0 {ny} 0 {nz}\" Origin=\"{ox:e} {oy:e} {oz:e}\" \
+             Spacing=\"{sx:e} {sy:e} {sz:e}\">\n    <Piece Extent=\"0 {nx} 0 {ny} 0 {nz}\">\n      <CellData>\n"
         ));
         let mut offset = 0usize;
         for ((name, f), b) in self.fields.iter().zip(&blocks) {
             let comps = if matches!(f, CellField::Vector(_)) { 3 } else { 1 };
-            head.push_str(&format!(
-                "        <DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{comps}\" \
-                 format=\"appended\" offset=\"{offset}\"/>\n"
-            ));
+            head.push_str(&data_array("Float64", name, comps, offset));
             offset += b.len();
         }
-        head.push_str("      </CellData>\n    </Piece>\n  </ImageData>\n  <AppendedData encoding=\"raw\">\n   _");
-        out.write_all(head.as_bytes())?;
-        for b in &blocks {
-            out.write_all(b)?;
-        }
-        out.write_all(b"\n  </AppendedData>\n</VTKFile>\n")?;
+        head.push_str("      </CellData>\n    </Piece>\n  </ImageData>\n");
+        write_appended(out, &head, &blocks)?;
         Ok(compress)
     }
+}
+
+/// The XML declaration and the opening `VTKFile` tag of a `kind` file.
+fn file_head(kind: &str, compress: bool) -> String {
+    let compressor = if compress { r#" compressor="vtkZLibDataCompressor""# } else { "" };
+    format!(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"{kind}\" version=\"1.0\" byte_order=\"LittleEndian\" \
+         header_type=\"UInt64\"{compressor}>\n"
+    )
+}
+
+/// One `DataArray` tag pointing into the appended data.
+fn data_array(ty: &str, name: &str, comps: usize, offset: usize) -> String {
+    format!(
+        "        <DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"appended\" \
+         offset=\"{offset}\"/>\n"
+    )
+}
+
+/// `head` (everything up to the dataset's closing tag), then the appended
+/// blocks and the file's end.
+fn write_appended(out: &mut impl Write, head: &str, blocks: &[Vec<u8>]) -> std::io::Result<()> {
+    out.write_all(head.as_bytes())?;
+    out.write_all(b"  <AppendedData encoding=\"raw\">\n   _")?;
+    for b in blocks {
+        out.write_all(b)?;
+    }
+    out.write_all(b"\n  </AppendedData>\n</VTKFile>\n")
 }
 
 /// The appended blocks of `raws`, compressed when that saves at least
@@ -175,12 +193,11 @@ impl PointCloud<'_> {
         ];
         let raws: Vec<Vec<u8>> = arrays.iter().map(|a| a.4.clone()).collect();
         let (blocks, compress) = blocks_of(&raws)?;
-        let compressor = if compress { r#" compressor="vtkZLibDataCompressor""# } else { "" };
-        let mut head = format!(
-            "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" \
-             header_type=\"UInt64\"{compressor}>\n  <PolyData>\n    <Piece NumberOfPoints=\"{n}\" \
-             NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n"
-        );
+        let mut head = file_head("PolyData", compress);
+        head.push_str(&format!(
+            "  <PolyData>\n    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" \
+             NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n"
+        ));
         let mut offset = 0usize;
         let mut open: Option<&str> = None;
         for ((tag, name, ty, comps, _), b) in arrays.iter().zip(&blocks) {
@@ -192,21 +209,14 @@ impl PointCloud<'_> {
                 head.push_str(&format!("      <{tag}{attrs}>\n"));
                 open = Some(tag);
             }
-            head.push_str(&format!(
-                "        <DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" \
-                 format=\"appended\" offset=\"{offset}\"/>\n"
-            ));
+            head.push_str(&data_array(ty, name, *comps, offset));
             offset += b.len();
         }
         if let Some(t) = open {
             head.push_str(&format!("      </{t}>\n"));
         }
-        head.push_str("    </Piece>\n  </PolyData>\n  <AppendedData encoding=\"raw\">\n   _");
-        out.write_all(head.as_bytes())?;
-        for b in &blocks {
-            out.write_all(b)?;
-        }
-        out.write_all(b"\n  </AppendedData>\n</VTKFile>\n")?;
+        head.push_str("    </Piece>\n  </PolyData>\n");
+        write_appended(out, &head, &blocks)?;
         Ok(compress)
     }
 }

@@ -7,8 +7,8 @@
 //! - deposit: particles x DEM steps x seconds per particle-step; the DEM
 //!   steps are the settling time over the DEM step, the settling time the
 //!   cloud's fall time times the settle-over-fall ratio of the calibration
-//!   bed scaled by the square root of the particle count over its own
-//!   (the bed's width), at most `deposit.max_time`;
+//!   bed, at most `deposit.max_time`; layers after the first settle on a
+//!   triangle floor, at its own calibrated cost;
 //! - alpha: cells x seconds per cell;
 //! - melt, conduction: cells x steps x seconds per cell-step (explicit), or
 //!   per implicit cell-step at the calibrated stiffness scaled by
@@ -33,9 +33,6 @@ use std::path::{Path, PathBuf};
 
 /// Version of the [`Throughput`] file layout; another version is measured again.
 pub const THROUGHPUT_VERSION: u32 = 1;
-
-/// Default limit above which `run` refuses a plan, s (a week).
-pub const DEFAULT_MAX_ESTIMATE_S: f64 = 7.0 * 24.0 * 3600.0;
 
 /// Above this estimate `run` warns before it starts, s (an hour).
 pub const WARN_ESTIMATE_S: f64 = 3600.0;
@@ -123,8 +120,6 @@ pub struct Throughput {
     pub dem_mesh_floor_s_per_particle_step: f64,
     /// Settling time of the calibration bed over its cloud's fall time.
     pub settle_over_fall: f64,
-    /// Particles in the calibration bed.
-    pub settle_particles: usize,
     /// Alpha stage, s per cell.
     pub alpha_s_per_cell: f64,
     /// Surface stage without a dwell, s per cell.
@@ -418,22 +413,14 @@ pub fn estimate(
                 stages.push(StageEstimate::each("deposit", "liggghts", layers, per, basis));
             }
         }
-        stages.push(StageEstimate::each(
-            "alpha",
-            "analytic",
-            layers,
-            Some(cells * t.alpha_s_per_cell),
-            format!("{} cells", plan.cells),
-        ));
-    } else {
-        stages.push(StageEstimate::each(
-            "alpha",
-            "analytic",
-            layers,
-            Some(cells * t.alpha_s_per_cell),
-            format!("{} cells", plan.cells),
-        ));
     }
+    stages.push(StageEstimate::each(
+        "alpha",
+        "analytic",
+        layers,
+        Some(cells * t.alpha_s_per_cell),
+        format!("{} cells", plan.cells),
+    ));
     let work = cells * melt_steps as f64;
     let flow = s.physics.has(PhysicsModel::Flow);
     let thermal_limit = plan.limits.iter().find(|l| l.name == "thermal").map_or(plan.dt_s, |l| l.dt_s);
@@ -601,7 +588,6 @@ mod tests {
             dem_s_per_particle_step: 1e-7,
             dem_mesh_floor_s_per_particle_step: 5e-7,
             settle_over_fall: 3.0,
-            settle_particles: 150,
             alpha_s_per_cell: 1e-7,
             surface_s_per_cell: 1e-6,
             openfoam_melt: None,

@@ -202,6 +202,13 @@ pub struct MeltJob<'a> {
     pub initial_temperature: Option<&'a [f64]>,
 }
 
+/// The first multiple of `every` after `t` (a `t` within `eps` below a
+/// multiple counts as on it): when the next history row, checkpoint or
+/// time-series frame is due.
+pub(super) fn next_multiple(t: f64, every: f64, eps: f64) -> f64 {
+    ((t + eps) / every).floor() * every + every
+}
+
 /// Run the stage from the start or from the job's checkpoint (if it matches
 /// the inputs hash); stops cleanly with a checkpoint when `cancel` is set.
 pub fn run_melt(
@@ -231,7 +238,7 @@ pub fn run_melt(
         history.push(history_row(stepper.solver(), scene, path, surface, 0.0));
     }
     let eps_t = 1e-9 * dt;
-    let next_at = |t: f64, every: f64| ((t + eps_t) / every).floor() * every + every;
+    let next_at = |t: f64, every: f64| next_multiple(t, every, eps_t);
     let mut next_history = next_at(stepper.solver().time, out.history_interval);
     let mut next_checkpoint = next_at(stepper.solver().time, out.checkpoint_interval);
     let scheme = scene.spec.time.scheme;

@@ -6,6 +6,7 @@
 //! after every frame; a resumed stage keeps the frames up to its
 //! checkpoint's time and writes on from there.
 
+use super::melt::next_multiple;
 use crate::formats::vti::{read_pvd, write_pvd, CellField, ImageFrame, VtiError};
 use crate::native::melt::Stepper;
 use std::path::{Path, PathBuf};
@@ -50,7 +51,7 @@ impl Series {
             .into_iter()
             .filter(|(t, _)| *t <= time_s + eps && time_s > 0.0)
             .collect();
-        let next = if frames.is_empty() { 0.0 } else { ((time_s + eps) / interval).floor() * interval + interval };
+        let next = if frames.is_empty() { 0.0 } else { next_multiple(time_s, interval, eps) };
         Series { dir: melt_dir.join("series"), pvd, interval, next, stats: SeriesStats::default(), frames }
     }
 
@@ -77,7 +78,7 @@ impl Series {
         write_pvd(&self.frames, &mut text).map_err(io)?;
         std::fs::write(&tmp, &text).map_err(io)?;
         std::fs::rename(&tmp, &self.pvd).map_err(io)?;
-        self.next = ((time_s + eps) / self.interval).floor() * self.interval + self.interval;
+        self.next = next_multiple(time_s, self.interval, eps);
         self.stats.frames += 1;
         self.stats.bytes += bytes;
         self.stats.write_time_s += started.elapsed().as_secs_f64();

@@ -170,9 +170,10 @@ fn time_left(
     under: Option<&StageUnderWay>,
 ) -> Option<f64> {
     let (layer, stage) = next?;
-    let t = estimate::load_cached(&estimate::cache_path())?;
+    let cache = estimate::cache_path();
+    let t = estimate::load_cached(&cache)?;
     let deposit = scene.spec.powder.as_ref().and_then(|_| plan_deposit(scene, &plan.grid, 1).ok());
-    let e: Estimate = estimate::estimate(scene, plan, deposit.as_ref(), &t, &estimate::cache_path());
+    let e: Estimate = estimate::estimate(scene, plan, deposit.as_ref(), &t, &cache);
     let stages = layer_stages(scene.spec.powder.is_some());
     let position = stages.iter().position(|s| *s == stage)?;
     let per_layer = |name: &str| e.stages.iter().find(|s| s.stage == name).and_then(|s| s.per_layer_s);

@@ -190,12 +190,15 @@ fn run(
     Ok((manifest.stages, report))
 }
 
-fn wall(name: &'static str, stages: &[StageRecord], stage: &str) -> Result<f64, CalibrateError> {
+fn record<'a>(name: &'static str, stages: &'a [StageRecord], stage: &str) -> Result<&'a StageRecord, CalibrateError> {
     stages
         .iter()
         .find(|r| r.stage == stage)
-        .map(|r| r.wall_time_s)
         .ok_or_else(|| CalibrateError::Missing { name, message: format!("no {stage} stage in the manifest") })
+}
+
+fn wall(name: &'static str, stages: &[StageRecord], stage: &str) -> Result<f64, CalibrateError> {
+    Ok(record(name, stages, stage)?.wall_time_s)
 }
 
 /// A scratch directory removed when dropped.
@@ -244,10 +247,7 @@ fn flow(dir: &Path, conduction: f64) -> Result<f64, CalibrateError> {
     let s = scene(NAME, FLOW, dir)?;
     let plan = Plan::new(&s).map_err(|e| CalibrateError::Scene { name: NAME, source: Box::new(e) })?;
     let (stages, _) = run(NAME, &s, dir, Some(Stage::Melt))?;
-    let melt = stages
-        .iter()
-        .find(|r| r.stage == "melt")
-        .ok_or_else(|| CalibrateError::Missing { name: NAME, message: "no melt stage in the manifest".into() })?;
+    let melt = record(NAME, &stages, "melt")?;
     let number = |v: &serde_json::Value, what: &str| {
         v.as_f64().ok_or_else(|| CalibrateError::Missing { name: NAME, message: format!("no {what} in the summary") })
     };
@@ -299,7 +299,6 @@ fn native(dir: &Path) -> Result<Throughput, CalibrateError> {
         dem_s_per_particle_step: d.wall_time_s / (d.particles as f64 * d.steps.max(1) as f64),
         dem_mesh_floor_s_per_particle_step: mesh,
         settle_over_fall: d.simulated_time_s / check.min_time_s,
-        settle_particles: d.particles,
         alpha_s_per_cell: alpha,
         surface_s_per_cell: surface,
         openfoam_melt: None,
