@@ -3,10 +3,12 @@
 //! (SIGTERM and SIGKILL) completing with `--resume` to the same final state,
 //! bit for bit, as an uninterrupted run.
 
+mod common;
+
 use slmsim::pipeline::artifacts::read_fields;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_slmsim"))
@@ -90,17 +92,7 @@ fn interrupted_then_resumed(signal: &str, out: &Path) -> Option<i32> {
         .spawn()
         .expect("spawns");
     let checkpoint = out.join("layer-01/melt/checkpoint.bin");
-    let start = Instant::now();
-    while !checkpoint.exists() {
-        if start.elapsed() > Duration::from_secs(120) {
-            let _ = child.kill();
-            panic!("no checkpoint after 120 s");
-        }
-        if let Ok(Some(status)) = child.try_wait() {
-            panic!("run ended before its first checkpoint: {status}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    common::wait_for_checkpoint(&mut child, &checkpoint, Duration::from_secs(120));
     std::thread::sleep(Duration::from_millis(300));
     let pid = child.id().to_string();
     let sent = Command::new("kill").args([signal, &pid]).status().expect("kill runs");

@@ -4,10 +4,12 @@
 //! killed mid-way resumes (alpha, velocity and pressure from the checkpoint)
 //! to the same final state, bit for bit.
 
+mod common;
+
 use slmsim::pipeline::artifacts::read_fields;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_slmsim"))
@@ -93,17 +95,7 @@ fn flow_track_melts_moves_solidifies_and_resumes_bit_for_bit() {
         .spawn()
         .expect("spawns");
     let checkpoint = out.join("layer-01/melt/checkpoint.bin");
-    let start = Instant::now();
-    while !checkpoint.exists() {
-        if start.elapsed() > Duration::from_secs(300) {
-            let _ = child.kill();
-            panic!("no checkpoint after 300 s");
-        }
-        if let Ok(Some(status)) = child.try_wait() {
-            panic!("run ended before its first checkpoint: {status}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    common::wait_for_checkpoint(&mut child, &checkpoint, Duration::from_secs(300));
     std::thread::sleep(Duration::from_millis(200));
     let _ = child.kill();
     let _ = child.wait();

@@ -3,15 +3,13 @@
 //! and the override, and a run let through that cannot get its memory ends
 //! in an error naming the stage and the size, not an abort or a backtrace.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn tiny() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/tiny.toml")
-}
-
-fn cache_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slmsim-cache")
 }
 
 /// The tiny track in a 2 x 1.5 x 0.5 mm box of 1 um cells: 1.5e9 cells, some
@@ -28,8 +26,8 @@ fn huge(dir: &Path) -> PathBuf {
 }
 
 fn slmsim(args: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_slmsim"));
-    c.args(args).env("SLMSIM_CACHE_DIR", cache_dir());
+    let mut c = common::slmsim();
+    c.args(args);
     c
 }
 
@@ -80,7 +78,7 @@ fn memory_that_cannot_be_had_is_an_error_naming_stage_and_size() {
         .args(["run", "--allow-oversubscribe", "--max-estimate", "none", "--out"])
         .arg(&out)
         .arg(&scene)
-        .env("SLMSIM_CACHE_DIR", cache_dir())
+        .env("SLMSIM_CACHE_DIR", common::cache_dir())
         .env("RUST_BACKTRACE", "1")
         .output()
         .expect("runs");

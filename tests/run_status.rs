@@ -3,18 +3,15 @@
 //! checkpoint and the last history row, the time left and the interruption
 //! from the log; once resumed to the end it reports `complete`.
 
+mod common;
+
+use common::{slmsim, wait_for_checkpoint};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn scene(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/scenes").join(name)
-}
-
-fn slmsim() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_slmsim"));
-    c.env("SLMSIM_CACHE_DIR", PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slmsim-cache"));
-    c
 }
 
 fn status(dir: &Path) -> serde_json::Value {
@@ -39,12 +36,7 @@ fn status_of_an_interrupted_then_finished_run() {
         .spawn()
         .expect("spawns");
     let checkpoint = out.join("layer-01/melt/checkpoint.bin");
-    let start = Instant::now();
-    while !checkpoint.exists() {
-        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint after 120 s");
-        assert!(child.try_wait().expect("waits").is_none(), "run ended before its first checkpoint");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_checkpoint(&mut child, &checkpoint, Duration::from_secs(120));
     std::thread::sleep(Duration::from_millis(300));
     let sent = Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill runs");
     assert!(sent.success());

@@ -6,9 +6,12 @@
 //! killed and resumed writing the same frames, byte for byte, as one that
 //! was not.
 
+mod common;
+
+use common::{slmsim, wait_for_checkpoint};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn scene(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/scenes").join(name)
@@ -38,12 +41,6 @@ fn with_series(name: &str, interval: f64, dir: &Path) -> PathBuf {
     std::fs::write(&path, text.replace("[output]\n", &format!("[output]\nvtk_interval = {interval:e}\n")))
         .expect("written");
     path
-}
-
-fn slmsim() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_slmsim"));
-    c.env("SLMSIM_CACHE_DIR", PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slmsim-cache"));
-    c
 }
 
 const READ: &str = r#"
@@ -135,12 +132,7 @@ fn a_killed_and_resumed_run_writes_the_same_frames() {
         .spawn()
         .expect("spawns");
     let checkpoint = broken.join("layer-01/melt/checkpoint.bin");
-    let start = Instant::now();
-    while !checkpoint.exists() {
-        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint after 120 s");
-        assert!(child.try_wait().expect("waits").is_none(), "run ended before its first checkpoint");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_checkpoint(&mut child, &checkpoint, Duration::from_secs(120));
     std::thread::sleep(Duration::from_millis(400));
     let _ = child.kill();
     let _ = child.wait();

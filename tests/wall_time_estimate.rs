@@ -4,25 +4,17 @@
 //! cached throughput it comes from. (How close the estimate lands is a
 //! measurement, in the README, not a test: timings are not asserted.)
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn scene(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/scenes").join(name)
 }
 
-/// The tests share one measured throughput, apart from the user's own.
-fn cache_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slmsim-cache")
-}
-
 fn slmsim(args: &[&str], scene: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_slmsim"))
-        .args(args)
-        .arg(scene)
-        .env("SLMSIM_CACHE_DIR", cache_dir())
-        .output()
-        .expect("slmsim runs")
+    common::slmsim().args(args).arg(scene).output().expect("slmsim runs")
 }
 
 #[test]
@@ -45,7 +37,7 @@ fn check_json_carries_an_estimate_per_stage() {
     assert_eq!(v["estimate"]["complete"], true);
     // The figures came from the cache it names, measured on this machine.
     let file = v["estimate"]["throughput_file"].as_str().expect("throughput_file");
-    assert_eq!(Path::new(file), cache_dir().join("throughput.json"));
+    assert_eq!(Path::new(file), common::cache_dir().join("throughput.json"));
     let cached: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(file).expect("cache written")).expect("cache is JSON");
     for key in ["conduction_s_per_cell_step", "flow_extra_s_per_cell_step", "dem_s_per_particle_step"] {
@@ -70,13 +62,7 @@ fn an_absurd_time_step_passes_check_and_is_refused_by_run_naming_estimate_and_ov
 
     let tmp = tempfile::tempdir().expect("tmp");
     let out = tmp.path().join("absurd");
-    let run = Command::new(env!("CARGO_BIN_EXE_slmsim"))
-        .args(["run", "--out"])
-        .arg(&out)
-        .arg(&absurd)
-        .env("SLMSIM_CACHE_DIR", cache_dir())
-        .output()
-        .expect("runs");
+    let run = common::slmsim().args(["run", "--out"]).arg(&out).arg(&absurd).output().expect("runs");
     let err = String::from_utf8_lossy(&run.stderr);
     assert_eq!(run.status.code(), Some(2), "run was not refused as bad input: {err}");
     assert!(err.contains("absurd-dt.toml") && err.contains("estimated at"), "{err}");
@@ -92,11 +78,10 @@ fn max_estimate_is_the_limit_run_applies() {
     let tmp = tempfile::tempdir().expect("tmp");
     let out = tmp.path().join("tiny");
     let run = |limit: &str| {
-        Command::new(env!("CARGO_BIN_EXE_slmsim"))
+        common::slmsim()
             .args(["run", "--max-estimate", limit, "--out"])
             .arg(&out)
             .arg(scene("tiny.toml"))
-            .env("SLMSIM_CACHE_DIR", cache_dir())
             .output()
             .expect("runs")
     };
@@ -118,11 +103,10 @@ fn a_run_estimated_past_an_hour_warns_before_it_starts() {
     let text = std::fs::read_to_string(scene("tiny.toml")).expect("scene");
     let long = tmp.path().join("hours.toml");
     std::fs::write(&long, text.replace("[time]\n", "[time]\ndt = 1.0e-11\n")).expect("written");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_slmsim"))
+    let mut child = common::slmsim()
         .args(["run", "--out"])
         .arg(tmp.path().join("hours"))
         .arg(&long)
-        .env("SLMSIM_CACHE_DIR", cache_dir())
         .stderr(std::process::Stdio::piped())
         .stdout(std::process::Stdio::null())
         .spawn()
