@@ -954,6 +954,10 @@ fn run(
         Err(e) => {
             tracing::error!("{e}");
             eprintln!("error: {e}");
+            if let Some(fault) = e.storage_fault() {
+                tracing::error!("{fault}");
+                eprintln!("  {fault}");
+            }
             if e.is_interrupted() {
                 ExitCode::from(EXIT_INTERRUPTED)
             } else if e.is_bad_input() {
@@ -976,7 +980,6 @@ fn or_na(v: f64, digits: usize) -> String {
     }
 }
 
-/// Log INFO and above to `<out>/slmsim.log`, warnings also to stderr.
 /// Refuses, naming both numbers and the override, a plan whose memory
 /// estimate exceeds what the machine has available now.
 fn refuse_beyond_memory(path: &Path, plan: &Plan, allow: bool) -> Result<(), ExitCode> {
@@ -1055,6 +1058,7 @@ fn refuse_beyond_estimate(path: &Path, scene: &Scene, plan: &Plan, max_estimate:
     Ok(Some(total))
 }
 
+/// Log INFO and above to `<out>/slmsim.log`, warnings also to stderr.
 fn init_file_logging(out: &Path) -> anyhow::Result<()> {
     use tracing_subscriber::layer::SubscriberExt;
     use tracing_subscriber::util::SubscriberInitExt;

@@ -61,10 +61,10 @@ pub enum StepperError {
     Thermal(#[from] ThermalError),
     #[error(transparent)]
     Flow(#[from] MeltFlowError),
-    #[error(
-        "the flow blew up at t = {time_s:e} s: {what}; the state written is the last good one (lower time.dt or \
-         time.safety, or coarsen nothing: refine the cells only with a shorter dt)"
-    )]
+    /// A bound broken within the stage step (the stepper's state is then
+    /// part-way through it; the caller keeps its own copy of the last good
+    /// one).
+    #[error("the flow blew up at t = {time_s:e} s: {what}")]
     BlowUp { time_s: f64, what: String },
 }
 

@@ -154,29 +154,36 @@ pub type NamedFields = Vec<(String, Vec<f64>)>;
 pub fn write_fields(path: &Path, header: &serde_json::Value, fields: &[(&str, &[f64])]) -> Result<(), ArtifactError> {
     let io = |source| ArtifactError::Io { path: path.to_path_buf(), source };
     let tmp = path.with_extension("partial");
-    {
-        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(io)?);
-        let head = serde_json::json!({
-            "header": header,
-            "fields": fields.iter().map(|(n, v)| serde_json::json!({"name": n, "len": v.len()})).collect::<Vec<_>>(),
-        })
-        .to_string();
-        f.write_all(MAGIC).map_err(io)?;
-        f.write_all(&(head.len() as u64).to_le_bytes()).map_err(io)?;
-        f.write_all(head.as_bytes()).map_err(io)?;
-        let mut buf = Vec::new();
-        for (_, v) in fields {
-            buf.clear();
-            buf.reserve(v.len() * 8);
-            for x in v.iter() {
-                buf.extend_from_slice(&x.to_le_bytes());
-            }
-            f.write_all(&buf).map_err(io)?;
-        }
-        f.flush().map_err(io)?;
-        f.get_ref().sync_all().map_err(io)?;
+    if let Err(e) = write_fields_to(&tmp, header, fields) {
+        // A full disk leaves no half file taking the space; the file at
+        // `path`, if any, is untouched.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(e));
     }
     std::fs::rename(&tmp, path).map_err(io)
+}
+
+fn write_fields_to(tmp: &Path, header: &serde_json::Value, fields: &[(&str, &[f64])]) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(tmp)?);
+    let head = serde_json::json!({
+        "header": header,
+        "fields": fields.iter().map(|(n, v)| serde_json::json!({"name": n, "len": v.len()})).collect::<Vec<_>>(),
+    })
+    .to_string();
+    f.write_all(MAGIC)?;
+    f.write_all(&(head.len() as u64).to_le_bytes())?;
+    f.write_all(head.as_bytes())?;
+    let mut buf = Vec::new();
+    for (_, v) in fields {
+        buf.clear();
+        buf.reserve(v.len() * 8);
+        for x in v.iter() {
+            buf.extend_from_slice(&x.to_le_bytes());
+        }
+        f.write_all(&buf)?;
+    }
+    f.flush()?;
+    f.get_ref().sync_all()
 }
 
 /// The header [`write_fields`] wrote, without reading the arrays.

@@ -3,13 +3,15 @@
 
 use super::artifacts::{AlphaField, ArtifactError, FlowFields, FlowSummary, MeltResult, MeltSummary};
 use super::history::HistoryRow;
-use super::melt_checkpoint::{read_checkpoint, write_checkpoint};
+use super::melt_checkpoint::{
+    read_checkpoint, resume_point, write_checkpoint, Checkpoint, ResumePoint, SavedState, Totals,
+};
 use super::melt_flow::stepper;
 use super::plan::Plan;
 use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
 use crate::material::thermal::ThermalLaw;
 use crate::native::laser::Beam;
-use crate::native::melt::{StepInfo, Stepper};
+use crate::native::melt::{Stepper, StepperError};
 use crate::native::thermal::{Boundary, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec, TimeScheme};
@@ -31,13 +33,16 @@ pub struct StepProgress {
 pub enum MeltError {
     #[error("melt stage, native conduction: {0}")]
     Thermal(#[from] ThermalError),
-    #[error("melt stage, native flow, step {step}: {source}")]
-    Flow { step: u64, source: crate::native::melt::StepperError },
-    #[error(
-        "melt stage, step {step}, t = {time_s:e} s: {what}; the run stopped there (see `slmsim study \
-         extremes` for where the model holds)"
-    )]
-    Unbounded { step: u64, time_s: f64, what: String },
+    #[error("melt stage, native flow setup: {0}")]
+    Setup(StepperError),
+    /// A step the solver could not take; `kept` says what became of the
+    /// last good state and how to go on from it.
+    #[error("melt stage, step {step}: {source}; {kept}")]
+    Step { step: u64, source: StepperError, kept: String },
+    /// A bound broken (velocity, temperature, metal volume); `kept` as for
+    /// [`MeltError::Step`].
+    #[error("melt stage, step {step}, t = {time_s:e} s: {what}; {kept}")]
+    Unbounded { step: u64, time_s: f64, what: String, kept: String },
     #[error("melt stage: interrupted at step {step} (t = {time_s:e} s); checkpoint written, rerun with --resume")]
     Interrupted { step: u64, time_s: f64 },
     #[error("melt stage: {0}")]
@@ -209,100 +214,131 @@ pub(super) fn next_multiple(t: f64, every: f64, eps: f64) -> f64 {
     ((t + eps) / every).floor() * every + every
 }
 
+/// How the stage steps: the step the scene asks for (after
+/// [`stage_time_step`]), the step in use and the stage's step count.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepPlan {
+    /// The stage step the scene asked for, s.
+    pub scene_dt_s: f64,
+    /// The stage step in use, s.
+    pub dt_s: f64,
+    /// The stage's step count at its end.
+    pub steps: u64,
+}
+
+/// The stage's steps when it resumes from `resume`. A checkpoint written
+/// with the step the scene still asks for goes on exactly as it was going
+/// (bit for bit). After the scene's step changed (`time.dt`, `time.safety`
+/// or `vof.max_courant`, as after a stop on a bound) the remaining time is
+/// split into equal steps no longer than the new one, so the stage still
+/// ends at `end_s`.
+pub fn resumed_step_plan(end_s: f64, scene: (f64, u64), resume: Option<ResumePoint>) -> StepPlan {
+    let (dt, steps) = scene;
+    let fresh = StepPlan { scene_dt_s: dt, dt_s: dt, steps };
+    let Some(p) = resume else { return fresh };
+    let Some(was) = p.step_plan else { return fresh };
+    if (was.scene_dt_s - dt).abs() <= 1e-12 * dt {
+        return was;
+    }
+    let left = end_s - p.time_s;
+    if left <= 1e-9 * dt {
+        return StepPlan { scene_dt_s: dt, dt_s: was.dt_s, steps: p.steps };
+    }
+    let k = (left / dt - 1e-9).ceil().max(1.0) as u64;
+    tracing::info!(
+        from_dt_s = was.dt_s,
+        dt_s = left / k as f64,
+        remaining_steps = k,
+        "the scene's step changed since the checkpoint; the stage goes on at the new step"
+    );
+    StepPlan { scene_dt_s: dt, dt_s: left / k as f64, steps: p.steps + k }
+}
+
 /// Run the stage from the start or from the job's checkpoint (if it matches
 /// the inputs hash); stops cleanly with a checkpoint when `cancel` is set.
+/// A step that fails (a bound broken, a solver that does not converge)
+/// leaves the last state that passed every check as the checkpoint.
 pub fn run_melt(
     job: &MeltJob,
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(StepProgress),
 ) -> Result<MeltRun, MeltError> {
     let MeltJob { scene, plan, alpha, path, checkpoint, inputs_hash, initial_temperature } = *job;
-    let (dt, steps) = stage_time_step(scene, plan, alpha)?;
-    let mut stepper = stepper(scene, build_solver(scene, alpha, initial_temperature)?, dt)
-        .map_err(|source| MeltError::Flow { step: 0, source })?;
+    let scene_step = stage_time_step(scene, plan, alpha)?;
+    let steps = resumed_step_plan(plan.end_time_s, scene_step, resume_point(checkpoint, inputs_hash)?);
+    let dt = steps.dt_s;
+    let stepper = stepper(scene, build_solver(scene, alpha, initial_temperature)?, dt).map_err(MeltError::Setup)?;
+    let mut lp = StageLoop::new(job, stepper, steps)?;
     let out = &scene.spec.output;
-    let surface = alpha.surface_height;
-    let mut history = Vec::new();
-    let mut scan_end: Option<Snapshot> = None;
-    let mut wall_before = 0.0;
-    if let Some(r) = read_checkpoint(checkpoint, &mut stepper, inputs_hash)? {
-        let solver = stepper.solver();
-        tracing::info!("resuming melt stage from step {} (t = {:e} s)", solver.steps, solver.time);
-        history = r.history;
-        scan_end = r.scan_end;
-        wall_before = r.wall;
-    }
-    let start = Instant::now();
-    let wall = |s: &Instant| wall_before + s.elapsed().as_secs_f64();
-    if history.is_empty() {
-        history.push(history_row(stepper.solver(), scene, path, surface, 0.0));
-    }
     let eps_t = 1e-9 * dt;
     let next_at = |t: f64, every: f64| next_multiple(t, every, eps_t);
-    let mut next_history = next_at(stepper.solver().time, out.history_interval);
-    let mut next_checkpoint = next_at(stepper.solver().time, out.checkpoint_interval);
-    let scheme = scene.spec.time.scheme;
-    // Metal volume (in cells) the stage started from, resumed or not.
-    let metal_0: f64 = alpha.alpha.iter().sum();
+    let mut next_history = next_at(lp.stepper.solver().time, out.history_interval);
+    let mut next_checkpoint = next_at(lp.stepper.solver().time, out.checkpoint_interval);
     let implicit = crate::native::thermal::ImplicitSettings::default();
-    let mut totals = Totals::default();
     let mut series = (out.vtk_interval > 0.0).then(|| {
         let dir = checkpoint.parent().unwrap_or(Path::new("."));
-        super::series::Series::open(dir, out.vtk_interval, stepper.solver().time)
+        super::series::Series::open(dir, out.vtk_interval, lp.stepper.solver().time)
     });
     if let Some(s) = series.as_mut() {
-        s.maybe_write(&stepper, stepper.solver().time, false)?;
+        s.maybe_write(&lp.stepper, lp.stepper.solver().time, false)?;
     }
-    while stepper.solver().steps < steps {
-        let beam = path.beam_at(stepper.solver().time + 0.5 * dt);
-        let step_no = stepper.solver().steps + 1;
-        let info = match stepper.advance(scheme, dt, &|t| path.beam_at(t), &implicit) {
-            Ok(info) => info,
-            Err(source) => {
-                // Keep what was computed: the last good state (a refused
-                // step leaves it untouched) goes to the checkpoint.
-                if let Err(e) =
-                    write_checkpoint(checkpoint, &stepper, &history, inputs_hash, scan_end.as_ref(), wall(&start))
-                {
-                    tracing::warn!("could not write the checkpoint after the failure: {e}");
-                }
-                return Err(match source {
-                    crate::native::melt::StepperError::Thermal(e) => MeltError::Thermal(e),
-                    source => MeltError::Flow { step: step_no, source },
-                });
+    while lp.stepper.solver().steps < steps.steps {
+        let beam = path.beam_at(lp.stepper.solver().time + 0.5 * dt);
+        let step_no = lp.stepper.solver().steps + 1;
+        match lp.stepper.advance(scene.spec.time.scheme, dt, &|t| path.beam_at(t), &implicit) {
+            Ok(info) => lp.totals.add(&info),
+            Err(StepperError::BlowUp { time_s, what }) => {
+                return Err(lp.stop(step_no, Failure::Bound { time_s, what: format!("the flow blew up: {what}") }))
             }
-        };
-        totals.add(&info);
-        let solver = stepper.solver();
-        let t = solver.time;
-        if scan_end.is_none() && t + eps_t >= plan.scan_end_s.min(plan.end_time_s) {
-            scan_end = Some(Snapshot { time_s: t, temperature: solver.temperature().to_vec(), laser: beam.position });
+            Err(source) => return Err(lp.stop(step_no, Failure::Step(source))),
         }
-        let last = solver.steps == steps;
-        if t + eps_t >= next_history || last {
-            check_bounds(&stepper, metal_0)?;
-            history.push(history_row(solver, scene, path, surface, wall(&start)));
-            next_history = next_at(t, out.history_interval);
+        let solver = lp.stepper.solver();
+        let t = solver.time;
+        if lp.scan_end.is_none() && t + eps_t >= plan.scan_end_s.min(plan.end_time_s) {
+            lp.scan_end =
+                Some(Snapshot { time_s: t, temperature: solver.temperature().to_vec(), laser: beam.position });
+        }
+        let last = solver.steps == steps.steps;
+        let row_due = t + eps_t >= next_history || last;
+        let cancelled = cancel.load(Ordering::Relaxed);
+        let checkpoint_due = (t + eps_t >= next_checkpoint && !last) || cancelled;
+        // The flow is checked after every stage step (its state moves
+        // metal); conduction at every history row and before a checkpoint.
+        if lp.stepper.flow().is_some() || row_due || checkpoint_due || last {
+            if let Err(what) = check_bounds(&lp.stepper, lp.metal_0) {
+                return Err(lp.stop(step_no, Failure::Bound { time_s: t, what }));
+            }
+            if row_due {
+                let row = history_row(lp.stepper.solver(), scene, path, alpha.surface_height, lp.wall());
+                lp.history.push(row);
+                next_history = next_at(t, out.history_interval);
+            }
+            lp.keep_good();
         }
         if let Some(s) = series.as_mut() {
-            s.maybe_write(&stepper, t, last)?;
+            if let Err(e) = s.maybe_write(&lp.stepper, t, last) {
+                lp.write_good();
+                return Err(e.into());
+            }
         }
-        let cancelled = cancel.load(Ordering::Relaxed);
-        if (t + eps_t >= next_checkpoint && !last) || cancelled {
-            write_checkpoint(checkpoint, &stepper, &history, inputs_hash, scan_end.as_ref(), wall(&start))?;
+        // The last step's checkpoint keeps the finished stage should its
+        // outputs fail to be written (a full disk).
+        if checkpoint_due || last {
+            lp.write(&lp.good, lp.good_totals)?;
             next_checkpoint = next_at(t, out.checkpoint_interval);
-            tracing::info!("checkpoint at step {} (t = {:e} s)", stepper.solver().steps, t);
+            tracing::info!("checkpoint at step {} (t = {:e} s)", lp.good.steps, lp.good.time_s);
         }
-        let solver = stepper.solver();
         if cancelled {
-            return Err(MeltError::Interrupted { step: solver.steps, time_s: t });
+            return Err(MeltError::Interrupted { step: lp.stepper.solver().steps, time_s: t });
         }
+        let solver = lp.stepper.solver();
         if solver.steps % 25 == 0 || last {
-            progress(StepProgress { step: solver.steps, steps, time_s: t });
+            progress(StepProgress { step: solver.steps, steps: steps.steps, time_s: t });
         }
     }
-    let ends = StageEnd { wall_time_s: wall(&start), dt, metal_0, scheme, totals };
-    let mut run = finish(scene, path, surface, &stepper, history, scan_end, &ends);
+    let ends =
+        StageEnd { wall_time_s: lp.wall(), dt, metal_0: lp.metal_0, scheme: scene.spec.time.scheme, totals: lp.totals };
+    let mut run = finish(scene, path, alpha.surface_height, &lp.stepper, lp.history, lp.scan_end, &ends);
     if let Some(s) = &series {
         tracing::info!(
             frames = s.stats.frames,
@@ -316,56 +352,162 @@ pub fn run_melt(
     Ok(run)
 }
 
-/// Solver statistics summed over the stage's steps.
-#[derive(Debug, Clone, Copy, Default)]
-struct Totals {
-    newton_iterations: u64,
-    cg_iterations: u64,
-    pressure_iterations: u64,
-    substeps: u64,
-    max_speed_m_s: f64,
-    region_cells: u64,
+/// How a stage step failed.
+enum Failure {
+    /// A bound broken (what, and when).
+    Bound { time_s: f64, what: String },
+    /// The solver's own error.
+    Step(StepperError),
 }
 
-impl Totals {
-    fn add(&mut self, info: &StepInfo) {
-        if let Some(st) = info.implicit {
-            self.newton_iterations += st.newton_iterations as u64;
-            self.cg_iterations += st.cg_iterations as u64;
+/// What the time loop carries from step to step.
+struct StageLoop<'a> {
+    job: &'a MeltJob<'a>,
+    stepper: Stepper,
+    steps: StepPlan,
+    history: Vec<HistoryRow>,
+    scan_end: Option<Snapshot>,
+    totals: Totals,
+    /// The last state that passed every check, and the totals up to it.
+    good: SavedState,
+    good_totals: Totals,
+    wall_before: f64,
+    start: Instant,
+    /// Metal volume (in cells) the stage started from, resumed or not.
+    metal_0: f64,
+}
+
+impl<'a> StageLoop<'a> {
+    /// The loop at the stage's start or at the job's checkpoint.
+    fn new(job: &'a MeltJob<'a>, mut stepper: Stepper, steps: StepPlan) -> Result<StageLoop<'a>, MeltError> {
+        let (mut history, mut scan_end, mut wall_before, mut totals) = (Vec::new(), None, 0.0, Totals::default());
+        if let Some(r) = read_checkpoint(job.checkpoint, &mut stepper, job.inputs_hash)? {
+            let solver = stepper.solver();
+            tracing::info!("resuming melt stage from step {} (t = {:e} s)", solver.steps, solver.time);
+            (history, scan_end, wall_before, totals) = (r.history, r.scan_end, r.wall, r.totals);
         }
-        self.pressure_iterations += info.pressure_iterations as u64;
-        self.substeps += info.substeps as u64;
-        self.region_cells += info.region_cells;
-        self.max_speed_m_s = self.max_speed_m_s.max(info.max_speed_m_s);
+        if history.is_empty() {
+            history.push(history_row(stepper.solver(), job.scene, job.path, job.alpha.surface_height, 0.0));
+        }
+        let good = SavedState::of(&stepper);
+        Ok(StageLoop {
+            job,
+            stepper,
+            steps,
+            history,
+            scan_end,
+            totals,
+            good,
+            good_totals: totals,
+            wall_before,
+            start: Instant::now(),
+            metal_0: job.alpha.alpha.iter().sum(),
+        })
+    }
+
+    /// Wall time of the stage so far (before a resume included), s.
+    fn wall(&self) -> f64 {
+        self.wall_before + self.start.elapsed().as_secs_f64()
+    }
+
+    /// The current state passed every check: keep it.
+    fn keep_good(&mut self) {
+        self.good.capture(&self.stepper);
+        self.good_totals = self.totals;
+    }
+
+    /// Write `state` as the checkpoint.
+    fn write(&self, state: &SavedState, totals: Totals) -> Result<(), ArtifactError> {
+        write_checkpoint(
+            self.job.checkpoint,
+            &Checkpoint {
+                state,
+                history: &self.history,
+                inputs_hash: self.job.inputs_hash,
+                scan_end: self.scan_end.as_ref(),
+                wall_time_s: self.wall(),
+                step_plan: self.steps,
+                totals,
+            },
+        )
+    }
+
+    /// Write the last good state as the checkpoint, saying what became of it.
+    fn write_good(&self) -> String {
+        let (n, t) = (self.good.steps, self.good.time_s);
+        match self.write(&self.good, self.good_totals) {
+            Ok(()) => format!("the checkpoint holds the last state that passed every check (step {n}, t = {t:e} s)"),
+            Err(e) => {
+                tracing::warn!("could not write the checkpoint after the failure: {e}");
+                format!(
+                    "the last state that passed every check (step {n}, t = {t:e} s) could not be written ({e}); \
+                     an earlier checkpoint, if any, stays"
+                )
+            }
+        }
+    }
+
+    /// The stage stops on a failed step `step`: the last good state goes to
+    /// the checkpoint and the error says how to go on from it.
+    fn stop(&self, step: u64, failure: Failure) -> MeltError {
+        let kept = format!("{}; {}", self.write_good(), self.resume_advice(&failure));
+        match failure {
+            Failure::Bound { time_s, what } => MeltError::Unbounded { step, time_s, what, kept },
+            Failure::Step(source) => MeltError::Step { step, source, kept },
+        }
+    }
+
+    /// How to go on from the last good state.
+    fn resume_advice(&self, failure: &Failure) -> String {
+        let spec = &self.job.scene.spec;
+        let dt = self.steps.dt_s;
+        let mut advice = if self.stepper.flow().is_some() {
+            format!(
+                "to go on from there, lower time.dt (now {dt:e} s; or time.safety with dt = \"auto\") or \
+                 vof.max_courant (now {}) and rerun with --resume",
+                spec.vof.max_courant
+            )
+        } else {
+            format!(
+                "to go on from there, lower time.dt (now {dt:e} s; or time.safety with dt = \"auto\") and rerun with \
+                 --resume"
+            )
+        };
+        let hot = matches!(failure, Failure::Bound { what, .. } if what.contains(" K exceeds the sane bound"));
+        if hot && !spec.physics.has(PhysicsModel::Evaporation) {
+            advice.push_str(
+                "; without evaporation nothing takes the heat of vaporisation and the surface runs away: add \
+                 \"evaporation\" to physics.models (that starts the stage over)",
+            );
+        }
+        advice
     }
 }
 
-/// The bounds checked at every history row: the temperature of the
-/// conduction path, the metal volume of the flow (`metal_0`: the stage's
-/// start, cell volumes).
-fn check_bounds(stepper: &Stepper, metal_0: f64) -> Result<(), MeltError> {
+/// The bounds of the state: the temperature of the conduction path, the
+/// metal volume of the flow (`metal_0`: the stage's start, cell volumes).
+/// Returns what is out of bounds.
+fn check_bounds(stepper: &Stepper, metal_0: f64) -> Result<(), String> {
     let solver = stepper.solver();
-    // The conduction path has no per-step bound (its dt is within
-    // the stability limit); a NaN or a runaway temperature still
-    // stops the run here, at every history row, never silently.
+    // The conduction path has no per-step bound (its dt is within the
+    // stability limit); a NaN or a runaway temperature still stops the run
+    // here, never silently.
     if stepper.flow().is_none() {
         if let Some(what) = crate::native::melt::temperature_out_of_bounds(solver.temperature()) {
-            return Err(MeltError::Unbounded { step: solver.steps, time_s: solver.time, what });
+            return Err(what);
         }
     } else {
-        // The flow moves metal: it may not vanish unnoticed.
-        // Metal that left through the open top (spatter) is booked,
-        // not lost.
+        // The flow moves metal: it may not vanish unnoticed. Metal that
+        // left through the open top (spatter) is booked, not lost.
         let left = stepper.flow().map_or(0.0, |f| f.metal_left);
         let v: f64 = solver.alpha().iter().sum();
         let change = (v + left - metal_0) / metal_0.max(f64::MIN_POSITIVE);
         if change.is_nan() || change.abs() > crate::native::melt::METAL_VOLUME_TOLERANCE {
-            let what = format!(
-                "the metal volume changed by {change:.3e} relative (bound {:e}), beyond what left through \
-                 the open top: the interface scheme lost it",
+            return Err(format!(
+                "the metal volume changed by {change:.3e} relative (bound {:e}), beyond what left through the open \
+                 top: the interface scheme lost it",
                 crate::native::melt::METAL_VOLUME_TOLERANCE
-            );
-            return Err(MeltError::Unbounded { step: solver.steps, time_s: solver.time, what });
+            ));
         }
     }
     Ok(())
@@ -483,4 +625,46 @@ fn largest_pool(sizes: impl Iterator<Item = [f64; 3]>) -> PoolSize {
         width_m: p.width_m.max(w),
         depth_m: p.depth_m.max(d),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(time_s: f64, steps: u64, plan: Option<StepPlan>) -> Option<ResumePoint> {
+        Some(ResumePoint { time_s, steps, step_plan: plan })
+    }
+
+    #[test]
+    fn a_resume_at_the_scenes_own_step_goes_on_exactly_as_it_was() {
+        let end = 1.0e-4;
+        let fresh = resumed_step_plan(end, (1.0e-6, 100), None);
+        assert_eq!(fresh, StepPlan { scene_dt_s: 1.0e-6, dt_s: 1.0e-6, steps: 100 });
+        // A checkpoint of a stage that was itself resumed at a new step:
+        // the same scene keeps that stage's steps, bit for bit.
+        let was = StepPlan { scene_dt_s: 1.0e-6, dt_s: 0.97e-6, steps: 103 };
+        assert_eq!(resumed_step_plan(end, (1.0e-6, 100), at(4.0e-5, 40, Some(was))), was);
+        // One written before the steps were recorded keeps the scene's.
+        assert_eq!(resumed_step_plan(end, (1.0e-6, 100), at(4.0e-5, 40, None)), fresh);
+    }
+
+    #[test]
+    fn a_resume_at_a_smaller_step_splits_the_time_left_and_ends_on_time() {
+        let end = 1.0e-4;
+        let was = StepPlan { scene_dt_s: 1.0e-6, dt_s: 1.0e-6, steps: 100 };
+        let t = 40.0 * 1.0e-6;
+        let p = resumed_step_plan(end, (0.3e-6, 334), at(t, 40, Some(was)));
+        // 60 us left at no more than 0.3 us: 200 steps of 0.3 us.
+        assert_eq!(p.steps, 240);
+        assert!((p.dt_s - 0.3e-6).abs() < 1e-18 && p.dt_s <= 0.3e-6 * (1.0 + 1e-12));
+        assert!((t + 200.0 * p.dt_s - end).abs() < 1e-12 * end);
+        let q = resumed_step_plan(end, (0.7e-6, 143), at(t, 40, Some(was)));
+        // 60 / 0.7 = 85.7: 86 equal steps, each below 0.7 us.
+        assert_eq!(q.steps, 126);
+        assert!(q.dt_s < 0.7e-6 && (t + 86.0 * q.dt_s - end).abs() < 1e-12 * end);
+        assert_eq!(q.scene_dt_s, 0.7e-6);
+        // A stage already at its end takes no more steps.
+        let done = resumed_step_plan(end, (0.3e-6, 334), at(end, 100, Some(was)));
+        assert_eq!(done.steps, 100);
+    }
 }

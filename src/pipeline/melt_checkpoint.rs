@@ -7,9 +7,10 @@
 
 use super::artifacts::{read_fields, write_fields, ArtifactError};
 use super::history::HistoryRow;
-use super::melt::Snapshot;
-use crate::mesh::CellBox;
-use crate::native::melt::Stepper;
+use super::melt::{Snapshot, StepPlan};
+use crate::mesh::{CellBox, Grid};
+use crate::native::flow::melt::FlowState;
+use crate::native::melt::{StepInfo, Stepper};
 use crate::native::thermal::Ledger;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -65,49 +66,164 @@ pub struct CheckpointHeader {
     pub scan_end: Option<ScanEndHeader>,
     /// The flow, when on.
     pub flow: Option<FlowHeader>,
+    /// The steps the stage was taking (`None`: written before they were
+    /// recorded; the resume takes the scene's).
+    #[serde(default)]
+    pub step_plan: Option<StepPlan>,
+    /// Solver statistics so far (`None`: written before they were recorded).
+    #[serde(default)]
+    pub totals: Option<Totals>,
 }
 
 const VELOCITY: [&str; 3] = ["velocity_x", "velocity_y", "velocity_z"];
 
-/// Save the solver state and the history so far (atomic).
-pub fn write_checkpoint(
-    path: &Path,
-    stepper: &Stepper,
-    history: &[HistoryRow],
-    inputs_hash: &str,
-    scan_end: Option<&Snapshot>,
-    wall: f64,
-) -> Result<(), ArtifactError> {
-    let solver = stepper.solver();
+/// Solver statistics summed over the stage's steps so far (the summary's;
+/// a checkpoint carries them so a resumed stage reports the whole stage).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Totals {
+    pub newton_iterations: u64,
+    pub cg_iterations: u64,
+    pub pressure_iterations: u64,
+    pub substeps: u64,
+    pub max_speed_m_s: f64,
+    pub region_cells: u64,
+}
+
+impl Totals {
+    /// Book one stage step.
+    pub fn add(&mut self, info: &StepInfo) {
+        if let Some(st) = info.implicit {
+            self.newton_iterations += st.newton_iterations as u64;
+            self.cg_iterations += st.cg_iterations as u64;
+        }
+        self.pressure_iterations += info.pressure_iterations as u64;
+        self.substeps += info.substeps as u64;
+        self.region_cells += info.region_cells;
+        self.max_speed_m_s = self.max_speed_m_s.max(info.max_speed_m_s);
+    }
+}
+
+/// The stepper's state at the end of a stage step, copied out of it: what a
+/// checkpoint file holds. The melt stage keeps one in memory, the last state
+/// that passed every check, and writes it when a later step fails. A
+/// capture reuses the buffers of the previous one.
+#[derive(Debug, Clone, Default)]
+pub struct SavedState {
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// Stage steps taken.
+    pub steps: u64,
+    /// The energy ledger so far.
+    pub ledger: Ledger,
+    /// Enthalpy at the stage's start, J.
+    pub initial_enthalpy_j: f64,
+    /// K per cell.
+    pub temperature: Vec<f64>,
+    /// Peak temperature so far, K per cell.
+    pub peak_temperature: Vec<f64>,
+    /// The metal fraction, when the flow moves it (conduction leaves the
+    /// stage's alpha as it was).
+    pub alpha: Vec<f64>,
+    /// The flow, when on.
+    pub flow: Option<FlowState>,
+    /// The grid (for the flow's whole-grid arrays).
+    grid: Option<Grid>,
+}
+
+fn copy_into(to: &mut Vec<f64>, from: &[f64]) {
+    to.clear();
+    to.extend_from_slice(from);
+}
+
+impl SavedState {
+    /// Copy `stepper`'s state into `self`.
+    pub fn capture(&mut self, stepper: &Stepper) {
+        let solver = stepper.solver();
+        self.time_s = solver.time;
+        self.steps = solver.steps;
+        self.ledger = solver.ledger;
+        self.initial_enthalpy_j = solver.initial_enthalpy_j();
+        self.grid = Some(*solver.grid());
+        copy_into(&mut self.temperature, solver.temperature());
+        copy_into(&mut self.peak_temperature, solver.peak_temperature());
+        match stepper.flow() {
+            Some(f) => {
+                copy_into(&mut self.alpha, solver.alpha());
+                f.save_into(self.flow.get_or_insert_with(FlowState::default));
+            }
+            None => {
+                self.alpha.clear();
+                self.flow = None;
+            }
+        }
+    }
+
+    /// The state of `stepper` now.
+    pub fn of(stepper: &Stepper) -> SavedState {
+        let mut s = SavedState::default();
+        s.capture(stepper);
+        s
+    }
+}
+
+/// One checkpoint: a saved state and the stage's bookkeeping up to it.
+pub struct Checkpoint<'a> {
+    pub state: &'a SavedState,
+    /// The history rows up to the state.
+    pub history: &'a [HistoryRow],
+    /// Hash of the stage's inputs, time-step controls aside.
+    pub inputs_hash: &'a str,
+    /// The scan-end snapshot, when taken at or before the state.
+    pub scan_end: Option<&'a Snapshot>,
+    /// Wall time of the stage so far, s.
+    pub wall_time_s: f64,
+    /// The steps the stage is taking.
+    pub step_plan: StepPlan,
+    /// Solver statistics up to the state.
+    pub totals: Totals,
+}
+
+/// Save a checkpoint (atomic: the previous file stays whole until the new
+/// one is complete on disk).
+pub fn write_checkpoint(path: &Path, c: &Checkpoint) -> Result<(), ArtifactError> {
+    let state = c.state;
+    // A snapshot taken after the state (it belongs to a step that failed) is
+    // taken again on resume.
+    let scan_end = c.scan_end.filter(|s| s.time_s <= state.time_s);
     let header = CheckpointHeader {
         kind: CHECKPOINT_KIND.into(),
         version: CHECKPOINT_VERSION,
-        inputs_hash: inputs_hash.into(),
-        time_s: solver.time,
-        steps: solver.steps,
-        ledger: solver.ledger,
-        initial_enthalpy_j: solver.initial_enthalpy_j(),
-        history: history.to_vec(),
-        wall_time_s: wall,
+        inputs_hash: c.inputs_hash.into(),
+        time_s: state.time_s,
+        steps: state.steps,
+        ledger: state.ledger,
+        initial_enthalpy_j: state.initial_enthalpy_j,
+        history: c.history.iter().filter(|r| r.time_s <= state.time_s).cloned().collect(),
+        wall_time_s: c.wall_time_s,
         scan_end: scan_end.map(|s| ScanEndHeader { time_s: s.time_s, laser: s.laser }),
-        flow: stepper.flow().map(|f| FlowHeader {
-            region: f.region(),
+        flow: state.flow.as_ref().map(|f| FlowHeader {
+            region: f.region,
             metal_left: f.metal_left,
             debris_removed: f.debris_removed,
         }),
+        step_plan: Some(c.step_plan),
+        totals: Some(c.totals),
     };
     let header = serde_json::to_value(&header)
         .map_err(|e| ArtifactError::Format { path: path.to_path_buf(), reason: format!("header: {e}") })?;
     let mut fields: Vec<(&str, &[f64])> =
-        vec![("temperature", solver.temperature()), ("peak_temperature", solver.peak_temperature())];
+        vec![("temperature", &state.temperature), ("peak_temperature", &state.peak_temperature)];
     if let Some(s) = scan_end {
         fields.push(("scan_end_temperature", &s.temperature));
     }
-    let saved_flow = stepper.flow().map(|f| (f.velocity_full(), f.pressure_full()));
-    if let Some((velocity, pressure)) = &saved_flow {
+    let full = match (&state.flow, state.grid) {
+        (Some(f), Some(g)) => Some((f.velocity_full(&g), f.pressure_full(&g))),
+        _ => None,
+    };
+    if let Some((velocity, pressure)) = &full {
         // The interface moved: alpha, the face velocities and p_rgh resume
         // (whole grid, zero outside the flow's region, which the header holds).
-        fields.push(("alpha", solver.alpha()));
+        fields.push(("alpha", &state.alpha));
         for (name, v) in VELOCITY.into_iter().zip(velocity) {
             fields.push((name, v));
         }
@@ -121,6 +237,31 @@ pub struct Restored {
     pub history: Vec<HistoryRow>,
     pub scan_end: Option<Snapshot>,
     pub wall: f64,
+    pub totals: Totals,
+}
+
+/// Where a checkpoint of these inputs left the stage (its header alone).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResumePoint {
+    pub time_s: f64,
+    pub steps: u64,
+    /// The steps the stage was taking (`None`: not recorded).
+    pub step_plan: Option<StepPlan>,
+}
+
+/// The resume point of the checkpoint at `path` when there is one of these
+/// inputs (`None`: no file, or one of other inputs, which
+/// [`read_checkpoint`] reports).
+pub fn resume_point(path: &Path, inputs_hash: &str) -> Result<Option<ResumePoint>, ArtifactError> {
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let h = read_header(path, super::artifacts::read_header(path)?)?;
+    Ok((h.inputs_hash == inputs_hash).then_some(ResumePoint {
+        time_s: h.time_s,
+        steps: h.steps,
+        step_plan: h.step_plan,
+    }))
 }
 
 /// The header of a checkpoint file, checked for kind and version.
@@ -198,7 +339,7 @@ pub fn read_checkpoint(
         (Some(temperature), Some(s)) => Some(Snapshot { time_s: s.time_s, laser: s.laser, temperature }),
         _ => None,
     };
-    Ok(Some(Restored { history: h.history, scan_end, wall: h.wall_time_s }))
+    Ok(Some(Restored { history: h.history, scan_end, wall: h.wall_time_s, totals: h.totals.unwrap_or_default() }))
 }
 
 #[cfg(test)]
@@ -241,6 +382,8 @@ mod tests {
             wall_time_s: 0.5,
             scan_end: Some(ScanEndHeader { time_s: 1e-6, laser: [1e-4, 2e-4] }),
             flow: Some(FlowHeader { region: None, metal_left: 0.25, debris_removed: 0.125 }),
+            step_plan: Some(StepPlan { scene_dt_s: 1.0 / 3.0e7, dt_s: 1.0 / 3.1e7, steps: 40 }),
+            totals: Some(Totals { substeps: 13, max_speed_m_s: 0.7, ..Totals::default() }),
         }
     }
 

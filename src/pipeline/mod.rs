@@ -89,6 +89,27 @@ impl PipelineError {
         )
     }
 
+    /// The storage fault the run stopped on, when it stopped on one: no
+    /// space, no write permission, a file-size or quota limit, a read-only
+    /// file system. Read from the `io::Error` in the chain of causes, or
+    /// from its "(os error N)" where a cause kept only the message.
+    pub fn storage_fault(&self) -> Option<StorageFault> {
+        let mut cause: Option<&dyn std::error::Error> = Some(self);
+        while let Some(e) = cause {
+            if let Some(code) = e.downcast_ref::<std::io::Error>().and_then(std::io::Error::raw_os_error) {
+                if let Some(f) = StorageFault::of_os_error(code) {
+                    return Some(f);
+                }
+            }
+            cause = e.source();
+        }
+        let text = self.to_string();
+        STORAGE_FAULTS
+            .iter()
+            .find(|(code, _)| text.contains(&format!("(os error {code})")))
+            .map(|&(code, what)| StorageFault { os_error: code, what })
+    }
+
     /// Whether the run was interrupted (Ctrl-C / SIGTERM) and can be resumed.
     pub fn is_interrupted(&self) -> bool {
         matches!(self, PipelineError::Melt { source: MeltError::Interrupted { .. }, .. })
@@ -163,6 +184,43 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
     Ok(())
 }
 
+/// The storage faults a run survives (Linux error numbers): what was
+/// written before stays valid and `--resume` goes on once they are mended.
+const STORAGE_FAULTS: [(i32, &str); 6] = [
+    (28, "the disk is full"),
+    (122, "the disk quota is exceeded"),
+    (27, "a file-size limit was reached"),
+    (13, "write permission is missing"),
+    (30, "the file system is read-only"),
+    (1, "the operation is not permitted"),
+];
+
+/// A storage fault ([`PipelineError::storage_fault`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StorageFault {
+    /// The OS error number.
+    pub os_error: i32,
+    /// What it means, in words.
+    pub what: &'static str,
+}
+
+impl StorageFault {
+    fn of_os_error(code: i32) -> Option<StorageFault> {
+        STORAGE_FAULTS.iter().find(|(c, _)| *c == code).map(|&(os_error, what)| StorageFault { os_error, what })
+    }
+}
+
+impl std::fmt::Display for StorageFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: what the run wrote before (the manifest, the complete stages, the last checkpoint) stays valid; \
+             free space or restore write access, then rerun with --resume to go on from there",
+            self.what
+        )
+    }
+}
+
 /// Reserve (and give back) the memory the plan's fields need before any
 /// stage allocates them, so that a machine or a limit (`ulimit -v`, a
 /// container) that cannot give it ends in an error naming the stage and the
@@ -186,9 +244,14 @@ pub fn run_scene(scene: &Scene, mut opts: RunOptions) -> Result<RunReport, Pipel
     probe_memory(&plan)?;
     let started = Instant::now();
     let version = env!("CARGO_PKG_VERSION");
-    let scene_hash = hash_parts(&[scene.source.as_bytes()]);
+    // The step controls are left out: a resume at a smaller step keeps
+    // what is complete and goes on from the checkpoint.
+    let scene_hash = rundir::scene_inputs_hash(&scene.source);
     let mut dir = RunDir::open(&opts.out, &scene.path, &scene_hash, opts.resume)?;
     let copy = opts.out.join("scene.toml");
+    if opts.resume {
+        warn_changed_step_controls(&copy, &scene.source);
+    }
     rundir::write_atomic(&copy, scene.source.as_bytes())?;
     let mut report = RunReport {
         run_dir: opts.out.clone(),
@@ -278,6 +341,24 @@ pub fn run_scene(scene: &Scene, mut opts: RunOptions) -> Result<RunReport, Pipel
     }
     report.wall_time_s = started.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// Say which step controls differ from those of the run being resumed
+/// (its `scene.toml` copy at `copy`).
+fn warn_changed_step_controls(copy: &Path, source: &str) {
+    let Ok(before) = std::fs::read_to_string(copy) else { return };
+    let now = rundir::step_controls(source);
+    for ((key, was), (_, is)) in rundir::step_controls(&before).into_iter().zip(now) {
+        if was != is {
+            let show = |v: &Option<String>| v.clone().unwrap_or_else(|| "(default)".into());
+            tracing::warn!(
+                "{key} changed since the run started ({} -> {}): complete stages keep their results; the melt stage \
+                 in progress goes on from its checkpoint at the new step (a new run directory redoes them all)",
+                show(&was),
+                show(&is)
+            );
+        }
+    }
 }
 
 /// The hash a completed stage recorded for its output file ending in `name`

@@ -10,6 +10,7 @@ use crate::report::plots::{heat_map, line_plot, Slice};
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::PhysicsModel;
 use crate::scene::Scene;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// An output that could not be written.
@@ -110,9 +111,16 @@ fn write_vtk(
     }
     let img = ImageData { cells: [r.grid.nx, r.grid.ny, r.grid.nz], origin: [0.0; 3], spacing: [h; 3], fields };
     let tmp = path.with_extension("partial");
-    let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(|e| err(path, e))?);
-    img.write(&mut f).map_err(|e| err(path, e))?;
-    drop(f);
+    let written = std::fs::File::create(&tmp).map_err(|e| err(path, e)).and_then(|f| {
+        let mut f = std::io::BufWriter::new(f);
+        img.write(&mut f).map_err(|e| err(path, e))?;
+        f.flush().map_err(|e| err(path, e))
+    });
+    if let Err(e) = written {
+        // A full disk leaves no half file taking the space.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
     std::fs::rename(&tmp, path).map_err(|e| err(path, e))?;
     Ok(path.to_path_buf())
 }

@@ -9,14 +9,16 @@ use crate::scene::{Scene, SceneError};
 use serde::Serialize;
 
 /// Bytes per cell the native conduction stage holds (alpha, |grad alpha|,
-/// T, T_next, k, laser source, peak T: seven f64 fields).
-pub const CONDUCTION_BYTES_PER_CELL: usize = 7 * 8;
+/// T, T_next, k, laser source, peak T: seven f64 fields; and the copy of T
+/// and peak T the stage keeps as its last good state: two more).
+pub const CONDUCTION_BYTES_PER_CELL: usize = 9 * 8;
 
 /// Extra native memory per cell of the flow solve (face velocities, the
 /// predictor's and projection's face arrays, the multigrid hierarchy and CG
 /// vectors, the interface scheme's and height functions' buffers, the
-/// enthalpy-advection fluxes): about 80 f64 per cell, an estimate.
-pub const FLOW_BYTES_PER_CELL: usize = 640;
+/// enthalpy-advection fluxes): about 80 f64 per cell, an estimate; and the
+/// last good state's alpha, face velocities and p_rgh (five f64, at most).
+pub const FLOW_BYTES_PER_CELL: usize = 640 + 5 * 8;
 
 /// Reference speed for the advection limit before a flow field exists, m/s.
 pub const REFERENCE_FLOW_SPEED: f64 = 1.0;

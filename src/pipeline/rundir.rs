@@ -107,11 +107,49 @@ pub fn file_hash(path: &Path) -> Result<String, std::io::Error> {
     Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
 
+/// The scene keys that set only how finely the melt stage steps, not what
+/// it computes. A run resumed after one of them changed keeps its complete
+/// stages and goes on from its checkpoint at the new step (as a stop on a
+/// bound advises).
+pub const STEP_CONTROLS: [&str; 3] = ["time.dt", "time.safety", "vof.max_courant"];
+
+/// Hash of a scene's source with the step controls left out (a source that
+/// does not parse hashes as written).
+pub fn scene_inputs_hash(source: &str) -> String {
+    let Ok(mut table) = source.parse::<toml::Table>() else { return hash_parts(&[source.as_bytes()]) };
+    for key in STEP_CONTROLS {
+        let (section, name) = key.split_once('.').unwrap_or(("", key));
+        if let Some(toml::Value::Table(t)) = table.get_mut(section) {
+            t.remove(name);
+        }
+    }
+    match toml::to_string(&table) {
+        Ok(text) => hash_parts(&[b"scene without step controls", text.as_bytes()]),
+        Err(_) => hash_parts(&[source.as_bytes()]),
+    }
+}
+
+/// The step controls as a scene's source writes them (`None`: not given).
+pub fn step_controls(source: &str) -> Vec<(&'static str, Option<String>)> {
+    let table = source.parse::<toml::Table>().unwrap_or_default();
+    STEP_CONTROLS
+        .iter()
+        .map(|&key| {
+            let (section, name) = key.split_once('.').unwrap_or(("", key));
+            (key, table.get(section).and_then(|t| t.get(name)).map(ToString::to_string))
+        })
+        .collect()
+}
+
 /// Write `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunDirError> {
     let io = |source| RunDirError::Io { path: path.to_path_buf(), source };
     let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, bytes).map_err(io)?;
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        // A full disk leaves no half file taking the space.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(e));
+    }
     std::fs::rename(&tmp, path).map_err(io)
 }
 

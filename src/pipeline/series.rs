@@ -76,7 +76,10 @@ impl Series {
         let io = |source| SeriesError::Io { path: self.pvd.clone(), source };
         let mut text = Vec::new();
         write_pvd(&self.frames, &mut text).map_err(io)?;
-        std::fs::write(&tmp, &text).map_err(io)?;
+        if let Err(e) = std::fs::write(&tmp, &text) {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(io(e));
+        }
         std::fs::rename(&tmp, &self.pvd).map_err(io)?;
         self.next = next_multiple(time_s, self.interval, eps);
         self.stats.frames += 1;

@@ -22,7 +22,7 @@
 //! bound (a silent blow-up).
 
 use super::scene_edit::{with_values, SetValue};
-use crate::native::melt::{StepperError, TEMPERATURE_CEILING_K};
+use crate::native::melt::TEMPERATURE_CEILING_K;
 use crate::pipeline::artifacts::{read_fields, AlphaField, MeltSummary};
 use crate::pipeline::melt::MeltError;
 use crate::pipeline::plan::Plan;
@@ -407,8 +407,7 @@ fn run_to_melt(scene: &Scene, dir: &Path, cancel: &AtomicBool) -> Result<pipelin
 /// bound it broke, `refused` for a refused time step or input, else `fail`.
 fn error_verdict(e: &PipelineError) -> Verdict {
     match e {
-        PipelineError::Melt { source: MeltError::Flow { source: StepperError::BlowUp { .. }, .. }, .. }
-        | PipelineError::Melt { source: MeltError::Unbounded { .. }, .. } => Verdict::Stopped,
+        PipelineError::Melt { source: MeltError::Unbounded { .. }, .. } => Verdict::Stopped,
         PipelineError::Melt { source: MeltError::TimeStep { .. }, .. } => Verdict::Refused,
         e if e.is_bad_input() => Verdict::Refused,
         _ => Verdict::Fail,

@@ -106,6 +106,47 @@ impl std::fmt::Display for FastestFace {
     }
 }
 
+/// The flow's part of a saved melt state ([`MeltFlow::save_into`]): the
+/// region with its own face velocities and p_rgh, and the metal booked as
+/// gone. A save reuses the buffers of the previous one.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FlowState {
+    /// The cells the flow is solved in (`None`: nothing flows).
+    pub region: Option<CellBox>,
+    /// Face velocities of the region's faces per axis, m/s (empty without
+    /// a region).
+    pub velocity: [Vec<f64>; 3],
+    /// p_rgh of the region's cells, Pa.
+    pub pressure: Vec<f64>,
+    /// [`MeltFlow::metal_left`], cell volumes.
+    pub metal_left: f64,
+    /// [`MeltFlow::debris_removed`], cell volumes.
+    pub debris_removed: f64,
+}
+
+impl FlowState {
+    /// The face velocities on the whole grid `g` (zero outside the region), m/s.
+    pub fn velocity_full(&self, g: &Grid) -> [Vec<f64>; 3] {
+        let l = Layout::new(g);
+        let mut v: [Vec<f64>; 3] = std::array::from_fn(|d| vec![0.0; l.faces(d)]);
+        if let Some(b) = self.region {
+            for (d, v_d) in v.iter_mut().enumerate().take(l.dims) {
+                b.scatter_faces(g, d, &self.velocity[d], v_d);
+            }
+        }
+        v
+    }
+
+    /// p_rgh on the whole grid `g` (zero outside the region), Pa.
+    pub fn pressure_full(&self, g: &Grid) -> Vec<f64> {
+        let mut p = vec![0.0; g.cells()];
+        if let Some(b) = self.region {
+            b.scatter(g, &self.pressure, &mut p);
+        }
+        p
+    }
+}
+
 /// Thermal two-phase flow with melting.
 pub struct MeltFlow {
     /// The energy equation (owns alpha and T of the whole domain).
@@ -256,6 +297,29 @@ impl MeltFlow {
             r.cells.gather(self.thermal.grid(), self.thermal.alpha(), &mut a);
             r.flow.kinetic_energy(&a)
         })
+    }
+
+    /// Copy the flow's state into `s` (its buffers reused): what
+    /// [`MeltFlow::restore_flow`] with [`FlowState::velocity_full`] and
+    /// [`FlowState::pressure_full`] brings back.
+    pub fn save_into(&self, s: &mut FlowState) {
+        s.region = self.region();
+        s.metal_left = self.metal_left;
+        s.debris_removed = self.debris_removed;
+        match &self.region {
+            Some(r) => {
+                for (to, from) in s.velocity.iter_mut().zip(&r.flow.velocity) {
+                    to.clear();
+                    to.extend_from_slice(from);
+                }
+                s.pressure.clear();
+                s.pressure.extend_from_slice(&r.flow.pressure);
+            }
+            None => {
+                s.velocity.iter_mut().for_each(Vec::clear);
+                s.pressure.clear();
+            }
+        }
     }
 
     /// The face velocities on the whole grid (zero outside the region), m/s.
