@@ -213,6 +213,7 @@ fn a_full_disk_mid_run_leaves_a_valid_checkpoint_and_resume_finishes_the_same() 
     let msg = text(&ended);
     assert_eq!(ended.status.code(), Some(1), "{msg}");
     assert!(msg.contains("No space left on device") && msg.contains("the disk is full"), "{msg}");
+    assert!(msg.contains("checkpoint.bin"), "the next checkpoint is the write that fails: {msg}");
     assert!(msg.contains("--resume"), "{msg}");
     assert_no_partial_files(&out);
     let steps = assert_valid_after_fault(&out);
