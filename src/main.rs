@@ -9,6 +9,11 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+/// A failed allocation names the stage and the size and exits 2, never an
+/// abort with a backtrace.
+#[global_allocator]
+static ALLOCATOR: pipeline::current::ReportingAllocator = pipeline::current::ReportingAllocator;
+
 /// Exit code for bad input (scene file, options).
 const EXIT_BAD_INPUT: u8 = 2;
 /// Exit code for an internal or engine failure.
@@ -250,6 +255,17 @@ enum Bench {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // The worker threads start now, so that a machine or a limit that
+    // cannot give them is a plain error here, not a panic in the first
+    // parallel loop.
+    if let Err(e) = rayon::ThreadPoolBuilder::new().build_global() {
+        eprintln!(
+            "error: cannot start the worker threads ({e}): the machine, or a limit on the process (ulimit -v or -u, \
+             a container), gives too little memory or too few threads; free memory, raise the limit, or set \
+             RAYON_NUM_THREADS lower"
+        );
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
     match cli.command {
         Command::Check { scene, json, calibrate } => check(&scene, json, calibrate),
         Command::Status { run_dir, json } => status(&run_dir, json),

@@ -87,3 +87,55 @@ fn memory_that_cannot_be_had_is_an_error_naming_stage_and_size() {
     assert!(all.contains("stage melt") && all.contains("cannot allocate") && all.contains("bytes"), "{all}");
     assert!(!all.contains("panicked") && !all.contains("backtrace"), "{all}");
 }
+
+#[test]
+fn under_any_memory_limit_a_run_finishes_or_names_the_stage_and_the_size() {
+    // Raise the address-space limit in 2 MB steps from where the binary can
+    // barely start to where the tiny run finishes: every run that ends early
+    // ends with exit 2 and a line naming what ran out (the worker threads,
+    // the plan's fields, or a block inside a stage), never an abort, a
+    // panic or a backtrace. Some of the limits fall inside a stage, past the
+    // plan's up-front check (the allocator's own message).
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (mut in_stage, mut finished, mut started) = (0, false, false);
+    for limit_kb in (8_000..400_000).step_by(2_000) {
+        let out = tmp.path().join(format!("run-{limit_kb}"));
+        let run = Command::new("sh")
+            .arg("-c")
+            .arg(format!("ulimit -v {limit_kb} && exec \"$0\" \"$@\""))
+            .arg(env!("CARGO_BIN_EXE_slmsim"))
+            .args(["run", "--out"])
+            .arg(&out)
+            .arg(tiny())
+            .env("SLMSIM_CACHE_DIR", common::cache_dir())
+            .env("RUST_BACKTRACE", "1")
+            .output()
+            .expect("sh runs");
+        let all = text(&run);
+        if run.status.success() {
+            finished = true;
+            break;
+        }
+        let loader = run.status.code() == Some(127) || all.contains("while loading shared libraries");
+        if loader || (!started && all.trim().is_empty()) {
+            // Below the first limit slmsim speaks at, the loader could not
+            // map the binary or its stack.
+            continue;
+        }
+        started = true;
+        assert_eq!(run.status.code(), Some(2), "limit {limit_kb} kB: {all}");
+        assert!(!all.contains("panicked") && !all.contains("backtrace"), "limit {limit_kb} kB: {all}");
+        if all.contains("cannot start the worker threads") {
+            continue;
+        }
+        assert!(all.contains("bytes"), "limit {limit_kb} kB: the size is not named: {all}");
+        if all.contains("out of memory: could not allocate") {
+            assert!(all.contains(", stage "), "limit {limit_kb} kB: the stage is not named: {all}");
+            in_stage += 1;
+        } else {
+            assert!(all.contains("cannot allocate") || all.contains("available"), "limit {limit_kb} kB: {all}");
+        }
+    }
+    assert!(finished, "the tiny run did not finish under 400 MB");
+    assert!(in_stage > 0, "no limit fell inside a stage");
+}

@@ -3,6 +3,7 @@
 //! interrupted run resumes where it stopped.
 
 pub mod artifacts;
+pub mod current;
 pub mod deposit;
 pub mod deposit_outputs;
 pub mod deposit_run;
@@ -226,12 +227,21 @@ impl std::fmt::Display for StorageFault {
 /// container) that cannot give it ends in an error naming the stage and the
 /// size instead of an abort in the middle of a stage.
 fn probe_memory(plan: &Plan) -> Result<(), PipelineError> {
-    let mut probe: Vec<u8> = Vec::new();
-    probe.try_reserve_exact(plan.memory_bytes).map_err(|_| PipelineError::Memory {
-        stage: "melt",
-        bytes: plan.memory_bytes,
-        cells: plan.cells,
-    })
+    let refused = PipelineError::Memory { stage: "melt", bytes: plan.memory_bytes, cells: plan.cells };
+    let Ok(layout) = std::alloc::Layout::from_size_align(plan.memory_bytes.max(1), 8) else { return Err(refused) };
+    // The system allocator itself, not the global one: a binary's global
+    // allocator may end the process on a failed allocation (it names the
+    // stage), and this one is meant to fail gently.
+    // SAFETY: the layout has a non-zero size; the block is freed at once
+    // with the same layout and never touched.
+    unsafe {
+        let p = std::alloc::GlobalAlloc::alloc(&std::alloc::System, layout);
+        if p.is_null() {
+            return Err(refused);
+        }
+        std::alloc::GlobalAlloc::dealloc(&std::alloc::System, p, layout);
+    }
+    Ok(())
 }
 
 /// Run every stage of every layer: deposit on the previous layer's surface,
@@ -281,6 +291,7 @@ pub fn run_scene(scene: &Scene, mut opts: RunOptions) -> Result<RunReport, Pipel
         // Stage deposit: a powder layer settled by the DEM backend, on the
         // floor (layer 1) or on the previous layer's solidified surface.
         let deposit_hash = chain(b"deposit", b"");
+        current::enter(layer, Stage::Deposit);
         let (bed, bed_hash) = if scene.spec.powder.is_some() {
             let prev = previous.as_ref().map(|(s, _)| s);
             let (bed, h) = deposit_stage(scene, &plan, &mut dir, layer, &deposit_hash, prev, &opts, &mut report)?;
@@ -295,6 +306,7 @@ pub fn run_scene(scene: &Scene, mut opts: RunOptions) -> Result<RunReport, Pipel
         // floor or the previous layer's metal) plus the particles, exact
         // cut-cell volumes.
         let alpha_hash = chain(b"alpha", bed_hash.as_bytes());
+        current::enter(layer, Stage::Alpha);
         let prev = previous.as_ref().map(|(s, _)| s);
         let (alpha, alpha_product) =
             alpha_stage(scene, &plan, &mut dir, layer, &alpha_hash, bed.as_ref(), prev, &mut report)?;
@@ -303,6 +315,7 @@ pub fn run_scene(scene: &Scene, mut opts: RunOptions) -> Result<RunReport, Pipel
         }
         // Stage melt: from the previous layer's temperature, new powder mixed in.
         let melt_hash = chain(b"melt", alpha_product.as_bytes());
+        current::enter(layer, Stage::Melt);
         let initial_t = prev.map(|p| {
             layer_state::blend_new_powder(&p.alpha, &p.temperature, &alpha.alpha, scene.spec.domain.initial_temperature)
         });
@@ -324,6 +337,7 @@ pub fn run_scene(scene: &Scene, mut opts: RunOptions) -> Result<RunReport, Pipel
         }
         // Stage surface: consolidate, reconstruct, measure, dwell; hand over.
         let surface_hash = chain(b"surface", melt_product.as_bytes());
+        current::enter(layer, Stage::Surface);
         let job = surface_stage::SurfaceJob {
             scene,
             plan: &plan,
@@ -339,6 +353,7 @@ pub fn run_scene(scene: &Scene, mut opts: RunOptions) -> Result<RunReport, Pipel
             .map_err(|source| PipelineError::Output { layer, stage: "surface", source })?;
         previous = Some((state, state_hash));
     }
+    current::leave();
     report.wall_time_s = started.elapsed().as_secs_f64();
     Ok(report)
 }
