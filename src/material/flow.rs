@@ -1,6 +1,7 @@
 //! Material laws of the melt flow (Wang et al. 2018, Eq. 7, 15, 17, 18 and
 //! the Darcy term of Eq. 9, with the corrections of docs/physics.md#corrections-to-the-paper).
 
+use crate::material::thermal::MeltRange;
 use crate::material::vapour::Vapour;
 use crate::material::Material;
 
@@ -71,12 +72,18 @@ impl FlowLaw {
         alpha * self.metal_density + (1.0 - alpha) * self.gas_density
     }
 
+    /// The freezing range (Eq. 18), the one the energy equation uses.
+    #[inline]
+    pub fn melt_range(&self) -> MeltRange {
+        MeltRange::new(self.solidus, self.liquidus)
+    }
+
     /// Liquid fraction of the metal `f_l = alpha_m / alpha_1 = (1 + erf(4 (T -
-    /// T_mid) / (T_l - T_s))) / 2` (Eq. 18 divided by alpha_1).
+    /// T_mid) / (T_l - T_s))) / 2` (Eq. 18 divided by alpha_1), bit for bit
+    /// the energy equation's ([`MeltRange`]).
     #[inline]
     pub fn liquid_fraction(&self, t: f64) -> f64 {
-        let mid = 0.5 * (self.solidus + self.liquidus);
-        0.5 * (1.0 + libm::erf(4.0 * (t - mid) / (self.liquidus - self.solidus)))
+        self.melt_range().liquid_fraction(t)
     }
 
     /// Metal viscosity (Eq. 17): `ln mu_1 = erfc(4 (ln T - (ln T_s + ln T_l)/2)
@@ -100,15 +107,16 @@ impl FlowLaw {
     }
 
     /// Surface tension (Eq. 15 as corrected, docs/physics.md#surface-tension-coefficient), N/m: below the
-    /// liquidus `sigma_l / (1 + erf 2) (1 + erf(4 (T - T_mid) / (T_l - T_s)))`,
-    /// above it `sigma_l + dsigma/dT (T - T_l)`; continuous at T_l.
+    /// liquidus `sigma_l (1 + erf(4 (T - T_mid) / (T_l - T_s))) / (1 + erf 2)`,
+    /// that is `sigma_l f_l(T) / f_l(T_l)` with the liquid fraction of
+    /// [`FlowLaw::liquid_fraction`]; above it `sigma_l + dsigma/dT (T -
+    /// T_l)`; continuous at T_l to the last bit.
     pub fn surface_tension(&self, t: f64) -> f64 {
         if t > self.liquidus {
             self.surface_tension + self.surface_tension_gradient * (t - self.liquidus)
         } else {
-            let mid = 0.5 * (self.solidus + self.liquidus);
-            self.surface_tension / (1.0 + libm::erf(2.0))
-                * (1.0 + libm::erf(4.0 * (t - mid) / (self.liquidus - self.solidus)))
+            let range = self.melt_range();
+            self.surface_tension * range.liquid_fraction(t) / range.liquid_fraction(self.liquidus)
         }
     }
 
@@ -117,10 +125,8 @@ impl FlowLaw {
         if t > self.liquidus {
             self.surface_tension_gradient
         } else {
-            let mid = 0.5 * (self.solidus + self.liquidus);
-            let s = 4.0 / (self.liquidus - self.solidus);
-            let x = s * (t - mid);
-            self.surface_tension / (1.0 + libm::erf(2.0)) * 2.0 / std::f64::consts::PI.sqrt() * (-x * x).exp() * s
+            let range = self.melt_range();
+            self.surface_tension * range.liquid_fraction_and_slope(t).1 / range.liquid_fraction(self.liquidus)
         }
     }
 
@@ -148,6 +154,29 @@ mod tests {
             let d = 1e-4;
             let fd = (law.surface_tension(t + d) - law.surface_tension(t - d)) / (2.0 * d);
             assert!((fd - law.surface_tension_slope(t)).abs() < 1e-8 * (1.0 + fd.abs()), "T {t}");
+        }
+    }
+
+    #[test]
+    fn darcy_and_surface_tension_see_the_energy_equations_liquid_fraction_bit_for_bit() {
+        use crate::material::{ThermalLaw, TI64_LITERATURE};
+        for m in [&TI64_PAPER, &TI64_LITERATURE] {
+            let (flow, thermal) = (FlowLaw::new(m), ThermalLaw::new(m, true));
+            for i in 0..=4000 {
+                let t = 1700.0 + 0.1 * f64::from(i);
+                assert_eq!(flow.liquid_fraction(t).to_bits(), thermal.liquid_fraction(t).to_bits(), "T {t}");
+                // Against Eq. 15 with libm's erf: the table's absolute error
+                // in f_l is below 3e-11, twice that through the ratio
+                // f_l(T) / f_l(T_l), so sigma is within 1e-10 sigma_l.
+                let mid = 0.5 * (m.solidus + m.liquidus);
+                let erf = |x: f64| libm::erf(x);
+                let sigma = if t > m.liquidus {
+                    m.surface_tension + m.surface_tension_gradient * (t - m.liquidus)
+                } else {
+                    m.surface_tension / (1.0 + erf(2.0)) * (1.0 + erf(4.0 * (t - mid) / (m.liquidus - m.solidus)))
+                };
+                assert!((flow.surface_tension(t) - sigma).abs() <= 1e-10 * m.surface_tension, "T {t}");
+            }
         }
     }
 

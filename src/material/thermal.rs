@@ -47,16 +47,49 @@ pub struct ThermalLaw {
     pub gas_conductivity: f64,
 }
 
+/// The freezing range of Eq. 18 as every model evaluates it: the energy
+/// equation, the Darcy term, the surface tension below the liquidus and the
+/// melt fraction written out all take `f_l(T) = (1 + erf(4 (T - T_mid) /
+/// (T_l - T_s))) / 2` from here, through one table ([`half_erf_table`]),
+/// so they see the same liquid fraction to the last bit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeltRange {
+    /// (T_s + T_l) / 2, K.
+    pub mid: f64,
+    /// 4 / (T_l - T_s), 1/K.
+    pub scale: f64,
+}
+
+impl MeltRange {
+    pub fn new(solidus: f64, liquidus: f64) -> MeltRange {
+        MeltRange { mid: 0.5 * (solidus + liquidus), scale: 4.0 / (liquidus - solidus) }
+    }
+
+    /// f_l(T) in [0, 1].
+    #[inline]
+    pub fn liquid_fraction(&self, t: f64) -> f64 {
+        half_erf_table(self.scale * (t - self.mid)).0
+    }
+
+    /// f_l and d f_l / dT (1/K), the slope that of the interpolant.
+    #[inline]
+    pub fn liquid_fraction_and_slope(&self, t: f64) -> (f64, f64) {
+        let (f, d) = half_erf_table(self.scale * (t - self.mid));
+        (f, self.scale * d)
+    }
+}
+
 impl ThermalLaw {
     /// From a resolved material; `latent` switches the latent heat term.
     pub fn new(m: &Material, latent: bool) -> ThermalLaw {
+        let range = MeltRange::new(m.solidus, m.liquidus);
         ThermalLaw {
             metal_density: m.density,
             specific_heat: m.specific_heat,
             conductivity: m.conductivity,
             latent_heat: if latent { m.latent_heat } else { 0.0 },
-            melt_mid: 0.5 * (m.solidus + m.liquidus),
-            melt_scale: 4.0 / (m.liquidus - m.solidus),
+            melt_mid: range.mid,
+            melt_scale: range.scale,
             gas_capacity: m.gas.density * m.gas.specific_heat,
             gas_conductivity: m.gas.conductivity,
             property_cap: 2.0 * m.liquidus,
@@ -73,24 +106,29 @@ impl ThermalLaw {
         self.conductivity[1] == 0.0 && self.conductivity[2] == 0.0
     }
 
+    /// The freezing range.
+    #[inline]
+    pub fn melt_range(&self) -> MeltRange {
+        MeltRange { mid: self.melt_mid, scale: self.melt_scale }
+    }
+
     /// Liquid fraction of the metal f_l(T) in [0, 1] (Eq. 18 / alpha_1).
     #[inline]
     pub fn liquid_fraction(&self, t: f64) -> f64 {
-        half_erf_table(self.melt_scale * (t - self.melt_mid)).0
+        self.melt_range().liquid_fraction(t)
     }
 
     /// d f_l / dT, 1/K: the exact derivative of [`Self::liquid_fraction`]
     /// as tabulated, so Newton sees a consistent slope.
     #[inline]
     fn liquid_fraction_slope(&self, t: f64) -> f64 {
-        self.melt_scale * half_erf_table(self.melt_scale * (t - self.melt_mid)).1
+        self.melt_range().liquid_fraction_and_slope(t).1
     }
 
     /// f_l and its slope together (one table lookup).
     #[inline]
     fn liquid_fraction_and_slope(&self, t: f64) -> (f64, f64) {
-        let (f, d) = half_erf_table(self.melt_scale * (t - self.melt_mid));
-        (f, self.melt_scale * d)
+        self.melt_range().liquid_fraction_and_slope(t)
     }
 
     /// -1 below the freezing range (f_l = 0 exactly), +1 above it, 0 inside.
