@@ -87,7 +87,7 @@ fn energy_balance_closes_to_round_off() {
         let dt = 0.9 * limit;
         let steps = (path.end_time() / dt).ceil() as usize + 100;
         for _ in 0..steps {
-            let beam = path.beam_at(s.time + 0.5 * dt);
+            let beam = path.beam_at(s.time() + 0.5 * dt);
             s.step(dt, &beam).expect("stable");
         }
         let peak = s.temperature().iter().cloned().fold(0.0, f64::max);
@@ -363,19 +363,19 @@ fn stefan_front_matches_neumann() {
     let checks = [t_end / 4.0, t_end / 2.0, t_end];
     let mut worst: f64 = 0.0;
     for &t_check in &checks {
-        while s.time + 0.5 * dt < t_check {
+        while s.time() + 0.5 * dt < t_check {
             s.step(dt, &off).expect("stable");
         }
         let melted: f64 = s.temperature().iter().map(|&t| law.liquid_fraction(t)).sum::<f64>() * h;
-        let exact = 2.0 * lambda * (a * s.time).sqrt();
+        let exact = 2.0 * lambda * (a * s.time()).sqrt();
         let err = (melted - exact) / exact;
         worst = worst.max(err.abs());
         println!(
             "Stefan t = {:.3e} s: melted {melted:.4e} m, Neumann {exact:.4e} m (lambda {lambda:.5}), error {:.3} %",
-            s.time,
+            s.time(),
             err * 100.0
         );
-        assert!(err.abs() < 0.02, "front error {:.2} % at t = {:e}", err * 100.0, s.time);
+        assert!(err.abs() < 0.02, "front error {:.2} % at t = {:e}", err * 100.0, s.time());
     }
     // The far end stays near the initial temperature: the domain is effectively semi-infinite.
     assert!(s.temperature()[grid.nz - 1] - t_i < 1.0);
@@ -395,7 +395,7 @@ fn implicit_step_conserves_energy_and_matches_neumann() {
     let steps = (path.end_time() / dt).ceil() as usize + 5;
     let (mut newton, mut cg) = (0, 0);
     for _ in 0..steps {
-        let beam = path.beam_at(s.time + 0.5 * dt);
+        let beam = path.beam_at(s.time() + 0.5 * dt);
         let (_, st) = s.step_implicit(dt, &beam, &settings).expect("converges");
         newton += st.newton_iterations;
         cg += st.cg_iterations;
@@ -409,11 +409,11 @@ fn implicit_step_conserves_energy_and_matches_neumann() {
     let Stefan { solver: mut s, law, lambda, diffusivity: a, limit, h, .. } = stefan_column();
     let dt = 10.0 * limit;
     let off = BeamState { position: [0.0, 0.0], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
-    while s.time + 0.5 * dt < 6.0e-4 {
+    while s.time() + 0.5 * dt < 6.0e-4 {
         s.step_implicit(dt, &off, &settings).expect("converges");
     }
     let melted: f64 = s.temperature().iter().map(|&t| law.liquid_fraction(t)).sum::<f64>() * h;
-    let exact = 2.0 * lambda * (a * s.time).sqrt();
+    let exact = 2.0 * lambda * (a * s.time()).sqrt();
     let err = (melted - exact) / exact;
     println!(
         "implicit Stefan at dt {dt:.3e} s: melted {melted:.4e} m, Neumann {exact:.4e} m, error {:.3} %",

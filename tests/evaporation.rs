@@ -197,7 +197,7 @@ fn recoil_adds_its_jump_to_a_static_drop() {
             TwoPhase::new(&grid, law, terms, [Side::Wall; 6], alpha.clone(), t, Scheme::IsoAdvector).expect("setup");
         let mut umax = 0.0f64;
         for _ in 0..50 {
-            let st = sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps));
+            let st = sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps()));
             umax = umax.max(st.flow.max_speed_m_s);
         }
         let (mut pin, mut nin, mut pout, mut nout) = (0.0, 0, 0.0, 0);

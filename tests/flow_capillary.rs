@@ -66,7 +66,7 @@ fn static_drop(n: usize, nz: usize, r: f64, law: FlowLaw, steps: usize) -> DropR
     let mut iterations = 0;
     let mut umax = 0.0f64;
     for _ in 0..steps {
-        let st = sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps));
+        let st = sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps()));
         iterations += st.flow.pressure_iterations;
         umax = umax.max(st.flow.max_speed_m_s);
     }
@@ -208,16 +208,16 @@ fn oscillating_disc_follows_lamb() {
     };
     let mut crossings = Vec::new();
     let mut last = moment(&sys.alpha);
-    while sys.time < 1.6 * period && crossings.len() < 3 {
-        sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps));
+    while sys.time() < 1.6 * period && crossings.len() < 3 {
+        sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps()));
         let m = moment(&sys.alpha);
         if m.signum() != last.signum() {
             // Linear interpolation of the crossing time.
-            crossings.push(sys.time - dt * m / (m - last));
+            crossings.push(sys.time() - dt * m / (m - last));
         }
         last = m;
     }
-    assert!(crossings.len() >= 3, "only {} sign changes in {:.3} s", crossings.len(), sys.time);
+    assert!(crossings.len() >= 3, "only {} sign changes in {:.3} s", crossings.len(), sys.time());
     let measured = crossings[2] - crossings[0];
     let err = measured / period - 1.0;
     println!(
@@ -255,7 +255,7 @@ fn cold_metal_block_stays_still() {
     let dt = 1e-8;
     sys.flow.law_mut().viscosity_cap = 0.5 * law.metal_density * h * h / (6.0 * dt);
     for _ in 0..50 {
-        sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps));
+        sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps()));
     }
     let l = *sys.flow.layout();
     let mut metal_speed = 0.0f64;

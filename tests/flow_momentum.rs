@@ -116,7 +116,7 @@ fn thermocapillary_flat_layer_matches_the_return_flow_profile() {
     let decay = 4.0 * depth * depth / (std::f64::consts::PI.powi(2) * mu / rho);
     let steps = (4.0 * decay / dt).ceil() as usize;
     for _ in 0..steps {
-        sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps));
+        sys.step(dt).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps()));
     }
     let tau = law.surface_tension_gradient * gradient;
     let exact_surface = tau * depth / (4.0 * mu);

@@ -135,7 +135,7 @@ impl Stepper {
     ) -> Result<StepInfo, StepperError> {
         match self {
             Stepper::Conduction(s) => {
-                let beam = beam_at(s.time + 0.5 * dt);
+                let beam = beam_at(s.time() + 0.5 * dt);
                 let implicit = match scheme {
                     TimeScheme::Explicit => {
                         s.step(dt, &beam)?;
@@ -154,7 +154,7 @@ impl Stepper {
 /// then equal sub-steps within the interface Courant limit, each after the
 /// speed check; the temperature is checked at the end.
 fn flow_stage_step(f: &mut MeltFlow, dt: f64, beam_at: &dyn Fn(f64) -> BeamState) -> Result<StepInfo, StepperError> {
-    let (start, stage_step) = (f.thermal.time, f.thermal.steps);
+    let start = f.thermal.clock();
     // The active region follows the melt pool and unresolved debris goes,
     // once per stage step.
     f.update_region().map_err(MeltFlowError::Flow)?;
@@ -163,16 +163,15 @@ fn flow_stage_step(f: &mut MeltFlow, dt: f64, beam_at: &dyn Fn(f64) -> BeamState
     while remaining > 1e-12 * dt {
         let speed = checked_speed(f)?;
         let sub = sub_step(f, speed, remaining, dt, info.substeps)?;
-        let beam = beam_at(f.thermal.time + 0.5 * sub);
+        let beam = beam_at(f.thermal.time() + 0.5 * sub);
         let st = f.step(sub, &beam)?;
         info.add(&st);
         remaining -= sub;
     }
-    f.thermal.time = start + dt;
     // One stage step, however many sub-steps it took.
-    f.thermal.steps = stage_step + 1;
+    f.thermal.end_stage_step(start.after(dt));
     if let Some(what) = temperature_out_of_bounds(f.thermal.temperature()) {
-        return Err(StepperError::BlowUp { time_s: f.thermal.time, what });
+        return Err(StepperError::BlowUp { time_s: f.thermal.time(), what });
     }
     Ok(info)
 }
@@ -187,7 +186,7 @@ fn checked_speed(f: &MeltFlow) -> Result<f64, StepperError> {
     let at = f.fastest_face(0.0).map_or_else(String::new, |face| format!(" ({face})"));
     let metal = f.fastest_face(0.5).map_or_else(String::new, |face| format!("; fastest in the metal: {face}"));
     Err(StepperError::BlowUp {
-        time_s: f.thermal.time,
+        time_s: f.thermal.time(),
         what: format!("|U| = {speed:e} m/s exceeds the sane bound {SPEED_CEILING_M_S} m/s{at}{metal}"),
     })
 }
@@ -204,7 +203,7 @@ fn sub_step(f: &MeltFlow, speed: f64, remaining: f64, dt: f64, done: u32) -> Res
     let left = (remaining / allowed).ceil().max(1.0);
     if done as f64 + left > MAX_SUBSTEPS as f64 {
         return Err(StepperError::BlowUp {
-            time_s: f.thermal.time,
+            time_s: f.thermal.time(),
             what: format!(
                 "the advection limit (vof.max_courant {limit}) at |U| = {speed:.3e} m/s needs more than \
                  {MAX_SUBSTEPS} sub-steps of the stage step {dt:e} s"

@@ -2,6 +2,7 @@
 //! its inputs, threaded with rayon.
 
 pub mod cg;
+pub mod clock;
 pub mod consolidate;
 pub mod dem;
 pub mod flow;

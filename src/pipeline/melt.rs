@@ -134,12 +134,12 @@ pub fn pool_now(solver: &ThermalSolver, scene: &Scene, direction: [f64; 2], surf
 }
 
 fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: f64, wall: f64) -> HistoryRow {
-    let beam = path.beam_at(solver.time);
+    let beam = path.beam_at(solver.time());
     let (liq, mushy) = pool_now(solver, scene, beam.direction, surface);
     let l = solver.ledger;
     let stored = solver.stored_enthalpy_j();
     HistoryRow {
-        time_s: solver.time,
+        time_s: solver.time(),
         laser_x_m: beam.position[0],
         laser_y_m: beam.position[1],
         laser_power_w: beam.power,
@@ -158,7 +158,7 @@ fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: 
         boundary_in_j: l.boundary_in_j,
         evaporated_j: l.evaporated_j,
         energy_balance_error: solver.balance_error_at(stored),
-        step: solver.steps as f64,
+        step: solver.steps() as f64,
         wall_time_s: wall,
     }
 }
@@ -272,19 +272,19 @@ pub fn run_melt(
     let out = &scene.spec.output;
     let eps_t = 1e-9 * dt;
     let next_at = |t: f64, every: f64| next_multiple(t, every, eps_t);
-    let mut next_history = next_at(lp.stepper.solver().time, out.history_interval);
-    let mut next_checkpoint = next_at(lp.stepper.solver().time, out.checkpoint_interval);
+    let mut next_history = next_at(lp.stepper.solver().time(), out.history_interval);
+    let mut next_checkpoint = next_at(lp.stepper.solver().time(), out.checkpoint_interval);
     let implicit = crate::native::thermal::ImplicitSettings::default();
     let mut series = (out.vtk_interval > 0.0).then(|| {
         let dir = checkpoint.parent().unwrap_or(Path::new("."));
-        super::series::Series::open(dir, out.vtk_interval, lp.stepper.solver().time)
+        super::series::Series::open(dir, out.vtk_interval, lp.stepper.solver().time())
     });
     if let Some(s) = series.as_mut() {
-        s.maybe_write(&lp.stepper, lp.stepper.solver().time, false)?;
+        s.maybe_write(&lp.stepper, lp.stepper.solver().time(), false)?;
     }
-    while lp.stepper.solver().steps < steps.steps {
-        let beam = path.beam_at(lp.stepper.solver().time + 0.5 * dt);
-        let step_no = lp.stepper.solver().steps + 1;
+    while lp.stepper.solver().steps() < steps.steps {
+        let beam = path.beam_at(lp.stepper.solver().time() + 0.5 * dt);
+        let step_no = lp.stepper.solver().steps() + 1;
         match lp.stepper.advance(scene.spec.time.scheme, dt, &|t| path.beam_at(t), &implicit) {
             Ok(info) => lp.totals.add(&info),
             Err(StepperError::BlowUp { time_s, what }) => {
@@ -293,12 +293,12 @@ pub fn run_melt(
             Err(source) => return Err(lp.stop(step_no, Failure::Step(source))),
         }
         let solver = lp.stepper.solver();
-        let t = solver.time;
+        let t = solver.time();
         if lp.scan_end.is_none() && t + eps_t >= plan.scan_end_s.min(plan.end_time_s) {
             lp.scan_end =
                 Some(Snapshot { time_s: t, temperature: solver.temperature().to_vec(), laser: beam.position });
         }
-        let last = solver.steps == steps.steps;
+        let last = solver.steps() == steps.steps;
         let row_due = t + eps_t >= next_history || last;
         let cancelled = cancel.load(Ordering::Relaxed);
         let checkpoint_due = (t + eps_t >= next_checkpoint && !last) || cancelled;
@@ -329,11 +329,11 @@ pub fn run_melt(
             tracing::info!("checkpoint at step {} (t = {:e} s)", lp.good.steps, lp.good.time_s);
         }
         if cancelled {
-            return Err(MeltError::Interrupted { step: lp.stepper.solver().steps, time_s: t });
+            return Err(MeltError::Interrupted { step: lp.stepper.solver().steps(), time_s: t });
         }
         let solver = lp.stepper.solver();
-        if solver.steps % 25 == 0 || last {
-            progress(StepProgress { step: solver.steps, steps: steps.steps, time_s: t });
+        if solver.steps() % 25 == 0 || last {
+            progress(StepProgress { step: solver.steps(), steps: steps.steps, time_s: t });
         }
     }
     let ends =
@@ -383,7 +383,7 @@ impl<'a> StageLoop<'a> {
         let (mut history, mut scan_end, mut wall_before, mut totals) = (Vec::new(), None, 0.0, Totals::default());
         if let Some(r) = read_checkpoint(job.checkpoint, &mut stepper, job.inputs_hash)? {
             let solver = stepper.solver();
-            tracing::info!("resuming melt stage from step {} (t = {:e} s)", solver.steps, solver.time);
+            tracing::info!("resuming melt stage from step {} (t = {:e} s)", solver.steps(), solver.time());
             (history, scan_end, wall_before, totals) = (r.history, r.scan_end, r.wall, r.totals);
         }
         if history.is_empty() {
@@ -548,12 +548,12 @@ fn finish(
     let summary = MeltSummary {
         warnings,
         series: None,
-        steps: solver.steps,
+        steps: solver.steps(),
         dt_s: ends.dt,
-        end_time_s: solver.time,
+        end_time_s: solver.time(),
         cells: g.cells(),
         wall_time_s,
-        cell_updates_per_s: g.cells() as f64 * (solver.steps as f64) / wall_time_s.max(1e-12),
+        cell_updates_per_s: g.cells() as f64 * (solver.steps() as f64) / wall_time_s.max(1e-12),
         peak_temperature_k: solver.peak_temperature().iter().cloned().fold(0.0, f64::max),
         max_melt: largest_pool(history.iter().map(HistoryRow::melt)),
         max_mushy: largest_pool(history.iter().map(HistoryRow::mushy)),
@@ -579,9 +579,9 @@ fn finish(
         }),
     };
     let scan_end = scan_end.unwrap_or_else(|| Snapshot {
-        time_s: solver.time,
+        time_s: solver.time(),
         temperature: solver.temperature().to_vec(),
-        laser: path.beam_at(solver.time).position,
+        laser: path.beam_at(solver.time()).position,
     });
     let flow = stepper.flow().map(|f| FlowFields { velocity: f.cell_velocity(), pressure_rgh: f.pressure_full() });
     let solver = stepper.solver();

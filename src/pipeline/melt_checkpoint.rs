@@ -9,6 +9,7 @@ use super::artifacts::{read_fields, write_fields, ArtifactError};
 use super::history::HistoryRow;
 use super::melt::{Snapshot, StepPlan};
 use crate::mesh::{CellBox, Grid};
+use crate::native::clock::Clock;
 use crate::native::flow::melt::FlowState;
 use crate::native::melt::{StepInfo, Stepper};
 use crate::native::thermal::Ledger;
@@ -139,8 +140,8 @@ impl SavedState {
     /// Copy `stepper`'s state into `self`.
     pub fn capture(&mut self, stepper: &Stepper) {
         let solver = stepper.solver();
-        self.time_s = solver.time;
-        self.steps = solver.steps;
+        self.time_s = solver.time();
+        self.steps = solver.steps();
         self.ledger = solver.ledger;
         self.initial_enthalpy_j = solver.initial_enthalpy_j();
         self.grid = Some(*solver.grid());
@@ -334,7 +335,9 @@ pub fn read_checkpoint(
         f.debris_removed = saved.debris_removed;
     }
     let solver = stepper.solver_mut();
-    solver.restore(t, p, h.time_s, h.steps, h.ledger, h.initial_enthalpy_j).map_err(|e| bad(&e.to_string()))?;
+    solver
+        .restore(t, p, Clock::at(h.time_s, h.steps), h.ledger, h.initial_enthalpy_j)
+        .map_err(|e| bad(&e.to_string()))?;
     let scan_end = match (get("scan_end_temperature"), h.scan_end) {
         (Some(temperature), Some(s)) => Some(Snapshot { time_s: s.time_s, laser: s.laser, temperature }),
         _ => None,

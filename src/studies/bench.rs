@@ -92,11 +92,11 @@ fn native_run(material: &Material, n: usize, steps: usize) -> (f64, f64) {
     };
     // Warm-up (page faults, thread pool).
     for _ in 0..3 {
-        let _ = solver.step(dt, &beam(solver.time));
+        let _ = solver.step(dt, &beam(solver.time()));
     }
     let start = Instant::now();
     for _ in 0..steps {
-        if solver.step(dt, &beam(solver.time)).is_err() {
+        if solver.step(dt, &beam(solver.time())).is_err() {
             return (f64::NAN, dt);
         }
     }

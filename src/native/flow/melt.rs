@@ -506,7 +506,7 @@ impl MeltFlow {
         let grid = r.grid;
         r.cells.gather(&whole, self.thermal.alpha(), &mut r.alpha);
         // 1. Interface.
-        let vof = r.interface.advance(&grid, &mut r.alpha, &r.flow.velocity, dt, self.thermal.steps)?;
+        let vof = r.interface.advance(&grid, &mut r.alpha, &r.flow.velocity, dt, self.thermal.steps())?;
         self.metal_left += open_side_outflow(r);
         phases.interface_s = clock.lap();
         // 2. Energy: advection with the same fluxes, then conduction and sources.

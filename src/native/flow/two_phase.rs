@@ -11,6 +11,7 @@ use super::FlowError;
 use crate::material::flow::FlowLaw;
 use crate::mesh::layout::Side;
 use crate::mesh::Grid;
+use crate::native::clock::Clock;
 use crate::native::vof::{Scheme, Settings};
 
 /// A metal/gas system at a given temperature field.
@@ -24,10 +25,8 @@ pub struct TwoPhase {
     pub flow: FlowSolver,
     /// The interface step (scheme, tolerances, buffers).
     pub interface: InterfaceStep,
-    /// Simulated time, s.
-    pub time: f64,
-    /// Steps taken.
-    pub steps: u64,
+    /// Simulated time and steps (advanced by the step only).
+    clock: Clock,
 }
 
 /// What one step did.
@@ -67,12 +66,24 @@ impl TwoPhase {
             temperature,
             flow,
             interface: InterfaceStep::new(grid, scheme, Settings::default()),
-            time: 0.0,
-            steps: 0,
+            clock: Clock::default(),
         })
     }
 
     /// The grid.
+    /// Simulated time and steps.
+    pub fn clock(&self) -> Clock {
+        self.clock
+    }
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.clock.time()
+    }
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.clock.steps()
+    }
+
     pub fn grid(&self) -> &Grid {
         &self.grid
     }
@@ -84,7 +95,7 @@ impl TwoPhase {
 
     /// Advance by `dt`: interface, curvature, momentum.
     pub fn step(&mut self, dt: f64) -> Result<TwoPhaseStats, FlowError> {
-        let vof = self.interface.advance(&self.grid, &mut self.alpha, &self.flow.velocity, dt, self.steps)?;
+        let vof = self.interface.advance(&self.grid, &mut self.alpha, &self.flow.velocity, dt, self.clock.steps())?;
         let mut fallbacks = 0;
         if self.flow.terms().surface_tension {
             fallbacks = self.interface.update_curvature(&self.grid, &self.alpha)?;
@@ -98,8 +109,7 @@ impl TwoPhase {
             curvature: &i.curvature,
             dt,
         })?;
-        self.time += dt;
-        self.steps += 1;
+        self.clock = self.clock.after(dt);
         Ok(TwoPhaseStats { flow: stats, courant: vof.courant, curvature_fallbacks: fallbacks })
     }
 }

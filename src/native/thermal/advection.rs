@@ -189,8 +189,8 @@ impl ThermalSolver {
                 Some(t) => self.temperature[c] = t,
                 None => {
                     return Err(ThermalError::Unstable {
-                        step: self.steps + 1,
-                        time_s: self.time,
+                        step: self.clock.steps() + 1,
+                        time_s: self.clock.time(),
                         i: c % nx,
                         j: (c / nx) % ny,
                         k: c / (nx * ny),

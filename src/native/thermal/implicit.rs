@@ -206,8 +206,7 @@ impl ThermalSolver {
         self.peak.par_iter_mut().zip(&t).for_each(|(pk, tc)| *pk = pk.max(*tc));
         self.temperature = t;
         self.ledger = self.ledger.add(ledger);
-        self.time += dt;
-        self.steps += 1;
+        self.clock = self.clock.after(dt);
         Ok((ledger, stats))
     }
 
@@ -277,8 +276,8 @@ impl ThermalSolver {
             }
         }
         Err(ThermalError::NotConverged {
-            step: self.steps + 1,
-            time_s: self.time + dt,
+            step: self.clock.steps() + 1,
+            time_s: self.clock.time() + dt,
             iterations: stats.newton_iterations,
         })
     }

@@ -22,6 +22,7 @@ pub use advection::AdvectionFluxes;
 
 pub use implicit::{ImplicitSettings, ImplicitStats};
 
+use super::clock::Clock;
 use super::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
 use super::laser::{Beam, CUT_RADII};
 use crate::material::thermal::ThermalLaw;
@@ -222,10 +223,8 @@ pub struct ThermalSolver {
     touched: Vec<usize>,
     peak: Vec<f64>,
     constant_k: bool,
-    /// Simulated time, s.
-    pub time: f64,
-    /// Steps taken.
-    pub steps: u64,
+    /// Simulated time and steps (advanced by the step only).
+    clock: Clock,
     /// Energy booked since the start.
     pub ledger: Ledger,
     initial_enthalpy_j: f64,
@@ -291,8 +290,7 @@ impl ThermalSolver {
             face_k: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             inverse_capacity: None,
             constant_k,
-            time: 0.0,
-            steps: 0,
+            clock: Clock::default(),
             ledger: Ledger::default(),
             initial_enthalpy_j: 0.0,
             advection: advection::AdvectionWork::default(),
@@ -319,6 +317,23 @@ impl ThermalSolver {
     pub fn peak_temperature(&self) -> &[f64] {
         &self.peak
     }
+    /// Simulated time and steps.
+    pub fn clock(&self) -> Clock {
+        self.clock
+    }
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.clock.time()
+    }
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.clock.steps()
+    }
+    /// Set the clock at the end of a stage step that took several solver
+    /// steps (the stage stepper's sub-steps, [`Clock`]).
+    pub(crate) fn end_stage_step(&mut self, clock: Clock) {
+        self.clock = clock;
+    }
     pub fn alpha(&self) -> &[f64] {
         &self.alpha
     }
@@ -341,8 +356,7 @@ impl ThermalSolver {
         &mut self,
         temperature: Vec<f64>,
         peak: Vec<f64>,
-        time: f64,
-        steps: u64,
+        clock: Clock,
         ledger: Ledger,
         initial_enthalpy_j: f64,
     ) -> Result<(), ThermalError> {
@@ -351,8 +365,7 @@ impl ThermalSolver {
         }
         self.temperature = temperature;
         self.peak = peak;
-        self.time = time;
-        self.steps = steps;
+        self.clock = clock;
         self.ledger = ledger;
         self.initial_enthalpy_j = initial_enthalpy_j;
         if !self.constant_k {
@@ -541,13 +554,17 @@ impl ThermalSolver {
                 std::mem::swap(&mut self.temperature, &mut self.next);
                 l.absorbed_j = absorbed_w * dt;
                 self.ledger = self.ledger.add(l);
-                self.time += dt;
-                self.steps += 1;
+                self.clock = self.clock.after(dt);
                 Ok(l)
             }
-            Err((i, j, k, t)) => {
-                Err(ThermalError::Unstable { step: self.steps + 1, time_s: self.time + dt, i, j, k, temperature_k: t })
-            }
+            Err((i, j, k, t)) => Err(ThermalError::Unstable {
+                step: self.clock.steps() + 1,
+                time_s: self.clock.time() + dt,
+                i,
+                j,
+                k,
+                temperature_k: t,
+            }),
         }
     }
 
