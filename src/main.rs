@@ -384,6 +384,19 @@ fn check(path: &Path, json: bool, calibrate: bool) -> ExitCode {
         println!("{v}");
         return ExitCode::SUCCESS;
     }
+    print_check(path, &scene, &plan, deposit.as_ref());
+    if let Some(e) = &estimate {
+        print_estimate(e);
+    }
+    if let Some(why) = supported {
+        println!("\nnote: valid, but this build cannot run it yet: {why}");
+    }
+    ExitCode::SUCCESS
+}
+
+/// `check` as text: the resolved scene and material, the derived numbers
+/// and the deposit.
+fn print_check(path: &Path, scene: &Scene, plan: &Plan, deposit: Option<&pipeline::deposit::DepositCheck>) {
     println!("# {} — valid", path.display());
     if !scene.spec.title.is_empty() {
         println!("# {}", scene.spec.title);
@@ -398,6 +411,28 @@ fn check(path: &Path, json: bool, calibrate: bool) -> ExitCode {
         Ok(t) => println!("{t}"),
         Err(e) => println!("(cannot print as TOML: {e})"),
     }
+    print_plan(scene, plan);
+    if let Some(d) = deposit {
+        println!("deposit (layer 1):");
+        println!(
+            "  particles         {} ({:.1} to {:.1} um), cloud {:e} to {:e} m",
+            d.particles,
+            d.smallest_diameter_m * 1e6,
+            d.largest_diameter_m * 1e6,
+            d.cloud_bottom_m,
+            d.cloud_top_m
+        );
+        println!("  floor             {}", d.floor);
+        println!(
+            "  DEM dt            {:e} s (Rayleigh time of the smallest particle {:e} s)",
+            d.dt_s, d.rayleigh_time_s
+        );
+        println!("  settled no sooner {:e} s ({} steps: the cloud's fall)", d.min_time_s, d.min_steps);
+    }
+}
+
+/// The derived numbers of a plan: grid, memory, physics, limits, steps.
+fn print_plan(scene: &Scene, plan: &Plan) {
     let g = plan.grid;
     println!("## Derived numbers");
     println!("grid                {} x {} x {} = {} cells of {:e} m", g.nx, g.ny, g.nz, plan.cells, g.cell_size);
@@ -451,30 +486,6 @@ fn check(path: &Path, json: bool, calibrate: bool) -> ExitCode {
     println!("steps               {}", plan.steps);
     println!("laser travel/step   {:.4} beam radii", plan.laser_travel_per_step_radii);
     println!("cell updates        {:.3e}", plan.cell_updates);
-    if let Some(d) = &deposit {
-        println!("deposit (layer 1):");
-        println!(
-            "  particles         {} ({:.1} to {:.1} um), cloud {:e} to {:e} m",
-            d.particles,
-            d.smallest_diameter_m * 1e6,
-            d.largest_diameter_m * 1e6,
-            d.cloud_bottom_m,
-            d.cloud_top_m
-        );
-        println!("  floor             {}", d.floor);
-        println!(
-            "  DEM dt            {:e} s (Rayleigh time of the smallest particle {:e} s)",
-            d.dt_s, d.rayleigh_time_s
-        );
-        println!("  settled no sooner {:e} s ({} steps: the cloud's fall)", d.min_time_s, d.min_steps);
-    }
-    if let Some(e) = &estimate {
-        print_estimate(e);
-    }
-    if let Some(why) = supported {
-        println!("\nnote: valid, but this build cannot run it yet: {why}");
-    }
-    ExitCode::SUCCESS
 }
 
 /// This machine's throughput: the cache when it holds what the scene needs,
@@ -887,12 +898,7 @@ fn run(
             tracing::warn!("no Ctrl-C handler: {e}");
         }
     }
-    let bar = indicatif::ProgressBar::new(0);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("layer {prefix} [{bar:40}] {pos}/{len} steps  {msg}  ETA {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
+    let bar = melt_progress_bar();
     let mut progress = |layer: u32, p: pipeline::melt::StepProgress| {
         bar.set_prefix(layer.to_string());
         bar.set_length(p.steps);
@@ -916,73 +922,93 @@ fn run(
             if json {
                 println!("{}", serde_json::to_string(&report).unwrap_or_default());
             } else {
-                println!("run directory: {}", report.run_dir.display());
-                for s in &report.stages_skipped {
-                    println!("  skipped (complete): {s}");
-                }
-                for s in &report.stages_run {
-                    println!("  ran: {s}");
-                }
-                for (i, m) in report.melt.iter().enumerate() {
-                    println!(
-                        "  layer {}: {} steps, {:.2} s wall, {:.3e} cell-updates/s, peak {:.0} K, melt pool up to {:.1} x {:.1} x {:.1} um (L x W x D), energy balance error {:.1e}",
-                        i + 1,
-                        m.steps,
-                        m.wall_time_s,
-                        m.cell_updates_per_s,
-                        m.peak_temperature_k,
-                        m.max_melt.length_m * 1e6,
-                        m.max_melt.width_m * 1e6,
-                        m.max_melt.depth_m * 1e6,
-                        m.energy_balance_error
-                    );
-                }
-                for (i, m) in report.melt.iter().enumerate() {
-                    for w in &m.warnings {
-                        println!("  layer {} warning: {w}", i + 1);
-                    }
-                }
-                for l in &report.layers {
-                    // A bare plate has no powder: no particle counts and no
-                    // relative density of a powder layer to report.
-                    let powder = if l.particles == 0 {
-                        "no powder".to_string()
-                    } else {
-                        format!("{} of {} particles unmelted", l.unmelted_particles, l.particles)
-                    };
-                    println!(
-                        "  layer {} surface: Sa {:.2} um, Sq {:.2} um over the scanned area, {} pores ({:.3e} m3), {powder}, relative density {}",
-                        l.layer,
-                        l.roughness.sa_m * 1e6,
-                        l.roughness.sq_m * 1e6,
-                        l.pores,
-                        // + 0.0 prints an empty sum's -0 as 0.
-                        l.pore_volume_m3 + 0.0,
-                        or_na(l.relative_density, 3)
-                    );
-                }
-                if !report.layers.is_empty() {
-                    println!("  per layer and track: {}", report.run_dir.join("layers.csv").display());
-                }
+                print_run_report(&report);
             }
             ExitCode::SUCCESS
         }
-        Err(e) => {
-            tracing::error!("{e}");
-            eprintln!("error: {e}");
-            if let Some(fault) = e.storage_fault() {
-                tracing::error!("{fault}");
-                eprintln!("  {fault}");
-            }
-            if e.is_interrupted() {
-                ExitCode::from(EXIT_INTERRUPTED)
-            } else if e.is_bad_input() {
-                ExitCode::from(EXIT_BAD_INPUT)
-            } else {
-                ExitCode::from(EXIT_FAILURE)
-            }
+        Err(e) => run_failed(&e),
+    }
+}
+
+/// The run's summary as text: stages, per-layer melt and surface figures.
+fn print_run_report(report: &pipeline::RunReport) {
+    println!("run directory: {}", report.run_dir.display());
+    for s in &report.stages_skipped {
+        println!("  skipped (complete): {s}");
+    }
+    for s in &report.stages_run {
+        println!("  ran: {s}");
+    }
+    for (i, m) in report.melt.iter().enumerate() {
+        println!(
+            "  layer {}: {} steps, {:.2} s wall, {:.3e} cell-updates/s, peak {:.0} K, melt pool up to {:.1} x {:.1} x {:.1} um (L x W x D), energy balance error {:.1e}",
+            i + 1,
+            m.steps,
+            m.wall_time_s,
+            m.cell_updates_per_s,
+            m.peak_temperature_k,
+            m.max_melt.length_m * 1e6,
+            m.max_melt.width_m * 1e6,
+            m.max_melt.depth_m * 1e6,
+            m.energy_balance_error
+        );
+    }
+    for (i, m) in report.melt.iter().enumerate() {
+        for w in &m.warnings {
+            println!("  layer {} warning: {w}", i + 1);
         }
     }
+    for l in &report.layers {
+        // A bare plate has no powder: no particle counts and no
+        // relative density of a powder layer to report.
+        let powder = if l.particles == 0 {
+            "no powder".to_string()
+        } else {
+            format!("{} of {} particles unmelted", l.unmelted_particles, l.particles)
+        };
+        println!(
+            "  layer {} surface: Sa {:.2} um, Sq {:.2} um over the scanned area, {} pores ({:.3e} m3), {powder}, relative density {}",
+            l.layer,
+            l.roughness.sa_m * 1e6,
+            l.roughness.sq_m * 1e6,
+            l.pores,
+            // + 0.0 prints an empty sum's -0 as 0.
+            l.pore_volume_m3 + 0.0,
+            or_na(l.relative_density, 3)
+        );
+    }
+    if !report.layers.is_empty() {
+        println!("  per layer and track: {}", report.run_dir.join("layers.csv").display());
+    }
+}
+
+/// Report a failed run (log and stderr, with the storage fault's advice)
+/// and the exit code it ends with.
+fn run_failed(e: &pipeline::PipelineError) -> ExitCode {
+    tracing::error!("{e}");
+    eprintln!("error: {e}");
+    if let Some(fault) = e.storage_fault() {
+        tracing::error!("{fault}");
+        eprintln!("  {fault}");
+    }
+    if e.is_interrupted() {
+        ExitCode::from(EXIT_INTERRUPTED)
+    } else if e.is_bad_input() {
+        ExitCode::from(EXIT_BAD_INPUT)
+    } else {
+        ExitCode::from(EXIT_FAILURE)
+    }
+}
+
+/// The melt stage's progress bar (the deposit stage reuses it).
+fn melt_progress_bar() -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("layer {prefix} [{bar:40}] {pos}/{len} steps  {msg}  ETA {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
 }
 
 /// A number with `digits` decimals, or "n/a" when it is not finite (a
