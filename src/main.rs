@@ -440,7 +440,7 @@ fn print_plan(scene: &Scene, plan: &Plan) {
         "covered box         {:e} x {:e} x {:e} m",
         plan.covered_size_m[0], plan.covered_size_m[1], plan.covered_size_m[2]
     );
-    let fit = pipeline::plan::MemoryFit::of(&plan);
+    let fit = pipeline::plan::MemoryFit::of(plan);
     match fit.available_bytes {
         Some(a) => println!(
             "memory (native)     {} of {} available now{}",
