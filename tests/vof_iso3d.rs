@@ -207,11 +207,14 @@ fn three_d_grids_are_accepted_and_nz_2_refused() {
     let vel = slmsim::native::vof::FaceVelocity::zeros(&g, Boundary::Periodic);
     let mut a = vec![0.0; g.cells()];
     let st = Settings::default();
-    assert!(matches!(advect(Scheme::IsoAdvector, &g, &mut a, &vel, 1e-3, &st, 0), Err(VofError::NotTwoD { .. })));
+    assert!(matches!(
+        advect(Scheme::IsoAdvector, &g, &mut a, &vel.view(), 1e-3, &st, 0),
+        Err(VofError::NotTwoD { .. })
+    ));
     let g = Grid { nx: 8, ny: 8, nz: 3, cell_size: 0.125 };
     let vel = slmsim::native::vof::FaceVelocity::zeros(&g, Boundary::Periodic);
     let mut a = vec![0.5; g.cells()];
-    assert!(advect(Scheme::IsoAdvector, &g, &mut a, &vel, 1e-3, &st, 0).is_ok());
+    assert!(advect(Scheme::IsoAdvector, &g, &mut a, &vel.view(), 1e-3, &st, 0).is_ok());
 }
 
 #[test]
@@ -332,8 +335,8 @@ fn z_invariant_field_matches_the_2d_scheme() {
     let dt = 0.4 * g2.cell_size;
     let (mut ad2, mut ad3) = (Advector::new(), Advector::new());
     for s in 0..40 {
-        ad2.advect(Scheme::IsoAdvector, &g2, &mut a2, &v2, dt, &st, s).unwrap();
-        ad3.advect(Scheme::IsoAdvector, &g3, &mut a3, &v3, dt, &st, s).unwrap();
+        ad2.advect(Scheme::IsoAdvector, &g2, &mut a2, &v2.view(), dt, &st, s).unwrap();
+        ad3.advect(Scheme::IsoAdvector, &g3, &mut a3, &v3.view(), dt, &st, s).unwrap();
     }
     let mut worst: f64 = 0.0;
     for k in 0..3 {
@@ -380,7 +383,7 @@ fn gap_cells_are_counted_at_the_deformation_peak() {
     let (s0, g0) = count(&a);
     for s in 0..steps / 2 {
         base.scaled_into(flow.time_factor((s as f64 + 0.5) * dt), &mut vel);
-        adv.advect(Scheme::IsoAdvector, &g, &mut a, &vel, dt, &st, s as u64).unwrap();
+        adv.advect(Scheme::IsoAdvector, &g, &mut a, &vel.view(), dt, &st, s as u64).unwrap();
     }
     let (s1, g1) = count(&a);
     println!("gap cells: t = 0 {g0} of {s0} surface cells; t = T/2 {g1} of {s1}");

@@ -145,7 +145,7 @@ fn isoadvector_bounding_is_conservative_on_a_random_field() {
     let mut moved = 0.0;
     let mut limited = 0;
     for s in 0..40 {
-        let r = adv.advect(Scheme::IsoAdvector, &g, &mut a, &vel, dt, &st, s).unwrap();
+        let r = adv.advect(Scheme::IsoAdvector, &g, &mut a, &vel.view(), dt, &st, s).unwrap();
         assert!(r.alpha_min >= -1e-12 && r.alpha_max <= 1.0 + 1e-12, "step {s}: {r:?}");
         moved += r.redistributed;
         limited += r.limited_cells;
@@ -162,13 +162,16 @@ fn bad_input_is_an_error() {
     let mut a = vec![0.0; g.cells()];
     let st = Settings::default();
     let too_long = 0.9 * g.cell_size;
-    assert!(matches!(advect(Scheme::Plic, &g, &mut a, &vel, too_long, &st, 0), Err(VofError::Courant { .. })));
+    assert!(matches!(advect(Scheme::Plic, &g, &mut a, &vel.view(), too_long, &st, 0), Err(VofError::Courant { .. })));
     let mut short = vec![0.0; 3];
-    assert!(advect(Scheme::IsoAdvector, &g, &mut short, &vel, 1e-3, &st, 0).is_err());
+    assert!(advect(Scheme::IsoAdvector, &g, &mut short, &vel.view(), 1e-3, &st, 0).is_err());
     // nz = 2 suits neither scheme (isoAdvector now also runs 3-D, nz >= 3).
     let g3 = Grid { nx: 16, ny: 16, nz: 2, cell_size: 1.0 / 16.0 };
     let mut a3 = vec![0.0; g3.cells()];
-    assert!(matches!(advect(Scheme::IsoAdvector, &g3, &mut a3, &vel, 1e-3, &st, 0), Err(VofError::NotTwoD { .. })));
+    assert!(matches!(
+        advect(Scheme::IsoAdvector, &g3, &mut a3, &vel.view(), 1e-3, &st, 0),
+        Err(VofError::NotTwoD { .. })
+    ));
 }
 
 #[test]

@@ -7,7 +7,7 @@
 use super::FlowError;
 use crate::mesh::Grid;
 use crate::native::vof::height::{HeightSettings, HeightWork};
-use crate::native::vof::{Advector, Boundary, FaceVelocity, Scheme, Settings, StepStats};
+use crate::native::vof::{Advector, Boundary, FaceView, Scheme, Settings, StepStats};
 
 /// Buffers and settings of the interface step.
 pub struct InterfaceStep {
@@ -19,7 +19,6 @@ pub struct InterfaceStep {
     pub heights: HeightSettings,
     advector: Advector,
     height_work: HeightWork,
-    face_velocity: FaceVelocity,
     /// Alpha at the start of the last step.
     pub alpha_old: Vec<f64>,
     /// Curvature of the last [`InterfaceStep::update_curvature`], 1/m (NaN
@@ -36,7 +35,6 @@ impl InterfaceStep {
             heights: HeightSettings { surface_tol: vof.surface_tol, ..HeightSettings::default() },
             advector: Advector::new(),
             height_work: HeightWork::new(),
-            face_velocity: FaceVelocity::zeros(grid, Boundary::Closed),
             alpha_old: vec![0.0; grid.cells()],
             curvature: vec![f64::NAN; grid.cells()],
         }
@@ -54,12 +52,10 @@ impl InterfaceStep {
         step: u64,
     ) -> Result<StepStats, FlowError> {
         self.alpha_old.copy_from_slice(alpha);
-        self.face_velocity.u.copy_from_slice(&velocity[0]);
-        self.face_velocity.v.copy_from_slice(&velocity[1]);
-        if grid.nz > 1 {
-            self.face_velocity.w.copy_from_slice(&velocity[2]);
-        }
-        Ok(self.advector.advect(self.scheme, grid, alpha, &self.face_velocity, dt, &self.vof, step)?)
+        // The flow's face velocities read in place; a 2-D grid has no z-faces.
+        let w: &[f64] = if grid.nz > 1 { &velocity[2] } else { &[] };
+        let view = FaceView { u: &velocity[0], v: &velocity[1], w, boundary: Boundary::Closed };
+        Ok(self.advector.advect(self.scheme, grid, alpha, &view, dt, &self.vof, step)?)
     }
 
     /// Height-function curvature of `alpha` into [`InterfaceStep::curvature`];

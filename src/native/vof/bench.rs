@@ -157,7 +157,7 @@ pub fn run_benchmark(
         if flow.is_unsteady() {
             base.scaled_into(flow.time_factor((s as f64 + 0.5) * dt), &mut vel);
         }
-        let st = adv.advect(scheme, &grid, &mut alpha, &vel, dt, settings, s)?;
+        let st = adv.advect(scheme, &grid, &mut alpha, &vel.view(), dt, settings, s)?;
         lo = lo.min(st.alpha_min);
         hi = hi.max(st.alpha_max);
         redistributed += st.redistributed;

@@ -50,7 +50,7 @@
 #![allow(clippy::needless_range_loop)] // index arithmetic mirrors the grid layout
 
 use super::normals::Padded;
-use super::velocity::{Boundary, FaceVelocity};
+use super::velocity::{Boundary, FaceView};
 use super::Settings;
 use crate::mesh::Grid;
 
@@ -261,7 +261,7 @@ fn face_fraction(iso: &[f64; 5], p0: [f64; 2], e: [f64; 2]) -> f64 {
 pub fn iso_step(
     grid: &Grid,
     alpha: &mut [f64],
-    vel: &FaceVelocity,
+    vel: &FaceView,
     dt: f64,
     st: &Settings,
     w: &mut IsoWork,
@@ -423,7 +423,7 @@ fn limit_cell(
     grid: &Grid,
     alpha: f64,
     anew: f64,
-    vel: &FaceVelocity,
+    vel: &FaceView,
     k: f64,
     periodic: bool,
     i: usize,
@@ -471,7 +471,7 @@ fn limit_cell(
 fn limit_fluxes(
     grid: &Grid,
     alpha: &[f64],
-    vel: &FaceVelocity,
+    vel: &FaceView,
     k: f64,
     periodic: bool,
     st: &Settings,
@@ -510,7 +510,7 @@ fn limit_fluxes(
 }
 
 /// The conservative bounding redistribution (module docs, step 7).
-fn bound(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, periodic: bool, st: &Settings) -> f64 {
+fn bound(grid: &Grid, alpha: &mut [f64], vel: &FaceView, periodic: bool, st: &Settings) -> f64 {
     let (nx, ny) = (grid.nx, grid.ny);
     let tol = st.bound_tol;
     let mut moved = 0.0;

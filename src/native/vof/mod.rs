@@ -28,7 +28,7 @@ pub use height::{
 pub use normals::{interface_normal, NormalMethod};
 pub use plic::{cut_geometry, CutGeometry};
 pub use plic3d::{cut_geometry3, CutGeometry3};
-pub use velocity::{Boundary, FaceVelocity, Flow};
+pub use velocity::{Boundary, FaceVelocity, FaceView, Flow};
 
 use crate::mesh::Grid;
 use std::fmt;
@@ -220,7 +220,7 @@ impl Advector {
         scheme: Scheme,
         grid: &Grid,
         alpha: &mut [f64],
-        vel: &FaceVelocity,
+        vel: &FaceView,
         dt: f64,
         settings: &Settings,
         step: u64,
@@ -250,7 +250,7 @@ impl Advector {
     }
 }
 
-fn check(grid: &Grid, alpha: &[f64], vel: &FaceVelocity) -> Result<(), VofError> {
+fn check(grid: &Grid, alpha: &[f64], vel: &FaceView) -> Result<(), VofError> {
     if (grid.nz != 1 && grid.nz < 3) || grid.nx < 3 || grid.ny < 3 {
         return Err(VofError::NotTwoD { nx: grid.nx, ny: grid.ny, nz: grid.nz });
     }
@@ -266,7 +266,7 @@ pub fn advect(
     scheme: Scheme,
     grid: &Grid,
     alpha: &mut [f64],
-    vel: &FaceVelocity,
+    vel: &FaceView,
     dt: f64,
     settings: &Settings,
     step: u64,

@@ -20,7 +20,7 @@
 #![allow(clippy::needless_range_loop)] // index arithmetic mirrors the grid layout
 
 use super::normals::{elvira, youngs, NormalMethod, Padded};
-use super::velocity::{Boundary, FaceVelocity};
+use super::velocity::{Boundary, FaceView};
 use crate::mesh::Grid;
 
 /// Fraction of the unit square with `m1 x + m2 y <= alpha` for `m1, m2 >= 0`
@@ -213,7 +213,7 @@ fn donor_flux(pad: &Padded, p: usize, f: f64, c: f64, axis: usize, tol: f64, met
 fn sweep(
     grid: &Grid,
     alpha: &mut [f64],
-    vel: &FaceVelocity,
+    vel: &FaceView,
     dt: f64,
     axis: usize,
     tol: f64,
@@ -325,7 +325,7 @@ fn sweep(
 pub fn plic_step(
     grid: &Grid,
     alpha: &mut [f64],
-    vel: &FaceVelocity,
+    vel: &FaceView,
     dt: f64,
     step: u64,
     tol: f64,

@@ -17,7 +17,7 @@
 #![allow(clippy::needless_range_loop)] // index arithmetic mirrors the grid layout
 
 use super::plic::line_fraction;
-use super::velocity::{Boundary, FaceVelocity};
+use super::velocity::{Boundary, FaceView};
 use crate::mesh::Grid;
 
 /// The 2-point Gauss-Legendre abscissa `1 / sqrt(3)` (exact for cubics).
@@ -222,7 +222,7 @@ impl Plic3Work {
     }
 }
 
-fn sweep3(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, dt: f64, axis: usize, tol: f64, w: &mut Plic3Work) {
+fn sweep3(grid: &Grid, alpha: &mut [f64], vel: &FaceView, dt: f64, axis: usize, tol: f64, w: &mut Plic3Work) {
     let n = [grid.nx, grid.ny, grid.nz];
     let k = dt / grid.cell_size;
     let periodic = vel.boundary == Boundary::Periodic;
@@ -315,7 +315,7 @@ fn sweep3(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, dt: f64, axis: usi
 /// x-y-z, y-z-x, z-x-y with `step`, and `c_c = [alpha > 1/2]` is frozen at
 /// the start of the step, so the dilatation terms cancel over the step and
 /// mass is conserved to round-off.
-pub fn plic3_step(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, dt: f64, step: u64, tol: f64, w: &mut Plic3Work) {
+pub fn plic3_step(grid: &Grid, alpha: &mut [f64], vel: &FaceView, dt: f64, step: u64, tol: f64, w: &mut Plic3Work) {
     w.cc.clear();
     w.cc.extend(alpha.iter().map(|&a| if a > 0.5 { 1.0 } else { 0.0 }));
     let r = (step % 3) as usize;

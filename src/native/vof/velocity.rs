@@ -147,6 +147,53 @@ impl FaceVelocity {
         }
     }
 
+    /// The field as a borrowed view (what the advection schemes read).
+    #[inline]
+    pub fn view(&self) -> FaceView<'_> {
+        FaceView { u: &self.u, v: &self.v, w: &self.w, boundary: self.boundary }
+    }
+
+    /// Check the array lengths against `grid`.
+    pub fn check(&self, grid: &Grid) -> Result<(), VofError> {
+        self.view().check(grid)
+    }
+
+    /// Largest |net outflow| of a cell divided by its volume, 1/s.
+    pub fn max_divergence(&self, grid: &Grid) -> f64 {
+        self.view().max_divergence(grid)
+    }
+
+    /// Largest face Courant number `|u| dt / h`.
+    pub fn max_courant(&self, grid: &Grid, dt: f64) -> f64 {
+        self.view().max_courant(grid, dt)
+    }
+
+    /// `out = s * self` (same layout), for time-modulated fields.
+    pub fn scaled_into(&self, s: f64, out: &mut FaceVelocity) {
+        out.boundary = self.boundary;
+        for (dst, src) in [(&mut out.u, &self.u), (&mut out.v, &self.v), (&mut out.w, &self.w)] {
+            dst.clear();
+            dst.extend(src.iter().map(|x| s * x));
+        }
+    }
+}
+
+/// A face-velocity field borrowed in the [`FaceVelocity`] layout: an owned
+/// [`FaceVelocity`] ([`FaceVelocity::view`]) or the flow solver's own face
+/// velocities, read in place by the advection schemes without a copy.
+#[derive(Debug, Clone, Copy)]
+pub struct FaceView<'a> {
+    /// x-face velocity, m/s.
+    pub u: &'a [f64],
+    /// y-face velocity, m/s.
+    pub v: &'a [f64],
+    /// z-face velocity, m/s (empty for 2-D fields).
+    pub w: &'a [f64],
+    /// Boundary treatment the field was built for.
+    pub boundary: Boundary,
+}
+
+impl FaceView<'_> {
     /// Check the array lengths against `grid`.
     pub fn check(&self, grid: &Grid) -> Result<(), VofError> {
         let (nx, ny, nz) = (grid.nx, grid.ny, grid.nz);
@@ -168,13 +215,13 @@ impl FaceVelocity {
         for k in 0..grid.nz {
             for j in 0..grid.ny {
                 for i in 0..grid.nx {
-                    let d = self.u[Self::iu(grid, i + 1, j, k)] - self.u[Self::iu(grid, i, j, k)]
-                        + self.v[Self::iv(grid, i, j + 1, k)]
-                        - self.v[Self::iv(grid, i, j, k)]
+                    let d = self.u[FaceVelocity::iu(grid, i + 1, j, k)] - self.u[FaceVelocity::iu(grid, i, j, k)]
+                        + self.v[FaceVelocity::iv(grid, i, j + 1, k)]
+                        - self.v[FaceVelocity::iv(grid, i, j, k)]
                         + if self.w.is_empty() {
                             0.0
                         } else {
-                            self.w[Self::iw(grid, i, j, k + 1)] - self.w[Self::iw(grid, i, j, k)]
+                            self.w[FaceVelocity::iw(grid, i, j, k + 1)] - self.w[FaceVelocity::iw(grid, i, j, k)]
                         };
                     worst = worst.max((d / h).abs());
                 }
@@ -185,17 +232,8 @@ impl FaceVelocity {
 
     /// Largest face Courant number `|u| dt / h`.
     pub fn max_courant(&self, grid: &Grid, dt: f64) -> f64 {
-        let m = self.u.iter().chain(&self.v).chain(&self.w).fold(0.0f64, |m, x| m.max(x.abs()));
+        let m = self.u.iter().chain(self.v).chain(self.w).fold(0.0f64, |m, x| m.max(x.abs()));
         m * dt / grid.cell_size
-    }
-
-    /// `out = s * self` (same layout), for time-modulated fields.
-    pub fn scaled_into(&self, s: f64, out: &mut FaceVelocity) {
-        out.boundary = self.boundary;
-        for (dst, src) in [(&mut out.u, &self.u), (&mut out.v, &self.v), (&mut out.w, &self.w)] {
-            dst.clear();
-            dst.extend(src.iter().map(|x| s * x));
-        }
     }
 }
 

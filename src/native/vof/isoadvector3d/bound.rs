@@ -5,7 +5,7 @@
 
 use super::IsoWork3;
 use crate::mesh::Grid;
-use crate::native::vof::velocity::FaceVelocity;
+use crate::native::vof::velocity::FaceView;
 use crate::native::vof::Settings;
 
 /// Which face array.
@@ -35,7 +35,7 @@ pub(super) fn cell_faces(grid: &Grid, i: usize, j: usize, k: usize) -> [(Axis, u
 }
 
 #[inline]
-fn face_vel(vel: &FaceVelocity, a: Axis, f: usize) -> f64 {
+fn face_vel(vel: &FaceView, a: Axis, f: usize) -> f64 {
     match a {
         Axis::X => vel.u[f],
         Axis::Y => vel.v[f],
@@ -104,7 +104,7 @@ fn limit_cell(
     grid: &Grid,
     alpha: f64,
     anew: f64,
-    vel: &FaceVelocity,
+    vel: &FaceView,
     kdt: f64,
     periodic: bool,
     ijk: [usize; 3],
@@ -151,7 +151,7 @@ fn limit_cell(
 pub(super) fn limit_fluxes(
     grid: &Grid,
     alpha: &[f64],
-    vel: &FaceVelocity,
+    vel: &FaceView,
     kdt: f64,
     periodic: bool,
     st: &Settings,
@@ -199,7 +199,7 @@ pub(super) fn limit_fluxes(
 
 /// The conservative round-off clean-up: returns the volume moved (cell
 /// volumes).
-pub(super) fn clean_up(grid: &Grid, alpha: &mut [f64], vel: &FaceVelocity, periodic: bool, st: &Settings) -> f64 {
+pub(super) fn clean_up(grid: &Grid, alpha: &mut [f64], vel: &FaceView, periodic: bool, st: &Settings) -> f64 {
     let (nx, ny, nz) = (grid.nx, grid.ny, grid.nz);
     let tol = st.bound_tol;
     let mut moved = 0.0;

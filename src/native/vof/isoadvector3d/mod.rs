@@ -68,7 +68,7 @@ pub use cut::{cube_cut, iso_face3, iso_value, CubeCut, IsoFace3};
 
 use super::isoadvector::upwind_cell;
 use super::plic3d::{box_volume, Padded3};
-use super::velocity::{Boundary, FaceVelocity};
+use super::velocity::{Boundary, FaceView};
 use super::{Settings, VofError};
 use crate::mesh::Grid;
 
@@ -206,7 +206,7 @@ fn face_fraction(iso: &[f64; 7], axis: usize, side: f64) -> f64 {
 pub fn iso_step3(
     grid: &Grid,
     alpha: &mut [f64],
-    vel: &FaceVelocity,
+    vel: &FaceView,
     dt: f64,
     st: &Settings,
     w: &mut IsoWork3,
