@@ -112,20 +112,24 @@ fn fault_mid_run(out: &Path, wrap: &[&str], fault: impl FnOnce()) -> Output {
 
 #[test]
 fn a_stop_on_a_bound_keeps_the_state_before_the_failing_step_and_resumes_at_a_smaller_step() {
-    // 1000 W into the flow box at the capillary limit itself (3.44e-7 s, no
-    // safety margin): the gas over the boiling pool passes the 300 m/s bound
-    // some 70 steps in. At 2e-7 s the same state runs on to the end.
+    // The flow box at a fixed 2.5e-7 s with the speed bound at 2 m/s: the
+    // gas over the forming pool speeds up smoothly and passes 2 m/s some 20
+    // steps in (|U| 2.07 m/s), a crossing that round-off does not move. (A
+    // real blow-up at the 300 m/s default, e.g. 1000 W without
+    // evaporation, happens or not with the last bits of the physics: a
+    // chaotic boiling gas, no test case.) Resumed at 1.5e-7 s with the
+    // default bound, the kept state runs on to the end.
     let tmp = tempfile::tempdir().expect("tmp");
     let base = std::fs::read_to_string(scene("flow-box.toml")).expect("scene");
-    let hard = base.replace("power = 100.0", "power = 1000.0").replace("dt = \"auto\"", "dt = 3.4424e-7");
-    assert!(hard.contains("power = 1000.0") && hard.contains("dt = 3.4424e-7"), "the flow box changed");
+    assert!(base.contains("dt = \"auto\"") && !base.contains("[flow]"), "the flow box changed");
+    let hard = format!("{}\n[flow]\nmax_speed = 2.0\n", base.replace("dt = \"auto\"", "dt = 2.5e-7"));
     let path = tmp.path().join("hard.toml");
     std::fs::write(&path, &hard).expect("written");
     let out = tmp.path().join("run");
     let first = run(&path, &out, false);
     let msg = text(&first);
     assert_eq!(first.status.code(), Some(1), "{msg}");
-    assert!(msg.contains("exceeds the sane bound"), "{msg}");
+    assert!(msg.contains("exceeds the sane bound 2 m/s"), "{msg}");
     let number_after = |key: &str| -> u64 {
         let at = msg.find(key).unwrap_or_else(|| panic!("no {key:?} in {msg}")) + key.len();
         msg[at..].chars().take_while(char::is_ascii_digit).collect::<String>().parse().expect("a number")
@@ -133,7 +137,8 @@ fn a_stop_on_a_bound_keeps_the_state_before_the_failing_step_and_resumes_at_a_sm
     let failed = number_after("melt stage, step ");
     let kept = number_after("the last state that passed every check (step ");
     assert_eq!(kept + 1, failed, "the state kept is the one before the failing step: {msg}");
-    assert!(msg.contains("lower time.dt") && msg.contains("--resume"), "{msg}");
+    assert!(kept > 0, "the bound is passed during the run, not at its start: {msg}");
+    assert!(msg.contains("lower time.dt") && msg.contains("--resume") && msg.contains("flow.max_speed"), "{msg}");
     let checkpoint = out.join("layer-01/melt/checkpoint.bin");
     let header = read_header(&checkpoint).expect("checkpoint written");
     assert_eq!(header["steps"].as_u64(), Some(kept));
@@ -141,13 +146,13 @@ fn a_stop_on_a_bound_keeps_the_state_before_the_failing_step_and_resumes_at_a_sm
     // The plan splits the stage (scan 51.2 us + 10 us cooling) into equal
     // steps no longer than the one asked for.
     let end: f64 = 51.2e-6 + 10.0e-6;
-    let dt = end / (end / 3.4424e-7).ceil();
+    let dt = end / (end / 2.5e-7).ceil();
     assert!((t_kept - kept as f64 * dt).abs() < 1e-9 * t_kept, "t = {t_kept}, not {kept} x {dt}");
     assert!(header["history"].as_array().is_some_and(|h| h.iter().all(|r| r["time_s"].as_f64() <= Some(t_kept))));
     // The state kept is within every bound.
     for name in ["velocity_x", "velocity_y", "velocity_z"] {
         let top = field(&checkpoint, name).iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!(top <= 300.0, "{name}: {top} m/s in the kept state");
+        assert!(top <= 2.0, "{name}: {top} m/s in the kept state");
     }
     assert!(field(&checkpoint, "temperature").iter().all(|t| t.is_finite() && *t < 5.0e4));
     // Resumed as it is, it is the same state: the same step fails the same
@@ -159,21 +164,23 @@ fn a_stop_on_a_bound_keeps_the_state_before_the_failing_step_and_resumes_at_a_sm
         m.split("melt stage, step ").nth(1).and_then(|s| s.split("; the checkpoint").next()).map(str::to_owned)
     };
     assert!(bound(&msg).is_some() && bound(&msg) == bound(&again_msg), "{msg}\n{again_msg}");
-    // At a smaller step it goes on from there to the end.
-    std::fs::write(&path, hard.replace("dt = 3.4424e-7", "dt = 2.0e-7")).expect("written");
+    // At a smaller step, with the default bound, it goes on from there to
+    // the end.
+    std::fs::write(&path, base.replace("dt = \"auto\"", "dt = 1.5e-7")).expect("written");
     let resumed = run(&path, &out, true);
     assert!(resumed.status.success(), "{}", text(&resumed));
     assert!(text(&resumed).contains("skipped (complete): layer-01/alpha"), "{}", text(&resumed));
     let result: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("layer-01/melt/result.json")).expect("melt result"))
             .expect("JSON");
-    let remaining = ((end - t_kept) / 2.0e-7 - 1e-9).ceil() as u64;
+    let remaining = ((end - t_kept) / 1.5e-7 - 1e-9).ceil() as u64;
     assert_eq!(result["steps"].as_u64(), Some(kept + remaining), "{result}");
     let t_end = result["end_time_s"].as_f64().expect("end time");
     assert!((t_end - end).abs() < 1e-9 * end, "ends at {t_end}, not {end}");
-    assert!(result["dt_s"].as_f64().is_some_and(|dt| dt <= 2.0e-7), "{result}");
+    assert!(result["dt_s"].as_f64().is_some_and(|dt| dt <= 1.5e-7), "{result}");
     let log = std::fs::read_to_string(out.join("slmsim.log")).expect("log");
     assert!(log.contains("time.dt changed since the run started"), "{log}");
+    assert!(log.contains("flow.max_speed changed since the run started"), "{log}");
 }
 
 #[test]

@@ -18,8 +18,9 @@ use crate::scene::schema::TimeScheme;
 /// Largest sub-step count per stage step before the run is called unstable.
 pub const MAX_SUBSTEPS: u32 = 64;
 
-/// Speed above which the flow is called blown up, m/s (sound speed in the
-/// gas; melt pools run at 0.1-10 m/s).
+/// Speed above which the flow is called blown up by default, m/s (sound
+/// speed in the gas; melt pools run at 0.1-10 m/s); a scene sets its own
+/// with `flow.max_speed` ([`MeltFlow::speed_ceiling`]).
 pub const SPEED_CEILING_M_S: f64 = 300.0;
 
 /// Temperature above which the run is called blown up, K (several times the
@@ -152,7 +153,7 @@ impl Stepper {
 
 /// One stage step of the coupled flow: the region follows the melt pool,
 /// then equal sub-steps within the interface Courant limit, each after the
-/// speed check; the temperature is checked at the end.
+/// speed check; the speed and the temperature are checked at the end.
 fn flow_stage_step(f: &mut MeltFlow, dt: f64, beam_at: &dyn Fn(f64) -> BeamState) -> Result<StepInfo, StepperError> {
     let start = f.thermal.clock();
     // The active region follows the melt pool and unresolved debris goes,
@@ -170,6 +171,9 @@ fn flow_stage_step(f: &mut MeltFlow, dt: f64, beam_at: &dyn Fn(f64) -> BeamState
     }
     // One stage step, however many sub-steps it took.
     f.thermal.end_stage_step(start.after(dt));
+    // The velocity the last sub-step left is checked here, so a stage step
+    // that ends within the bounds hands on a state that is within them.
+    checked_speed(f)?;
     if let Some(what) = temperature_out_of_bounds(f.thermal.temperature()) {
         return Err(StepperError::BlowUp { time_s: f.thermal.time(), what });
     }
@@ -179,15 +183,15 @@ fn flow_stage_step(f: &mut MeltFlow, dt: f64, beam_at: &dyn Fn(f64) -> BeamState
 /// The flow's largest face speed, or the blow-up that names where it broke
 /// the ceiling.
 fn checked_speed(f: &MeltFlow) -> Result<f64, StepperError> {
-    let speed = f.max_speed();
-    if speed.is_finite() && speed <= SPEED_CEILING_M_S {
+    let (speed, ceiling) = (f.max_speed(), f.speed_ceiling);
+    if speed.is_finite() && speed <= ceiling {
         return Ok(speed);
     }
     let at = f.fastest_face(0.0).map_or_else(String::new, |face| format!(" ({face})"));
     let metal = f.fastest_face(0.5).map_or_else(String::new, |face| format!("; fastest in the metal: {face}"));
     Err(StepperError::BlowUp {
         time_s: f.thermal.time(),
-        what: format!("|U| = {speed:e} m/s exceeds the sane bound {SPEED_CEILING_M_S} m/s{at}{metal}"),
+        what: format!("|U| = {speed:e} m/s exceeds the sane bound {ceiling} m/s{at}{metal}"),
     })
 }
 

@@ -473,6 +473,13 @@ impl<'a> StageLoop<'a> {
                  --resume"
             )
         };
+        let fast = matches!(failure, Failure::Bound { what, .. } if what.contains(" m/s exceeds the sane bound"));
+        if fast {
+            advice.push_str(&format!(
+                "; a speed the melt pool really reaches calls for a wider bound: flow.max_speed (now {} m/s)",
+                spec.flow.max_speed
+            ));
+        }
         let hot = matches!(failure, Failure::Bound { what, .. } if what.contains(" K exceeds the sane bound"));
         if hot && !spec.physics.has(PhysicsModel::Evaporation) {
             advice.push_str(

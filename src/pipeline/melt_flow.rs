@@ -41,9 +41,19 @@ pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper
     };
     let mut sim = MeltFlow::new(thermal, law, terms, sides, scheme, vof).map_err(MeltFlowError::Flow)?;
     sim.debris_cells = s.flow.debris_cells;
+    sim.speed_ceiling = s.flow.max_speed;
     if s.flow.active_region {
         let active = ActiveRegion { margin_cells: s.flow.active_margin_cells as usize };
         sim = sim.with_active_region(active).map_err(MeltFlowError::Flow)?;
     }
     Ok(Stepper::Flow(Box::new(sim)))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_scenes_default_speed_bound_is_the_solvers() {
+        let spec = crate::scene::flow::FlowSpec::default();
+        assert_eq!(spec.max_speed, crate::native::melt::SPEED_CEILING_M_S);
+    }
 }

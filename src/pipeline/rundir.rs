@@ -107,11 +107,11 @@ pub fn file_hash(path: &Path) -> Result<String, std::io::Error> {
     Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
 
-/// The scene keys that set only how finely the melt stage steps, not what
-/// it computes. A run resumed after one of them changed keeps its complete
-/// stages and goes on from its checkpoint at the new step (as a stop on a
-/// bound advises).
-pub const STEP_CONTROLS: [&str; 3] = ["time.dt", "time.safety", "vof.max_courant"];
+/// The scene keys that set only how finely the melt stage steps, or when
+/// it stops (the speed bound), not what it computes. A run resumed after
+/// one of them changed keeps its complete stages and goes on from its
+/// checkpoint at the new step (as a stop on a bound advises).
+pub const STEP_CONTROLS: [&str; 4] = ["time.dt", "time.safety", "vof.max_courant", "flow.max_speed"];
 
 /// Hash of a scene's source with the step controls left out (a source that
 /// does not parse hashes as written).
@@ -121,6 +121,10 @@ pub fn scene_inputs_hash(source: &str) -> String {
         let (section, name) = key.split_once('.').unwrap_or(("", key));
         if let Some(toml::Value::Table(t)) = table.get_mut(section) {
             t.remove(name);
+            // A section that held only step controls is no section.
+            if t.is_empty() {
+                table.remove(section);
+            }
         }
     }
     match toml::to_string(&table) {
@@ -243,5 +247,20 @@ impl RunDir {
         let text = serde_json::to_string_pretty(&self.manifest)
             .map_err(|e| RunDirError::Manifest { path: path.clone(), reason: e.to_string() })?;
         write_atomic(&path, text.as_bytes())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::scene_inputs_hash;
+
+    #[test]
+    fn step_controls_leave_the_inputs_hash_and_physics_does_not() {
+        let base = "[time]\ncool_down = 1e-5\n[laser]\npower = 100.0\n";
+        let stepped = "[time]\ncool_down = 1e-5\ndt = 2e-7\n[laser]\npower = 100.0\n[flow]\nmax_speed = 2.0\n";
+        assert_eq!(scene_inputs_hash(base), scene_inputs_hash(stepped));
+        let physics = "[time]\ncool_down = 1e-5\n[laser]\npower = 100.0\n[flow]\ndebris_cells = 2.0\n";
+        assert_ne!(scene_inputs_hash(base), scene_inputs_hash(physics));
+        assert_ne!(scene_inputs_hash(base), scene_inputs_hash(&base.replace("100.0", "200.0")));
     }
 }

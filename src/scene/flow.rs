@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 /// active_region = true        # solve only around the molten metal
 /// active_margin_cells = 6     # cells between that metal and the region's walls
 /// debris_cells = 1.0          # remove metal fragments smaller than this (cell volumes)
+/// max_speed = 300.0           # m/s: a faster face stops the run (the last good state kept)
 /// ```
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -30,6 +31,18 @@ pub struct FlowSpec {
     /// `debris_cells = 1.0`
     #[serde(default = "default_debris")]
     pub debris_cells: f64,
+    /// The sane bound on the face speed, m/s: a stage step whose flow is
+    /// faster anywhere stops the run with the state before it kept as the
+    /// checkpoint. A stop control, not physics: `--resume` may change it.
+    /// `max_speed = 300.0`
+    #[serde(default = "default_max_speed")]
+    pub max_speed: f64,
+}
+
+/// 300 m/s, about the sound speed in the gas (melt pools run at 0.1-10
+/// m/s): the native solver's own default bound.
+fn default_max_speed() -> f64 {
+    300.0
 }
 
 fn default_debris() -> f64 {
@@ -50,6 +63,7 @@ impl Default for FlowSpec {
             active_region: default_active_region(),
             active_margin_cells: default_margin(),
             debris_cells: default_debris(),
+            max_speed: default_max_speed(),
         }
     }
 }

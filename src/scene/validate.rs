@@ -475,7 +475,10 @@ fn flow(f: &FlowSpec) -> Check {
             "the height-function stencil needs 2 cells; more than 64 is the whole domain",
         ));
     }
-    closed("flow.debris_cells", f.debris_cells, 0.0, 64.0, "cell volumes")
+    closed("flow.debris_cells", f.debris_cells, 0.0, 64.0, "cell volumes")?;
+    // Above the sound speed of any gas here the incompressible model has
+    // no meaning; 1e4 m/s leaves room for a bound set wide on purpose.
+    open_closed("flow.max_speed", f.max_speed, 0.0, 1.0e4, "m/s")
 }
 
 fn boundary(b: &BoundarySpec) -> Check {

@@ -171,6 +171,8 @@ pub struct MeltFlow {
     pub debris_cells: f64,
     /// Of [`MeltFlow::metal_left`], the part removed as debris, cell volumes.
     pub debris_removed: f64,
+    /// Face speed above which a stage step is called blown up, m/s.
+    pub speed_ceiling: f64,
 }
 
 impl MeltFlow {
@@ -199,6 +201,7 @@ impl MeltFlow {
             metal_left: 0.0,
             debris_cells: 0.0,
             debris_removed: 0.0,
+            speed_ceiling: crate::native::melt::SPEED_CEILING_M_S,
         };
         m.region = Some(m.build(CellBox::whole(&grid))?);
         Ok(m)
