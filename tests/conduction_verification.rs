@@ -6,10 +6,10 @@ use slmsim::geometry::pool::isotherm_extents;
 use slmsim::material::thermal::ThermalLaw;
 use slmsim::material::Material;
 use slmsim::material::{TI64_LITERATURE, TI64_PAPER};
-use slmsim::mesh::Grid;
+use slmsim::mesh::{BoxFace, Grid};
 use slmsim::native::laser::Beam;
 use slmsim::native::stability::thermal_limit;
-use slmsim::native::thermal::{Boundary, Face, SurfaceLosses, ThermalSetup, ThermalSolver};
+use slmsim::native::thermal::{Boundary, SurfaceLosses, ThermalSetup, ThermalSolver};
 use slmsim::scene::scan::{BeamState, ScanPath, Tracks};
 use slmsim::scene::schema::Deposition;
 
@@ -38,7 +38,7 @@ fn melting_bed(
     let alpha = slmsim::geometry::substrate_alpha(&grid, 13.3 * h);
     let law = ThermalLaw::new(material, true);
     let mut boundaries = adiabatic();
-    boundaries[Face::ZMin as usize] = Boundary::Fixed(393.15);
+    boundaries[BoxFace::ZMin as usize] = Boundary::Fixed(393.15);
     let limit =
         thermal_limit(&grid, &alpha, &law, 300.0, 2.0 * material.liquidus, [false, false, false, false, true, false]);
     let setup = ThermalSetup {
@@ -235,10 +235,10 @@ fn rosenthal_errors(cells_per_radius: f64) -> [f64; 3] {
         let zmin: Vec<f64> =
             (0..nx * ny).map(|c| at(xl, grid.centre(c % nx, 0, 0)[0], grid.centre(0, c / nx, 0)[1], 0.0)).collect();
         let _ = ez;
-        s.set_boundary(Face::XMin, Boundary::FixedField(xmin));
-        s.set_boundary(Face::XMax, Boundary::FixedField(xmax));
-        s.set_boundary(Face::YMax, Boundary::FixedField(ymax));
-        s.set_boundary(Face::ZMin, Boundary::FixedField(zmin));
+        s.set_boundary(BoxFace::XMin, Boundary::FixedField(xmin));
+        s.set_boundary(BoxFace::XMax, Boundary::FixedField(xmax));
+        s.set_boundary(BoxFace::YMax, Boundary::FixedField(ymax));
+        s.set_boundary(BoxFace::ZMin, Boundary::FixedField(zmin));
         let xm = x_start + speed * (n as f64 + 0.5) * dt;
         let b = BeamState { position: [xm, 0.0], power: power_abs / 1.0, direction: [1.0, 0.0], speed };
         s.step(dt, &b).expect("stable");
@@ -333,7 +333,7 @@ fn stefan_column() -> Stefan {
     let grid = Grid { nx: 1, ny: 1, nz: 400, cell_size: h };
     let alpha = vec![1.0; grid.cells()];
     let mut boundaries = adiabatic();
-    boundaries[Face::ZMin as usize] = Boundary::Fixed(t_w);
+    boundaries[BoxFace::ZMin as usize] = Boundary::Fixed(t_w);
     let limit = thermal_limit(&grid, &alpha, &law, t_i, t_w, [false, false, false, false, true, false]);
     let setup = ThermalSetup {
         grid,

@@ -9,12 +9,12 @@ use slmsim::material::thermal::ThermalLaw;
 use slmsim::material::vapour::{Vapour, RECOIL_FRACTION};
 use slmsim::material::{TI64_LITERATURE, TI64_PAPER};
 use slmsim::mesh::layout::Side;
-use slmsim::mesh::Grid;
+use slmsim::mesh::{BoxFace, Grid};
 use slmsim::native::flow::step::FlowTerms;
 use slmsim::native::flow::two_phase::TwoPhase;
 use slmsim::native::laser::Beam;
 use slmsim::native::stability::thermal_limit;
-use slmsim::native::thermal::{Boundary, Face, ImplicitSettings, SurfaceLosses, ThermalSetup, ThermalSolver};
+use slmsim::native::thermal::{Boundary, ImplicitSettings, SurfaceLosses, ThermalSetup, ThermalSolver};
 use slmsim::native::vof::shapes::Shape;
 use slmsim::native::vof::Scheme;
 use slmsim::scene::scan::BeamState;
@@ -32,7 +32,7 @@ fn bed(evaporation: Option<Vapour>) -> (ThermalSolver, f64) {
     let alpha = slmsim::geometry::substrate_alpha(&grid, 13.3 * CELL);
     let law = ThermalLaw::new(&m, true);
     let mut boundaries: [Boundary; 6] = std::array::from_fn(|_| Boundary::Adiabatic);
-    boundaries[Face::ZMin as usize] = Boundary::Fixed(393.15);
+    boundaries[BoxFace::ZMin as usize] = Boundary::Fixed(393.15);
     let limit = thermal_limit(&grid, &alpha, &law, 300.0, 2.0 * m.liquidus, [false, false, false, false, true, false]);
     let setup = ThermalSetup {
         grid,

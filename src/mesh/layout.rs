@@ -6,7 +6,41 @@
 
 use crate::mesh::Grid;
 
-/// What bounds the box on one side (x-, x+, y-, y+, z-, z+).
+/// The six faces of the box, in the order of every per-side array of the
+/// crate (`[_; 6]`: the flow's [`Side`]s, the thermal boundaries, the
+/// pressure solver's conditions): x-, x+, y-, y+, z-, z+.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoxFace {
+    XMin = 0,
+    XMax = 1,
+    YMin = 2,
+    YMax = 3,
+    ZMin = 4,
+    ZMax = 5,
+}
+
+impl BoxFace {
+    /// All six, in array order.
+    pub const ALL: [BoxFace; 6] =
+        [BoxFace::XMin, BoxFace::XMax, BoxFace::YMin, BoxFace::YMax, BoxFace::ZMin, BoxFace::ZMax];
+
+    /// The face normal to `axis` (0 x, 1 y, 2 z) on the high side or the low one.
+    #[inline]
+    pub fn of(axis: usize, high: bool) -> BoxFace {
+        BoxFace::ALL[2 * axis + usize::from(high)]
+    }
+
+    /// Its place in a per-side array.
+    #[inline]
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// What bounds the box on one side for the flow (velocity, pressure and
+/// interface), indexed by [`BoxFace`]. The pressure solver's conditions
+/// (`native::flow::poisson::Side`) are the mathematical ones these map to
+/// (a wall: zero flux; open: a fixed pressure).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Side {
     /// No-slip wall: zero velocity, zero pressure flux.

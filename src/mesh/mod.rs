@@ -9,4 +9,4 @@ pub mod triangle;
 pub mod vector;
 
 pub use grid::{CellBox, Grid};
-pub use layout::{Layout, Side};
+pub use layout::{BoxFace, Layout, Side};

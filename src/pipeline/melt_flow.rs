@@ -2,7 +2,7 @@
 //! coupled flow when the scene names `flow` ([`crate::native::melt`]).
 
 use crate::material::flow::FlowLaw;
-use crate::mesh::Side;
+use crate::mesh::{BoxFace, Side};
 use crate::native::flow::active::ActiveRegion;
 use crate::native::flow::melt::{MeltFlow, MeltFlowError};
 use crate::native::flow::step::FlowTerms;
@@ -25,7 +25,7 @@ pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper
     law.viscosity_cap = 0.5 * law.metal_density * h * h / (6.0 * dt);
     let terms = FlowTerms::from_physics(&s.physics);
     let mut sides = [Side::Wall; 6];
-    sides[5] = Side::Open;
+    sides[BoxFace::ZMax.index()] = Side::Open;
     let scheme = match s.vof.scheme {
         VofScheme::Isoadvector => Scheme::IsoAdvector,
         VofScheme::Plic => Scheme::Plic,

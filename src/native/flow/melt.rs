@@ -29,7 +29,7 @@ use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
 use super::{FlowError, MeltPhases, PhaseClock};
 use crate::material::flow::FlowLaw;
 use crate::mesh::layout::{positions, Layout, Side};
-use crate::mesh::{CellBox, Grid};
+use crate::mesh::{BoxFace, CellBox, Grid};
 use crate::native::thermal::{AdvectionFluxes, Ledger, ThermalError, ThermalSolver};
 use crate::native::vof::{Scheme, Settings};
 use crate::scene::scan::BeamState;
@@ -562,7 +562,7 @@ fn open_side_outflow(r: &Region) -> f64 {
         let fdim = l.face_dims(d);
         let (a, b) = ((d + 1) % 3, (d + 2) % 3);
         for hi in [false, true] {
-            if sides[2 * d + usize::from(hi)] != Side::Open {
+            if sides[BoxFace::of(d, hi).index()] != Side::Open {
                 continue;
             }
             let sign = if hi { 1.0 } else { -1.0 };

@@ -28,7 +28,7 @@ use super::poisson::{PoissonSolver, Side as PressureSide};
 use super::{FlowError, MomentumPhases, PhaseClock};
 use crate::material::flow::FlowLaw;
 use crate::mesh::layout::{positions, Layout, Side};
-use crate::mesh::Grid;
+use crate::mesh::{BoxFace, Grid};
 use crate::scene::schema::{Physics, PhysicsModel};
 use rayon::prelude::*;
 
@@ -495,7 +495,7 @@ impl FlowSolver {
                         *b = dt / (rho + dt * darcy[f]);
                     });
                 }
-                let side = self.sides[2 * d + usize::from(hi)];
+                let side = self.sides[BoxFace::of(d, hi).index()];
                 for q in boundary(hi) {
                     let f = l.face(d, q);
                     match side {

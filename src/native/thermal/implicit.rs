@@ -12,7 +12,8 @@
 //! Newton tolerance. Unconditionally stable: dt is set by accuracy (the
 //! laser travel per step), not by the diffusion limit.
 
-use super::{Face, Ledger, LossConstants, ThermalError, ThermalSolver};
+use super::{Ledger, LossConstants, ThermalError, ThermalSolver};
+use crate::mesh::BoxFace;
 use crate::native::cg::{pcg, CgWork, SpdSystem};
 use crate::native::reduce::sum3_indexed;
 use crate::scene::scan::BeamState;
@@ -103,7 +104,7 @@ impl ThermalSolver {
         let g = self.grid;
         let (nx, ny, nz) = (g.nx, g.ny, g.nz);
         let mut terms: Vec<(usize, f64, f64)> = Vec::new();
-        let mut add = |c: usize, f: Face, n: usize| {
+        let mut add = |c: usize, f: BoxFace, n: usize| {
             if let Some(tb) = self.boundaries[f as usize].value(n) {
                 let kc = self.conductivity[c];
                 terms.push((c, 2.0 * kc, 2.0 * kc * tb));
@@ -111,18 +112,18 @@ impl ThermalSolver {
         };
         for k in 0..nz {
             for j in 0..ny {
-                add(g.index(0, j, k), Face::XMin, j + ny * k);
-                add(g.index(nx - 1, j, k), Face::XMax, j + ny * k);
+                add(g.index(0, j, k), BoxFace::XMin, j + ny * k);
+                add(g.index(nx - 1, j, k), BoxFace::XMax, j + ny * k);
             }
             for i in 0..nx {
-                add(g.index(i, 0, k), Face::YMin, i + nx * k);
-                add(g.index(i, ny - 1, k), Face::YMax, i + nx * k);
+                add(g.index(i, 0, k), BoxFace::YMin, i + nx * k);
+                add(g.index(i, ny - 1, k), BoxFace::YMax, i + nx * k);
             }
         }
         for j in 0..ny {
             for i in 0..nx {
-                add(g.index(i, j, 0), Face::ZMin, i + nx * j);
-                add(g.index(i, j, nz - 1), Face::ZMax, i + nx * j);
+                add(g.index(i, j, 0), BoxFace::ZMin, i + nx * j);
+                add(g.index(i, j, nz - 1), BoxFace::ZMax, i + nx * j);
             }
         }
         terms

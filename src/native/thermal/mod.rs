@@ -27,7 +27,7 @@ use super::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
 use super::laser::{Beam, CUT_RADII};
 use crate::material::thermal::ThermalLaw;
 use crate::material::vapour::Vapour;
-use crate::mesh::Grid;
+use crate::mesh::{BoxFace, Grid};
 use crate::scene::scan::BeamState;
 use crate::scene::schema::Deposition;
 use rayon::prelude::*;
@@ -57,17 +57,6 @@ impl Boundary {
             Boundary::FixedField(v) => Some(v[n]),
         }
     }
-}
-
-/// Faces of the box, in the order of [`ThermalSetup::boundaries`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Face {
-    XMin = 0,
-    XMax = 1,
-    YMin = 2,
-    YMax = 3,
-    ZMin = 4,
-    ZMax = 5,
 }
 
 /// Surface losses (radiation and convection) on |grad alpha|.
@@ -121,7 +110,7 @@ pub struct ThermalSetup {
     pub law: ThermalLaw,
     pub beam: Beam,
     pub losses: SurfaceLosses,
-    /// x-min, x-max, y-min, y-max, z-min, z-max.
+    /// Indexed by [`BoxFace`]: x-min, x-max, y-min, y-max, z-min, z-max.
     pub boundaries: [Boundary; 6],
 }
 
@@ -346,8 +335,8 @@ impl ThermalSolver {
     }
 
     /// Replace a boundary condition (e.g. analytic values for a verification run).
-    pub fn set_boundary(&mut self, face: Face, b: Boundary) {
-        self.boundaries[face as usize] = b;
+    pub fn set_boundary(&mut self, face: BoxFace, b: Boundary) {
+        self.boundaries[face.index()] = b;
     }
 
     /// Overwrite the state (resume from a checkpoint). The ledger's initial
@@ -674,27 +663,27 @@ impl ThermalSolver {
             self.face_sum_row(t, j, k, &mut div);
             // Fixed-temperature box faces: flux k_c (T_b - T_c) / (h / 2).
             let mut boundary_in = 0.0;
-            let mut face = |d: &mut f64, f: Face, n: usize, kcell: f64, tcell: f64| {
+            let mut face = |d: &mut f64, f: BoxFace, n: usize, kcell: f64, tcell: f64| {
                 if let Some(tb) = self.boundaries[f as usize].value(n) {
                     let q = 2.0 * kcell * (tb - tcell);
                     *d += q;
                     boundary_in += q;
                 }
             };
-            face(&mut div[0], Face::XMin, j + ny * k, kc[0], tc[0]);
-            face(&mut div[nx - 1], Face::XMax, j + ny * k, kc[nx - 1], tc[nx - 1]);
+            face(&mut div[0], BoxFace::XMin, j + ny * k, kc[0], tc[0]);
+            face(&mut div[nx - 1], BoxFace::XMax, j + ny * k, kc[nx - 1], tc[nx - 1]);
             for i in 0..nx {
                 if j == 0 {
-                    face(&mut div[i], Face::YMin, i + nx * k, kc[i], tc[i]);
+                    face(&mut div[i], BoxFace::YMin, i + nx * k, kc[i], tc[i]);
                 }
                 if j + 1 == ny {
-                    face(&mut div[i], Face::YMax, i + nx * k, kc[i], tc[i]);
+                    face(&mut div[i], BoxFace::YMax, i + nx * k, kc[i], tc[i]);
                 }
                 if k == 0 {
-                    face(&mut div[i], Face::ZMin, i + nx * j, kc[i], tc[i]);
+                    face(&mut div[i], BoxFace::ZMin, i + nx * j, kc[i], tc[i]);
                 }
                 if k + 1 == nz {
-                    face(&mut div[i], Face::ZMax, i + nx * j, kc[i], tc[i]);
+                    face(&mut div[i], BoxFace::ZMax, i + nx * j, kc[i], tc[i]);
                 }
             }
             ledger.boundary_in_j += boundary_in * inv_h2 * v * dt;
