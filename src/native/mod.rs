@@ -9,6 +9,7 @@ pub mod flow;
 pub mod interface;
 pub mod laser;
 pub mod melt;
+pub mod optics;
 pub mod reduce;
 pub mod stability;
 pub mod thermal;
