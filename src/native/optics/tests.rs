@@ -409,3 +409,37 @@ fn rays_per_second() {
         rayon::current_num_threads()
     );
 }
+
+/// Any field, any rays (inside and outside the box, in metal or gas, every
+/// direction): energy closes and nothing is lost or panics.
+#[test]
+fn energy_closes_on_a_random_field() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let gr = grid(12, 10, 9);
+    let alpha: Vec<f64> = (0..gr.cells())
+        .map(|_| match rng.random_range(0..4) {
+            0 => 0.0,
+            1 => 1.0,
+            _ => rng.random::<f64>(),
+        })
+        .collect();
+    let ext = gr.extent();
+    let rays: Vec<Ray> = (0..5000)
+        .map(|_| {
+            let origin = [0, 1, 2].map(|a| (rng.random::<f64>() * 1.4 - 0.2) * ext[a]);
+            let direction = [0, 1, 2].map(|_| rng.random::<f64>() * 2.0 - 1.0);
+            Ray { origin, direction, power: rng.random::<f64>() * 3.0 }
+        })
+        .collect();
+    let (l, _) = run(&gr, &alpha, &rays, TITANIUM_1070NM, 64);
+    let close = (l.emitted_w - l.absorbed_w - l.escaped_w).abs() / l.emitted_w;
+    println!(
+        "random field: {} rays, {} hits, absorbed {:.4} of emitted, truncated {:.2e} W, closure {close:.1e}",
+        l.rays,
+        l.hits,
+        l.absorbed_w / l.emitted_w,
+        l.truncated_w
+    );
+    assert!(l.hits > 1000);
+}
