@@ -443,3 +443,56 @@ fn energy_closes_on_a_random_field() {
     );
     assert!(l.hits > 1000);
 }
+
+/// Vertical rays over the disk a sphere shadows, exact cell fractions
+/// ([`crate::geometry::alpha::add_spheres`]): on a convex body each ray hits
+/// once, at `cos theta = sqrt(1 - b^2 / R^2)`, so the absorbed fraction of
+/// rays uniform over the disk is `int_0^1 A(mu) 2 mu d mu` (the
+/// projected-area mean).
+#[test]
+fn sphere_absorbs_the_projected_area_mean() {
+    let gr = grid(32, 32, 32);
+    let (c, r) = ([16.0 * H, 16.0 * H, 15.0 * H], 10.0 * H);
+    let mut alpha = vec![0.0; gr.cells()];
+    crate::geometry::alpha::add_spheres(&gr, &[c], &[r], &mut alpha);
+    let n = 20_000;
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let rays: Vec<Ray> = (0..n)
+        .map(|i| {
+            let b = r * ((i as f64 + 0.5) / n as f64).sqrt();
+            let psi = i as f64 * golden;
+            Ray {
+                origin: [c[0] + b * psi.cos(), c[1] + b * psi.sin(), 34.0 * H],
+                direction: [0.0, 0.0, -1.0],
+                power: 1.0,
+            }
+        })
+        .collect();
+    for index in [TITANIUM_1070NM, GLOSSY] {
+        // Composite Simpson on mu in [0, 1], 2000 intervals.
+        let m = 2000;
+        let f = |mu: f64| 2.0 * mu * fresnel_absorptance(index, mu);
+        let exact: f64 = (0..=m)
+            .map(|j| {
+                let w = if j == 0 || j == m {
+                    1.0
+                } else if j % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                w * f(j as f64 / m as f64)
+            })
+            .sum::<f64>()
+            / (3.0 * m as f64);
+        let (l, _) = run(&gr, &alpha, &rays, index, 32);
+        let e = l.absorbed_w / l.emitted_w / exact - 1.0;
+        println!(
+            "sphere R = 10 cells, n = {}: {:.6} vs projected-area mean {exact:.6}, rel {e:.2e} ({:.4} hits/ray)",
+            index.n,
+            l.absorbed_w / l.emitted_w,
+            l.hits as f64 / l.rays as f64
+        );
+        assert!(e.abs() < plic_bound(index));
+    }
+}
