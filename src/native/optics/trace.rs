@@ -17,8 +17,9 @@
 //!   entry point. A mixed cell whose Youngs normal vanishes is treated as
 //!   full if `alpha >= 1/2`, else as gas;
 //! - full (`alpha >= 1 - tol`): the ray hits the face it enters by, with the
-//!   face normal. A ray whose origin lies inside a full cell hits at its
-//!   origin at normal incidence.
+//!   face normal (a ray entering the box straight into a full cell hits the
+//!   box face, and its reflection leaves the box). A ray whose origin lies
+//!   inside a full cell hits at its origin at normal incidence.
 //!
 //! At a hit with incidence cosine `cos = -d . n` the cell receives
 //! `P A(cos)` ([`fresnel_absorptance`]) and the ray goes on from the hit
