@@ -454,6 +454,17 @@ fn print_plan(scene: &Scene, plan: &Plan) {
         ),
     }
     println!("physics             {}", plan.physics.join(", "));
+    let l = &scene.spec.laser;
+    if plan.absorption == "fresnel" {
+        let [n, k] = scene.material.refractive_index;
+        println!(
+            "absorption          fresnel: {} rays per step from the top of the box, up to {} bounces, n = {n}, k = {k} \
+             (laser.absorptivity and laser.deposition unused)",
+            l.rays, l.max_bounces
+        );
+    } else {
+        println!("absorption          constant: {} of the Gaussian flux ({:?})", l.absorptivity, l.deposition);
+    }
     if let Some(v) = plan.vof_scheme {
         println!(
             "interface           {v} (max Courant {}, surface tolerance {:e})",

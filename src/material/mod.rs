@@ -72,6 +72,9 @@ pub struct Material {
     pub molar_mass: f64,
     /// Ambient pressure p_a, Pa.
     pub ambient_pressure: f64,
+    /// Complex refractive index `[n, k]` of the metal at the laser
+    /// wavelength (Fresnel absorption, `laser.absorption = "fresnel"`).
+    pub refractive_index: [f64; 2],
     /// The gas phase.
     pub gas: Gas,
 }

@@ -2,6 +2,13 @@
 
 use super::{Gas, Material};
 
+/// Titanium at 1.07 um, `[n, k]`: Ordal et al. (1988), Appl. Opt. 27:1203,
+/// as tabulated in the refractiveindex.info database (`main/Ti/nk/Ordal.yml`):
+/// n = 3.4440, k = 3.2990 at 1.05 um and n = 3.5179, k = 3.3610 at 1.11 um,
+/// interpolated linearly to 1.07 um and rounded (clean titanium at room
+/// temperature; Ti-6Al-4V is taken as titanium, the alloying elements are
+/// 10 % of it). Normal-incidence absorptance 0.448.
+pub const TITANIUM_1070NM: [f64; 2] = [3.47, 3.32];
 /// Air/argon-like gas of the paper (docs/physics.md#material-presets; k not given there).
 pub const PAPER_GAS: Gas = Gas { density: 1.0, specific_heat: 1164.0, conductivity: 0.026, viscosity: 1.5e-5 };
 
@@ -29,6 +36,7 @@ pub const TI64_PAPER: Material = Material {
     vaporization_heat: 9.83e6,
     molar_mass: 0.0446,
     ambient_pressure: 101_325.0,
+    refractive_index: TITANIUM_1070NM,
     gas: PAPER_GAS,
 };
 
@@ -59,5 +67,6 @@ pub const TI64_LITERATURE: Material = Material {
     vaporization_heat: 9.83e6,
     molar_mass: 0.0446,
     ambient_pressure: 101_325.0,
+    refractive_index: TITANIUM_1070NM,
     gas: PAPER_GAS,
 };

@@ -12,9 +12,10 @@ use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
 use crate::material::thermal::ThermalLaw;
 use crate::native::laser::Beam;
 use crate::native::melt::{Stepper, StepperError};
+use crate::native::optics::{Absorption, RefractiveIndex, TraceSettings};
 use crate::native::thermal::{Boundary, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
 use crate::scene::scan::ScanPath;
-use crate::scene::schema::{PhysicsModel, ThermalBoundarySpec, TimeScheme};
+use crate::scene::schema::{AbsorptionModel, PhysicsModel, ThermalBoundarySpec, TimeScheme};
 use crate::scene::Scene;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -121,7 +122,16 @@ pub fn build_solver(
             thermal_boundary(b.top),
         ],
     };
-    ThermalSolver::new(setup)
+    let mut solver = ThermalSolver::new(setup)?;
+    if s.laser.absorption == AbsorptionModel::Fresnel {
+        let [n, k] = m.refractive_index;
+        solver.set_absorption(Absorption::Fresnel {
+            index: RefractiveIndex { n, k },
+            rays: s.laser.rays as usize,
+            settings: TraceSettings { max_bounces: s.laser.max_bounces as usize, ..TraceSettings::default() },
+        });
+    }
+    Ok(solver)
 }
 
 /// Melt-pool metrics of the current state: (liquid, mushy).

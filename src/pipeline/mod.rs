@@ -22,7 +22,7 @@ pub mod series;
 pub mod status;
 pub mod surface_stage;
 
-use crate::scene::schema::MeltBackend;
+use crate::scene::schema::{AbsorptionModel, MeltBackend};
 use crate::scene::{Scene, SceneError};
 use artifacts::{AlphaField, ArtifactError};
 use layer_state::LayerState;
@@ -169,6 +169,13 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
             "deposit.blade",
             "blade recoating",
             "not built yet; leave deposit.blade out (particles settle from a loose cloud)",
+        ));
+    }
+    if s.backend.melt == MeltBackend::Openfoam && s.laser.absorption == AbsorptionModel::Fresnel {
+        return Err(unsupported(
+            "laser.absorption",
+            "Fresnel ray-traced absorption on the OpenFOAM melt backend",
+            "not built for the OpenFOAM case yet; use melt = \"native\" or absorption = \"constant\"",
         ));
     }
     if s.backend.melt == MeltBackend::Openfoam {

@@ -4,7 +4,7 @@
 use crate::material::thermal::ThermalLaw;
 use crate::mesh::Grid;
 use crate::native::stability::{capillary_limit, thermal_limit, viscous_limit, Limit};
-use crate::scene::schema::{EndTime, PhysicsModel, ThermalBoundarySpec, TimeScheme, TimeStep};
+use crate::scene::schema::{AbsorptionModel, EndTime, PhysicsModel, ThermalBoundarySpec, TimeScheme, TimeStep};
 use crate::scene::{Scene, SceneError};
 use serde::Serialize;
 
@@ -19,6 +19,10 @@ pub const CONDUCTION_BYTES_PER_CELL: usize = 9 * 8;
 /// enthalpy-advection fluxes): about 80 f64 per cell, an estimate; and the
 /// last good state's alpha, face velocities and p_rgh (five f64, at most).
 pub const FLOW_BYTES_PER_CELL: usize = 640 + 5 * 8;
+
+/// Extra memory of Fresnel absorption, bytes per cell: the traced power
+/// per cell (8), and per trace the padded alpha (8) and the plane index (4).
+pub const FRESNEL_BYTES_PER_CELL: usize = 8 + 8 + 4;
 
 /// Reference speed for the advection limit before a flow field exists, m/s.
 pub const REFERENCE_FLOW_SPEED: f64 = 1.0;
@@ -120,6 +124,8 @@ pub struct Plan {
     pub cell_updates: f64,
     /// Physics terms named, in scene order.
     pub physics: Vec<&'static str>,
+    /// How the laser is absorbed: `"constant"` or `"fresnel"`.
+    pub absorption: &'static str,
     /// The interface advection scheme (`vof.scheme`) when `flow` is on;
     /// `None` for a conduction-only scene, which advects nothing.
     pub vof_scheme: Option<&'static str>,
@@ -170,6 +176,7 @@ impl Plan {
             formula: format!("{} R0 / v_max", s.time.laser_travel_fraction),
         });
         let flow = physics.has(PhysicsModel::Flow);
+        let fresnel = s.laser.absorption == AbsorptionModel::Fresnel;
         limits.push(Limit {
             name: "capillary",
             dt_s: capillary_limit(m.density, m.gas.density, m.surface_tension, h),
@@ -227,7 +234,10 @@ impl Plan {
             grid,
             cells,
             covered_size_m: grid.extent(),
-            memory_bytes: cells * (CONDUCTION_BYTES_PER_CELL + if flow { FLOW_BYTES_PER_CELL } else { 0 }),
+            memory_bytes: cells
+                * (CONDUCTION_BYTES_PER_CELL
+                    + if flow { FLOW_BYTES_PER_CELL } else { 0 }
+                    + if fresnel { FRESNEL_BYTES_PER_CELL } else { 0 }),
             limits,
             dt_s: dt,
             dt_set_by: set_by,
@@ -237,6 +247,7 @@ impl Plan {
             laser_travel_per_step_radii: speed * dt / s.laser.radius,
             cell_updates: cells as f64 * steps as f64,
             physics: physics.models.iter().map(|m| m.name()).collect(),
+            absorption: if fresnel { "fresnel" } else { "constant" },
             vof_scheme: flow.then(|| s.vof.scheme.name()),
         })
     }

@@ -31,7 +31,8 @@ impl Material {
             boiling_temperature,
             vaporization_heat,
             molar_mass,
-            ambient_pressure
+            ambient_pressure,
+            refractive_index
         );
         let g = &spec.gas;
         if let Some(v) = g.density {

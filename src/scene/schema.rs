@@ -237,6 +237,9 @@ pub struct MaterialSpec {
     pub molar_mass: Option<f64>,
     /// Ambient gas pressure, Pa. `ambient_pressure = 101325.0`
     pub ambient_pressure: Option<f64>,
+    /// Complex refractive index `[n, k]` of the metal at the laser
+    /// wavelength (`laser.absorption = "fresnel"`). `refractive_index = [3.47, 3.32]`
+    pub refractive_index: Option<[f64; 2]>,
     /// `[material.gas]`
     #[serde(default)]
     pub gas: GasSpec,
@@ -289,6 +292,38 @@ pub struct LaserSpec {
     /// `deposition = "first_hit"` (default) or `"interface"`.
     #[serde(default)]
     pub deposition: Deposition,
+    /// `absorption = "constant"` (default: `absorptivity` of the Gaussian
+    /// flux, the paper's model) or `"fresnel"` (rays traced onto the
+    /// reconstructed surface, absorbed by the Fresnel law of
+    /// `material.refractive_index`, reflected specularly).
+    #[serde(default)]
+    pub absorption: AbsorptionModel,
+    /// Rays per step with `absorption = "fresnel"`. `rays = 20000`
+    #[serde(default = "default_rays")]
+    pub rays: u32,
+    /// Surface hits per ray before its remainder is booked as escaped.
+    /// `max_bounces = 32`
+    #[serde(default = "default_max_bounces")]
+    pub max_bounces: u32,
+}
+
+/// How the laser's power is absorbed.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum AbsorptionModel {
+    /// A constant absorptivity times the Gaussian flux (Eq. 12).
+    #[default]
+    Constant,
+    /// Ray tracing with Fresnel absorption and specular reflections.
+    Fresnel,
+}
+
+fn default_rays() -> u32 {
+    20_000
+}
+
+fn default_max_bounces() -> u32 {
+    32
 }
 
 fn default_wavelength() -> f64 {

@@ -168,6 +168,15 @@ fn time(t: &Time) -> Check {
 
 fn material(m: &Material, spec: &MaterialSpec, d: &Domain) -> Check {
     open_closed("material.density", m.density, 0.0, 1.0e5, "kg/m3")?;
+    let [n, k] = m.refractive_index;
+    if !(n.is_finite() && n > 0.0 && n <= 100.0 && k.is_finite() && (0.0..=100.0).contains(&k)) {
+        return Err(bad(
+            "material.refractive_index",
+            format!("[{n}, {k}]"),
+            "n in (0, 100], k in [0, 100]",
+            "not a physical index",
+        ));
+    }
     open_closed("material.solidus", m.solidus, 0.0, 1.0e4, "K")?;
     if !(m.liquidus.is_finite() && m.liquidus > m.solidus && m.liquidus <= 1.0e4) {
         return Err(bad(
@@ -243,6 +252,12 @@ fn laser(l: &LaserSpec, d: &Domain) -> Check {
     if let Some(z) = l.focus_height {
         let h = d.size[2];
         closed("laser.focus_height", z, -10.0 * h, 10.0 * h, "m (within 10 box heights of the box)")?;
+    }
+    if !(100..=10_000_000).contains(&l.rays) {
+        return Err(bad("laser.rays", l.rays, "100 to 10000000", "out of range"));
+    }
+    if !(1..=1000).contains(&l.max_bounces) {
+        return Err(bad("laser.max_bounces", l.max_bounces, "1 to 1000", "out of range"));
     }
     Ok(())
 }

@@ -24,6 +24,24 @@ pub use fresnel::{fresnel_absorptance, fresnel_reflectance, RefractiveIndex, TIT
 pub use rays::beam_rays;
 pub use trace::{trace, Ray, TraceLedger, TraceSettings};
 
+/// How the energy equation absorbs the laser.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Absorption {
+    /// The beam's constant absorptivity times the Gaussian flux (Eq. 12),
+    /// put into cells by its `Deposition`.
+    Constant,
+    /// `rays` rays of the beam ([`beam_rays`]) traced from the top of the
+    /// box onto the surface ([`trace`]).
+    Fresnel {
+        /// The metal's complex index at the wavelength.
+        index: RefractiveIndex,
+        /// Rays per step.
+        rays: usize,
+        /// Bounce limit and tolerances.
+        settings: TraceSettings,
+    },
+}
+
 /// Errors of the optics: inputs that cannot be traced.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum OpticsError {

@@ -194,7 +194,7 @@ impl ThermalSolver {
         beam: &BeamState,
         settings: &ImplicitSettings,
     ) -> Result<(Ledger, ImplicitStats), ThermalError> {
-        let absorbed_w = self.deposit(beam);
+        let (absorbed_w, escaped_w) = self.deposit(beam)?;
         if !self.constant_k {
             self.update_conductivity();
         }
@@ -204,6 +204,7 @@ impl ThermalSolver {
         let (t, stats) = self.newton(dt, &t_old, &losses, &bnd, settings)?;
         let mut ledger = self.implicit_ledger(dt, &t_old, &t, &losses, &bnd);
         ledger.absorbed_j = absorbed_w * dt;
+        ledger.escaped_j = escaped_w * dt;
         self.peak.par_iter_mut().zip(&t).for_each(|(pk, tc)| *pk = pk.max(*tc));
         self.temperature = t;
         self.ledger = self.ledger.add(ledger);

@@ -25,6 +25,7 @@ pub use implicit::{ImplicitSettings, ImplicitStats};
 use super::clock::Clock;
 use super::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
 use super::laser::{Beam, CUT_RADII};
+use super::optics::{beam_rays, trace, Absorption, RefractiveIndex, TraceSettings};
 use crate::material::thermal::ThermalLaw;
 use crate::material::vapour::Vapour;
 use crate::mesh::{BoxFace, Grid};
@@ -136,6 +137,11 @@ pub struct Ledger {
     /// ([`ThermalSolver::remove_metal`]).
     #[serde(default)]
     pub debris_j: f64,
+    /// Laser energy that was not absorbed: reflected out of the box or left
+    /// in rays past the bounce limit (Fresnel absorption only; not part of
+    /// the stored energy).
+    #[serde(default)]
+    pub escaped_j: f64,
 }
 
 impl Ledger {
@@ -148,6 +154,7 @@ impl Ledger {
             advected_in_j: self.advected_in_j + o.advected_in_j,
             evaporated_j: self.evaporated_j + o.evaporated_j,
             debris_j: self.debris_j + o.debris_j,
+            escaped_j: self.escaped_j + o.escaped_j,
         }
     }
 
@@ -161,6 +168,7 @@ impl Ledger {
             advected_in_j: self.advected_in_j - before.advected_in_j,
             evaporated_j: self.evaporated_j - before.evaporated_j,
             debris_j: self.debris_j - before.debris_j,
+            escaped_j: self.escaped_j - before.escaped_j,
         }
     }
 
@@ -218,6 +226,10 @@ pub struct ThermalSolver {
     pub ledger: Ledger,
     initial_enthalpy_j: f64,
     advection: advection::AdvectionWork,
+    /// How the laser is absorbed.
+    absorption: Absorption,
+    /// Power per cell of the last trace, W (Fresnel absorption only).
+    traced: Vec<f64>,
 }
 
 #[inline]
@@ -283,6 +295,8 @@ impl ThermalSolver {
             ledger: Ledger::default(),
             initial_enthalpy_j: 0.0,
             advection: advection::AdvectionWork::default(),
+            absorption: Absorption::Constant,
+            traced: Vec::new(),
         };
         s.initial_enthalpy_j = s.stored_enthalpy_j();
         s.update_face_conductances();
@@ -332,6 +346,15 @@ impl ThermalSolver {
     /// |grad alpha| per cell, 1/m.
     pub fn surface(&self) -> &[f64] {
         &self.surface
+    }
+
+    /// How the laser is absorbed (constant absorptivity by default).
+    pub fn set_absorption(&mut self, absorption: Absorption) {
+        self.traced = match absorption {
+            Absorption::Constant => Vec::new(),
+            Absorption::Fresnel { .. } => vec![0.0; self.grid.cells()],
+        };
+        self.absorption = absorption;
     }
 
     /// Replace a boundary condition (e.g. analytic values for a verification run).
@@ -465,14 +488,22 @@ impl ThermalSolver {
         );
     }
 
-    /// Put the laser's heat for this step into `source` (W/m3); returns the power absorbed, W.
-    fn deposit(&mut self, beam: &BeamState) -> f64 {
+    /// Put the laser's heat for this step into `source` (W/m3); returns the
+    /// power absorbed and the power that escaped (reflected out of the box,
+    /// Fresnel absorption only), W.
+    fn deposit(&mut self, beam: &BeamState) -> Result<(f64, f64), ThermalError> {
         for &c in &self.touched {
             self.source[c] = 0.0;
         }
         self.touched.clear();
-        if beam.power <= 0.0 || self.beam.absorptivity <= 0.0 {
-            return 0.0;
+        if beam.power <= 0.0 {
+            return Ok((0.0, 0.0));
+        }
+        if let Absorption::Fresnel { index, rays, settings } = self.absorption {
+            return self.deposit_traced(beam, index, rays, &settings);
+        }
+        if self.beam.absorptivity <= 0.0 {
+            return Ok((0.0, 0.0));
         }
         let g = self.grid;
         let h = g.cell_size;
@@ -514,12 +545,37 @@ impl ThermalSolver {
                 }
             }
         }
-        absorbed
+        Ok((absorbed, 0.0))
+    }
+
+    /// The laser by ray tracing (docs/physics.md#ray-traced-fresnel-absorption):
+    /// `rays` rays of the beam from the top of the box, traced on the
+    /// current alpha; each cell's traced power becomes its source.
+    fn deposit_traced(
+        &mut self,
+        beam: &BeamState,
+        index: RefractiveIndex,
+        rays: usize,
+        settings: &TraceSettings,
+    ) -> Result<(f64, f64), ThermalError> {
+        let g = self.grid;
+        let bundle = beam_rays(&self.beam, beam.power, beam.position, g.extent()[2], rays);
+        let ledger = trace(&g, &self.alpha, &bundle, index, settings, &mut self.traced)
+            .map_err(|e| ThermalError::Setup(format!("ray tracing: {e}")))?;
+        let v = g.cell_volume();
+        for (c, p) in self.traced.iter_mut().enumerate() {
+            if *p != 0.0 {
+                self.source[c] = *p / v;
+                self.touched.push(c);
+                *p = 0.0;
+            }
+        }
+        Ok((ledger.absorbed_w, ledger.escaped_w))
     }
 
     /// Advance by `dt` s with the beam in state `beam` (taken at mid-step by the caller).
     pub fn step(&mut self, dt: f64, beam: &BeamState) -> Result<Ledger, ThermalError> {
-        let absorbed_w = self.deposit(beam);
+        let (absorbed_w, escaped_w) = self.deposit(beam)?;
         if !self.constant_k {
             self.update_conductivity();
         }
@@ -542,6 +598,7 @@ impl ThermalSolver {
             Ok(mut l) => {
                 std::mem::swap(&mut self.temperature, &mut self.next);
                 l.absorbed_j = absorbed_w * dt;
+                l.escaped_j = escaped_w * dt;
                 self.ledger = self.ledger.add(l);
                 self.clock = self.clock.after(dt);
                 Ok(l)
