@@ -463,7 +463,7 @@ fn print_plan(scene: &Scene, plan: &Plan) {
             l.rays, l.max_bounces
         );
     } else {
-        println!("absorption          constant: {} of the Gaussian flux ({:?})", l.absorptivity, l.deposition);
+        println!("absorption          constant: {} of the Gaussian flux ({})", l.absorptivity, l.deposition.name());
     }
     if let Some(v) = plan.vof_scheme {
         println!(

@@ -273,6 +273,16 @@ pub enum Deposition {
     FirstHit,
 }
 
+impl Deposition {
+    /// The scene keyword.
+    pub fn name(self) -> &'static str {
+        match self {
+            Deposition::Interface => "interface",
+            Deposition::FirstHit => "first_hit",
+        }
+    }
+}
+
 /// `[laser]`: a Gaussian beam (Eq. 12) with its caustic.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]

@@ -70,7 +70,6 @@ impl TwoPhase {
         })
     }
 
-    /// The grid.
     /// Simulated time and steps.
     pub fn clock(&self) -> Clock {
         self.clock
@@ -84,6 +83,7 @@ impl TwoPhase {
         self.clock.steps()
     }
 
+    /// The grid.
     pub fn grid(&self) -> &Grid {
         &self.grid
     }
