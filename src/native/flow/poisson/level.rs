@@ -18,7 +18,8 @@ const PARALLEL_CELLS: usize = 16 * 1024;
 #[derive(Clone, Copy)]
 struct SharedMut(*mut f64);
 // SAFETY: the pointer is only used by `Level::sweep_two_colours`, whose workers
-// write disjoint cells of one colour and read only cells of the other colour
+// (one per row or per slab of planes) write disjoint cells of one colour and
+// read only cells of the other colour
 // (a proper 2-colouring is checked in `Level::new`), so no location is
 // written by one thread while another accesses it.
 unsafe impl Send for SharedMut {}
@@ -274,28 +275,55 @@ impl Level {
     /// plane k - 1 needs the first colour of planes k - 2..=k, all done), so the
     /// result is bit-identical; with a periodic z wrap (plane 0 next to plane
     /// nz - 1) that no longer holds and the colours run one after the other.
+    ///
+    /// On the pool the planes are cut into one slab per worker
+    /// ([`Level::slabs`]), each swept by one thread with the same lag; the
+    /// second colour of a slab's first and last plane waits until every slab
+    /// has done its first colour (it reads the neighbouring slab's), and runs
+    /// in a second pass. So a sweep costs two fork-joins, not two per plane,
+    /// and every cell still reads exactly the values it reads serially.
     fn sweep_two_colours(&self, x: &mut [f64], b: &[f64], first: usize, second: usize) {
         let [nx, ny, nz] = self.n;
         assert!(x.len() == nx * ny * nz && b.len() == x.len());
         let shared = SharedMut(x.as_mut_ptr());
-        let parallel = self.parallel();
-        let plane = |colour: usize, k: usize| {
-            let row = |j: usize| {
-                // SAFETY: see `relax_row`; rows of one plane and colour write
-                // disjoint cells and read only cells of the other colour.
-                unsafe { self.relax_row(shared, b, colour, j, k) }
-            };
-            if parallel {
-                (0..ny).into_par_iter().with_min_len(4).for_each(row);
-            } else {
-                (0..ny).for_each(row);
-            }
+        let row = |colour: usize, j: usize, k: usize| {
+            // SAFETY: see `relax_row`; the rows and planes run at once write
+            // disjoint cells of one colour and read only the other colour's.
+            unsafe { self.relax_row(shared, b, colour, j, k) }
         };
+        let plane = |colour: usize, k: usize| (0..ny).for_each(|j| row(colour, j, k));
         if self.periodic[2] && nz > 1 {
             for colour in [first, second] {
-                (0..nz).for_each(|k| plane(colour, k));
+                if self.parallel() {
+                    (0..nz).into_par_iter().for_each(|k| plane(colour, k));
+                } else {
+                    (0..nz).for_each(|k| plane(colour, k));
+                }
             }
-        } else {
+            return;
+        }
+        // Colour `first` on planes lo..hi with colour `second` one plane
+        // behind, except on the slab's edge planes.
+        let slab = |(lo, hi): (usize, usize)| {
+            for k in lo..hi {
+                plane(first, k);
+                if k >= lo + 2 {
+                    plane(second, k - 1);
+                }
+            }
+        };
+        let slabs = self.slabs();
+        if slabs.len() == 1 {
+            // One slab (few planes): the lag runs to the end of the box, the
+            // rows of a plane on the pool when the level is large.
+            let parallel = self.parallel();
+            let plane = |colour: usize, k: usize| {
+                if parallel {
+                    (0..ny).into_par_iter().with_min_len(4).for_each(|j| row(colour, j, k));
+                } else {
+                    plane(colour, k);
+                }
+            };
             for k in 0..=nz {
                 if k < nz {
                     plane(first, k);
@@ -304,7 +332,23 @@ impl Level {
                     plane(second, k - 1);
                 }
             }
+            return;
         }
+        slabs.par_iter().copied().for_each(slab);
+        slabs.par_iter().for_each(|&(lo, hi)| {
+            plane(second, lo);
+            if hi - 1 > lo {
+                plane(second, hi - 1);
+            }
+        });
+    }
+
+    /// The z-planes cut into contiguous slabs of at least 3 planes, one per
+    /// pool thread (a single slab below [`PARALLEL_CELLS`] or on one thread).
+    fn slabs(&self) -> Vec<(usize, usize)> {
+        let nz = self.n[2];
+        let count = if self.parallel() { rayon::current_num_threads().min(nz / 3).max(1) } else { 1 };
+        (0..count).map(|s| (s * nz / count, (s + 1) * nz / count)).collect()
     }
 
     /// Gauss-Seidel update of the cells of `colour` in row (j, k).

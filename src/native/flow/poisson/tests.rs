@@ -499,6 +499,34 @@ fn warm_start_and_determinism() {
 }
 
 #[test]
+fn the_solution_does_not_depend_on_the_thread_count() {
+    // The red-black sweep cuts the planes into one slab per thread; every cell
+    // must still read the values a serial sweep gives it, so a solve on 1, 2,
+    // 3 and 5 threads returns the same bits (33 planes: slabs of 33, 16-17,
+    // 11 and 6-7 planes, and coarse levels above and below the parallel
+    // threshold).
+    let n = [48, 40, 33];
+    let cells = n.iter().product::<usize>();
+    let f = faces_from_density(n, [false; 3], &sphere_density(n, RHO_METAL));
+    let rhs: Vec<f64> = (0..cells).map(|c| ((c * 7919) % 101) as f64 - 50.0).collect();
+    let solve = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a pool");
+        pool.install(|| {
+            let mut s = solver(n, 1e-5, OPEN_TOP, &f);
+            let mut p = vec![0.0; cells];
+            let st = s.solve(&rhs, &mut p, 1e-10, 300).expect("converges");
+            (p, st.iterations)
+        })
+    };
+    let serial = solve(1);
+    for threads in [2, 3, 5] {
+        let (p, iterations) = solve(threads);
+        assert_eq!(iterations, serial.1, "{threads} threads");
+        assert!(p == serial.0, "{threads} threads give other bits");
+    }
+}
+
+#[test]
 fn sub_box_with_boundary_pressure_matches_full_solve() {
     // Active-region use: solve a sub-box with Dirichlet sides whose per-face
     // pressures are the face averages of the full solution; the sub-box
