@@ -1206,7 +1206,7 @@ fn bench_melt(n: usize, cell_size: f64, steps: usize, warmup: usize, active: boo
         );
         println!(
             "  wall {:.3} s  {:.3e} cell-updates/s  {:.3e} per core  {:.1} pressure iterations/step",
-            r.wall_time_s, r.cell_updates_per_s, r.per_core_cell_updates_per_s, r.pressure_iterations_per_step
+            r.wall_time_s, r.cell_updates_per_s, r.cell_updates_per_s_per_core, r.pressure_iterations_per_step
         );
         println!(
             "  max speed {:.6e} m/s, kinetic energy {:.12e} J, {} liquid cells, peak T {:.1} K, flow in {:.1} % of the cells",
@@ -1227,6 +1227,25 @@ fn bench_melt(n: usize, cell_size: f64, steps: usize, warmup: usize, active: boo
             ("other", p.other_s),
         ] {
             println!("  {name:<18} {s:>8.3} s  {:>5.1} %", 100.0 * s / r.wall_time_s);
+        }
+        let b = &r.bandwidth;
+        println!(
+            "  memory traffic (estimate) {:.0} B per cell update; STREAM {:.1} GB/s; at that bandwidth {:.3e} per core",
+            r.bytes_per_cell_update, r.stream_bandwidth_gb_s, r.bandwidth_bound_cell_updates_per_s_per_core
+        );
+        for (name, t) in [
+            ("interface (VOF)", &b.interface),
+            ("curvature", &b.curvature),
+            ("thermal", &b.thermal),
+            ("predictor", &b.predictor),
+            ("forces + assembly", &b.forces),
+            ("pressure", &b.pressure),
+            ("other", &b.other),
+        ] {
+            println!(
+                "  {name:<18} {:>6.0} B/cell  {:>5.1} GB/s  {:>5.1}x the bandwidth bound",
+                t.bytes_per_cell, t.achieved_gb_s, t.times_bound
+            );
         }
     };
     show("whole domain", &r);

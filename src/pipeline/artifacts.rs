@@ -116,6 +116,31 @@ pub struct FlowSummary {
     /// (`flow.debris_cells`).
     #[serde(default)]
     pub debris_removed_rel: f64,
+    /// Wall time of the coupled step's phases, summed over the coupled steps
+    /// this process ran (a resumed stage counts from the resume), s: where
+    /// the stage's time goes.
+    #[serde(default)]
+    pub phase_wall_s: PhaseWall,
+}
+
+/// Wall time per phase of the coupled melt step, s (the native solver's
+/// `MeltPhases` and `MomentumPhases` by name; zero for OpenFOAM).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Default)]
+pub struct PhaseWall {
+    /// The interface advance (isoAdvector or PLIC).
+    pub interface_s: f64,
+    /// Enthalpy advection, conduction, the laser and the losses.
+    pub energy_s: f64,
+    /// Curvature of the new interface.
+    pub curvature_s: f64,
+    /// Properties, mass fluxes and the momentum predictor.
+    pub predictor_s: f64,
+    /// Forces and the projection's assembly.
+    pub forces_s: f64,
+    /// Pressure set-up and solve.
+    pub pressure_s: f64,
+    /// Velocity correction and checks.
+    pub correction_s: f64,
 }
 
 /// A triangulated surface (the solidified top), SI.

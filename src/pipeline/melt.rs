@@ -1,7 +1,7 @@
 //! The native conduction melt stage as the pipeline runs it: time loop,
 //! melt-pool history, checkpoints, cancellation and resume.
 
-use super::artifacts::{AlphaField, ArtifactError, FlowFields, FlowSummary, MeltResult, MeltSummary};
+use super::artifacts::{AlphaField, ArtifactError, FlowFields, FlowSummary, MeltResult, MeltSummary, PhaseWall};
 use super::history::HistoryRow;
 use super::melt_checkpoint::{
     read_checkpoint, resume_point, write_checkpoint, Checkpoint, ResumePoint, SavedState, Totals,
@@ -296,7 +296,10 @@ pub fn run_melt(
         let beam = path.beam_at(lp.stepper.solver().time() + 0.5 * dt);
         let step_no = lp.stepper.solver().steps() + 1;
         match lp.stepper.advance(scene.spec.time.scheme, dt, &|t| path.beam_at(t), &implicit) {
-            Ok(info) => lp.totals.add(&info),
+            Ok(info) => {
+                lp.totals.add(&info);
+                lp.phases.add(&info);
+            }
             Err(StepperError::BlowUp { time_s, what }) => {
                 return Err(lp.stop(step_no, Failure::Bound { time_s, what: format!("the flow blew up: {what}") }))
             }
@@ -347,7 +350,14 @@ pub fn run_melt(
         }
     }
     let ends =
-        StageEnd { wall_time_s: lp.wall(), dt, metal_0: lp.metal_0, scheme: scene.spec.time.scheme, totals: lp.totals };
+        StageEnd {
+            wall_time_s: lp.wall(),
+            dt,
+            metal_0: lp.metal_0,
+            scheme: scene.spec.time.scheme,
+            totals: lp.totals,
+            phases: lp.phases,
+        };
     let mut run = finish(scene, path, alpha.surface_height, &lp.stepper, lp.history, lp.scan_end, &ends);
     if let Some(s) = &series {
         tracing::info!(
@@ -378,6 +388,8 @@ struct StageLoop<'a> {
     history: Vec<HistoryRow>,
     scan_end: Option<Snapshot>,
     totals: Totals,
+    /// Wall time per phase since this process started the stage.
+    phases: PhaseWall,
     /// The last state that passed every check, and the totals up to it.
     good: SavedState,
     good_totals: Totals,
@@ -407,6 +419,7 @@ impl<'a> StageLoop<'a> {
             history,
             scan_end,
             totals,
+            phases: PhaseWall::default(),
             good,
             good_totals: totals,
             wall_before,
@@ -537,6 +550,7 @@ struct StageEnd {
     metal_0: f64,
     scheme: TimeScheme,
     totals: Totals,
+    phases: PhaseWall,
 }
 
 /// The stage's summary and fields once the time loop is done.
@@ -593,6 +607,7 @@ fn finish(
             region_rebuilds: stepper.flow().map_or(0, |f| f.rebuilds),
             metal_left_rel: stepper.flow().map_or(0.0, |f| f.metal_left) / ends.metal_0.max(f64::MIN_POSITIVE),
             debris_removed_rel: stepper.flow().map_or(0.0, |f| f.debris_removed) / ends.metal_0.max(f64::MIN_POSITIVE),
+            phase_wall_s: ends.phases,
         }),
     };
     let scan_end = scan_end.unwrap_or_else(|| Snapshot {

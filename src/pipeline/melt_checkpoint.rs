@@ -5,7 +5,7 @@
 //! names both versions; one of other inputs is ignored (the stage starts
 //! over).
 
-use super::artifacts::{read_fields, write_fields, ArtifactError};
+use super::artifacts::{read_fields, write_fields, ArtifactError, PhaseWall};
 use super::history::HistoryRow;
 use super::melt::{Snapshot, StepPlan};
 use crate::mesh::{CellBox, Grid};
@@ -77,6 +77,20 @@ pub struct CheckpointHeader {
 }
 
 const VELOCITY: [&str; 3] = ["velocity_x", "velocity_y", "velocity_z"];
+
+impl PhaseWall {
+    /// Book one stage step's phase times.
+    pub fn add(&mut self, info: &StepInfo) {
+        let (p, m) = (info.phases, info.momentum);
+        self.interface_s += p.interface_s;
+        self.energy_s += p.energy_s;
+        self.curvature_s += p.curvature_s;
+        self.predictor_s += m.predictor_s;
+        self.forces_s += m.forces_s;
+        self.pressure_s += m.pressure_s;
+        self.correction_s += m.correction_s;
+    }
+}
 
 /// Solver statistics summed over the stage's steps so far (the summary's;
 /// a checkpoint carries them so a resumed stage reports the whole stage).

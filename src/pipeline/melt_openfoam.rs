@@ -191,6 +191,7 @@ fn melt_summary(
             // The reference's top is a closed lid.
             metal_left_rel: 0.0,
             debris_removed_rel: 0.0,
+            phase_wall_s: Default::default(),
         }),
     }
 }

@@ -36,6 +36,7 @@ use crate::native::thermal::{Boundary, ImplicitSettings, SurfaceLosses, ThermalE
 use crate::native::vof::{Scheme, Settings};
 use crate::scene::scan::BeamState;
 use crate::scene::schema::{Deposition, TimeScheme};
+use super::stream::{triad_bandwidth, STREAM_ELEMENTS, STREAM_REPETITIONS};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -119,6 +120,58 @@ pub struct MeltProfile {
     pub other_s: f64,
 }
 
+/// One phase against the memory-bandwidth bound.
+#[derive(Debug, Clone, Copy, Serialize, Default)]
+pub struct PhaseTraffic {
+    /// Estimated memory traffic per cell and step, B
+    /// (docs/performance.md#memory-traffic-per-phase).
+    pub bytes_per_cell: f64,
+    /// Wall time over the timed steps, s.
+    pub time_s: f64,
+    /// The traffic divided by the time, GB/s.
+    pub achieved_gb_s: f64,
+    /// The time the traffic takes at the measured STREAM bandwidth, s.
+    pub time_at_stream_s: f64,
+    /// `time_s / time_at_stream_s`: how many times slower than the
+    /// bandwidth bound the phase runs (1: at the bound).
+    pub times_bound: f64,
+}
+
+impl PhaseTraffic {
+    fn new(bytes_per_cell: f64, time_s: f64, cell_steps: f64, stream_b_s: f64) -> PhaseTraffic {
+        let bytes = bytes_per_cell * cell_steps;
+        let time_at_stream_s = bytes / stream_b_s;
+        PhaseTraffic {
+            bytes_per_cell,
+            time_s,
+            achieved_gb_s: if time_s > 0.0 { bytes / time_s / 1e9 } else { 0.0 },
+            time_at_stream_s,
+            times_bound: if time_at_stream_s > 0.0 { time_s / time_at_stream_s } else { 0.0 },
+        }
+    }
+}
+
+/// The phases against the bandwidth bound ("other": the velocity
+/// correction, the speed and divergence checks and the sub-step
+/// bookkeeping).
+#[derive(Debug, Clone, Copy, Serialize, Default)]
+pub struct BandwidthProfile {
+    pub interface: PhaseTraffic,
+    pub curvature: PhaseTraffic,
+    pub thermal: PhaseTraffic,
+    pub predictor: PhaseTraffic,
+    pub forces: PhaseTraffic,
+    pub pressure: PhaseTraffic,
+    pub other: PhaseTraffic,
+}
+
+/// Estimated traffic per cell and step of the phases other than the
+/// pressure solve, B, counted pass by pass for this case (whole-domain
+/// flow, all terms but recoil, k(T), first-hit deposition) in
+/// docs/performance.md#memory-traffic-per-phase: interface, curvature,
+/// thermal, predictor, forces, other.
+pub const PHASE_BYTES_PER_CELL: [f64; 6] = [251.0, 88.0, 1523.0, 376.0, 544.0, 176.0];
+
 /// What `slmsim bench melt --json` prints.
 #[derive(Debug, Clone, Serialize)]
 pub struct MeltBench {
@@ -135,8 +188,19 @@ pub struct MeltBench {
     /// Largest face speed after the last step, m/s.
     pub max_speed_m_s: f64,
     /// `cell_updates_per_s / threads`.
-    pub per_core_cell_updates_per_s: f64,
+    pub cell_updates_per_s_per_core: f64,
     pub profile: MeltProfile,
+    /// Estimated memory traffic of one cell update, B (the phases of
+    /// `bandwidth` summed).
+    pub bytes_per_cell_update: f64,
+    /// STREAM triad bandwidth of this machine on the same pool, GB/s
+    /// ([`super::stream`]).
+    pub stream_bandwidth_gb_s: f64,
+    /// `cell_updates_per_s_per_core` if every phase ran at the STREAM
+    /// bandwidth with its estimated traffic.
+    pub bandwidth_bound_cell_updates_per_s_per_core: f64,
+    /// Each phase's traffic, time and distance from the bandwidth bound.
+    pub bandwidth: BandwidthProfile,
     /// Kinetic energy after the last step, J (a fingerprint of the result:
     /// speed-ups must leave it unchanged to round-off).
     pub kinetic_energy_j: f64,
@@ -238,12 +302,14 @@ pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
     let mut region_cells = 0u64;
     let mut phase = [0.0; 7];
     let mut iterations = 0usize;
+    let mut substeps = 0u64;
     let mut max_speed = 0.0;
     let start = Instant::now();
     for step in s.warmup..s.warmup + s.steps {
         let st = advance(&mut stepper, step)?;
         region_cells += st.region_cells;
         iterations += st.pressure_iterations;
+        substeps += u64::from(st.substeps);
         max_speed = st.max_speed_m_s;
         let (p, m) = (st.phases, st.momentum);
         let times = [p.interface_s, p.curvature_s, p.energy_s, m.predictor_s, m.forces_s, m.pressure_s];
@@ -256,6 +322,24 @@ pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
     let cells = s.cells[0] * s.cells[1] * s.cells[2];
     let threads = rayon::current_num_threads();
     let rate = cells as f64 * s.steps as f64 / wall;
+    let pressure_bytes = stepper.flow().and_then(MeltFlow::flow).map_or(0.0, |f| {
+        let (setup, one) = (f.pressure_traffic_bytes(0), f.pressure_traffic_bytes(1));
+        substeps as f64 * setup + iterations as f64 * (one - setup)
+    });
+    let cell_steps = cells as f64 * s.steps as f64;
+    let stream = triad_bandwidth(STREAM_ELEMENTS, STREAM_REPETITIONS);
+    let traffic = |bytes_per_cell: f64, time_s: f64| PhaseTraffic::new(bytes_per_cell, time_s, cell_steps, stream);
+    let [b_interface, b_curvature, b_thermal, b_predictor, b_forces, b_other] = PHASE_BYTES_PER_CELL;
+    let bandwidth = BandwidthProfile {
+        interface: traffic(b_interface, phase[0]),
+        curvature: traffic(b_curvature, phase[1]),
+        thermal: traffic(b_thermal, phase[2]),
+        predictor: traffic(b_predictor, phase[3]),
+        forces: traffic(b_forces, phase[4]),
+        pressure: traffic(pressure_bytes / cell_steps.max(1.0), phase[5]),
+        other: traffic(b_other, phase[6]),
+    };
+    let bytes_per_cell_update = PHASE_BYTES_PER_CELL.iter().sum::<f64>() + bandwidth.pressure.bytes_per_cell;
     let liquidus = TI64_PAPER.liquidus;
     let temperature = stepper.solver().temperature();
     let liquid_cells = temperature.iter().filter(|&&t| t >= liquidus).count();
@@ -268,7 +352,11 @@ pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
         threads,
         dt_s: dt,
         max_speed_m_s: max_speed,
-        per_core_cell_updates_per_s: rate / threads as f64,
+        cell_updates_per_s_per_core: rate / threads as f64,
+        bytes_per_cell_update,
+        stream_bandwidth_gb_s: stream / 1e9,
+        bandwidth_bound_cell_updates_per_s_per_core: stream / bytes_per_cell_update / threads as f64,
+        bandwidth,
         profile: MeltProfile {
             interface_s: phase[0],
             curvature_s: phase[1],

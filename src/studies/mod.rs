@@ -12,3 +12,4 @@ pub mod extremes;
 pub mod gci;
 pub mod melt_bench;
 pub mod scene_edit;
+pub mod stream;

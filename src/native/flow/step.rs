@@ -191,6 +191,12 @@ impl FlowSolver {
         &self.layout
     }
 
+    /// Estimated memory traffic of one pressure set-up and solve of
+    /// `iterations` iterations, bytes ([`PoissonSolver::traffic_bytes`]).
+    pub fn pressure_traffic_bytes(&self, iterations: usize) -> f64 {
+        self.poisson.traffic_bytes(iterations)
+    }
+
     /// Place this solver's grid at `origin` (cells) in the whole domain: an
     /// active region ([`Layout::origin`]).
     pub fn set_origin(&mut self, origin: [usize; 3]) {

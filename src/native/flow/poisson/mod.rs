@@ -327,6 +327,37 @@ impl PoissonSolver {
         }
     }
 
+    /// Estimated memory traffic of one [`PoissonSolver::set_coefficients`]
+    /// and one [`PoissonSolver::solve`] of `iterations` CG iterations, bytes:
+    /// every pass over a whole array of a level counted once at 8 B a value
+    /// (a stencil's neighbours assumed in cache; the dense coarsest level and
+    /// the Dirichlet faces left out). The model is derived pass by pass in
+    /// docs/performance.md#pressure.
+    pub fn traffic_bytes(&self, iterations: usize) -> f64 {
+        let cells: Vec<f64> = self.levels.iter().map(|l| l.cells() as f64).collect();
+        let fine = cells[0];
+        let nu = self.smoothing as f64;
+        // One V-cycle: on every level above the coarsest, x zeroed (1), 2 nu
+        // sweeps (x read and written, b, three face coefficients, 1 / D: 7
+        // each), the residual (7), the restriction (r, and the coarse b
+        // written) and the prolongation (x read and written, the coarse x).
+        let vcycle: f64 = (0..cells.len().saturating_sub(1))
+            .map(|l| cells[l] * (1.0 + 14.0 * nu + 7.0 + 1.0 + 2.0) + 2.0 * cells[l + 1])
+            .sum();
+        // Set-up: the fine coefficients from beta (3 read, 3 written), the
+        // Dirichlet source (1), 1 / D (3 read, 1 written) on every level, and
+        // each coarse level's faces from the finer one's (3 read, 3 written).
+        let setup = fine * 7.0
+            + cells.iter().map(|c| 4.0 * c).sum::<f64>()
+            + (1..cells.len()).map(|l| 3.0 * cells[l - 1] + 3.0 * cells[l]).sum::<f64>();
+        // Solve: b (3), |b| (1), the initial and final residuals and norms (8
+        // each), the first preconditioning with r.z and d = z (4); per CG
+        // iteration the operator (6), five vector updates and dots (14) and a
+        // V-cycle.
+        let solve = fine * (3.0 + 1.0 + 8.0 + 8.0 + 4.0) + vcycle + iterations as f64 * (20.0 * fine + vcycle);
+        8.0 * (setup + solve)
+    }
+
     /// Face gradients of `p` (Pa/m) consistent with the operator:
     /// `div(beta grad p)` of [`PoissonSolver::apply`] is
     /// `sum_d (beta g_{d,+} - beta g_{d,-}) / h`. Interior faces
