@@ -349,15 +349,14 @@ pub fn run_melt(
             progress(StepProgress { step: solver.steps(), steps: steps.steps, time_s: t });
         }
     }
-    let ends =
-        StageEnd {
-            wall_time_s: lp.wall(),
-            dt,
-            metal_0: lp.metal_0,
-            scheme: scene.spec.time.scheme,
-            totals: lp.totals,
-            phases: lp.phases,
-        };
+    let ends = StageEnd {
+        wall_time_s: lp.wall(),
+        dt,
+        metal_0: lp.metal_0,
+        scheme: scene.spec.time.scheme,
+        totals: lp.totals,
+        phases: lp.phases,
+    };
     let mut run = finish(scene, path, alpha.surface_height, &lp.stepper, lp.history, lp.scan_end, &ends);
     if let Some(s) = &series {
         tracing::info!(

@@ -20,6 +20,7 @@
 //! step is stable too (the Darcy term holds the solid;
 //! docs/physics.md#viscosity-cap).
 
+use super::stream::{triad_bandwidth, STREAM_ELEMENTS, STREAM_REPETITIONS};
 use crate::geometry::substrate_alpha;
 use crate::material::flow::FlowLaw;
 use crate::material::thermal::ThermalLaw;
@@ -36,7 +37,6 @@ use crate::native::thermal::{Boundary, ImplicitSettings, SurfaceLosses, ThermalE
 use crate::native::vof::{Scheme, Settings};
 use crate::scene::scan::BeamState;
 use crate::scene::schema::{Deposition, TimeScheme};
-use super::stream::{triad_bandwidth, STREAM_ELEMENTS, STREAM_REPETITIONS};
 use serde::Serialize;
 use std::time::Instant;
 

@@ -204,12 +204,30 @@ impl Level {
     /// Diagonal `D_c` of cell `c` (0 for an uncoupled cell).
     #[inline(always)]
     fn diag(&self, c: usize) -> f64 {
-        let d = self.inv_diag[c];
-        if d > 0.0 {
-            1.0 / d
-        } else {
-            0.0
+        diag_of(self.inv_diag[c])
+    }
+
+    /// The face coefficients of row (j, k) when every cell of it but the two
+    /// ends has all its neighbours inside the box (no wrap, no box side):
+    /// there the stencil needs no test, and the loops over the row run
+    /// straight ([`RowCoefficients::sum`]).
+    #[inline]
+    fn interior_row(&self, j: usize, k: usize) -> Option<RowCoefficients<'_>> {
+        let [nx, ny, nz] = self.n;
+        let three_d = nz > 1;
+        if nx < 3 || j == 0 || j + 1 == ny || (three_d && (k == 0 || k + 1 == nz)) {
+            return None;
         }
+        let (q, plane) = (j + ny * k, nx * ny);
+        let (fx, fy, c) = ((nx + 1) * q, nx * (j + (ny + 1) * k), nx * q);
+        let none: &[f64] = &[];
+        Some(RowCoefficients {
+            cx: &self.cx[fx..fx + nx + 1],
+            cym: &self.cy[fy..fy + nx],
+            cyp: &self.cy[fy + nx..fy + 2 * nx],
+            czm: if three_d { &self.cz[c..c + nx] } else { none },
+            czp: if three_d { &self.cz[c + plane..c + plane + nx] } else { none },
+        })
     }
 
     /// `out = M p`.
@@ -217,9 +235,20 @@ impl Level {
         let [nx, ny, _] = self.n;
         let row = |(q, o): (usize, &mut [f64])| {
             let (j, k) = (q % ny, q / ny);
-            for (i, v) in o.iter_mut().enumerate() {
+            let general = |i: usize| {
                 let c = i + nx * q;
-                *v = self.diag(c) * p[c] - self.off_sum(|m| p[m], i, j, k);
+                self.diag(c) * p[c] - self.off_sum(|m| p[m], i, j, k)
+            };
+            match self.interior_row(j, k) {
+                Some(rc) => {
+                    let (x, d) = (Neighbours::of(p, self.n, q), &self.inv_diag[nx * q..nx * (q + 1)]);
+                    o[0] = general(0);
+                    for i in 1..nx - 1 {
+                        o[i] = diag_of(d[i]) * x.x[i] - rc.sum(&x, i);
+                    }
+                    o[nx - 1] = general(nx - 1);
+                }
+                None => o.iter_mut().enumerate().for_each(|(i, v)| *v = general(i)),
             }
         };
         if self.parallel() {
@@ -234,9 +263,21 @@ impl Level {
         let [nx, ny, _] = self.n;
         let row = |(q, o): (usize, &mut [f64])| {
             let (j, k) = (q % ny, q / ny);
-            for (i, v) in o.iter_mut().enumerate() {
+            let general = |i: usize| {
                 let c = i + nx * q;
-                *v = b[c] - self.diag(c) * x[c] + self.off_sum(|m| x[m], i, j, k);
+                b[c] - self.diag(c) * x[c] + self.off_sum(|m| x[m], i, j, k)
+            };
+            match self.interior_row(j, k) {
+                Some(rc) => {
+                    let xs = Neighbours::of(x, self.n, q);
+                    let (d, br) = (&self.inv_diag[nx * q..nx * (q + 1)], &b[nx * q..nx * (q + 1)]);
+                    o[0] = general(0);
+                    for i in 1..nx - 1 {
+                        o[i] = br[i] - diag_of(d[i]) * xs.x[i] + rc.sum(&xs, i);
+                    }
+                    o[nx - 1] = general(nx - 1);
+                }
+                None => o.iter_mut().enumerate().for_each(|(i, v)| *v = general(i)),
             }
         };
         if self.parallel() {
@@ -543,6 +584,118 @@ impl Level {
                             _ => c.cz[t1c + cnx * (t2c + cny * a_c)] = v,
                         }
                     }
+                }
+            }
+        }
+    }
+}
+
+/// The diagonal from its stored inverse (0 for an uncoupled cell).
+#[inline(always)]
+fn diag_of(inv: f64) -> f64 {
+    if inv > 0.0 {
+        1.0 / inv
+    } else {
+        0.0
+    }
+}
+
+/// The face coefficients of one interior row ([`Level::interior_row`]):
+/// the x-faces of its cells (`nx + 1`), and the low and high y- and z-faces
+/// (`nx` each; the z rows empty in 2-D).
+struct RowCoefficients<'a> {
+    cx: &'a [f64],
+    cym: &'a [f64],
+    cyp: &'a [f64],
+    czm: &'a [f64],
+    czp: &'a [f64],
+}
+
+/// A row of a level's values and its four neighbour rows (the z rows empty
+/// in 2-D or on a box side, where [`Level::interior_row`] is `None`).
+struct Neighbours<'a> {
+    x: &'a [f64],
+    ym: &'a [f64],
+    yp: &'a [f64],
+    zm: &'a [f64],
+    zp: &'a [f64],
+}
+
+impl<'a> Neighbours<'a> {
+    /// Row `q = j + ny k` of `v` on a level of `n` cells and its neighbours,
+    /// for an interior row.
+    #[inline]
+    fn of(v: &'a [f64], n: [usize; 3], q: usize) -> Neighbours<'a> {
+        let [nx, ny, nz] = n;
+        let (c, plane) = (nx * q, nx * ny);
+        let row = |start: usize| &v[start..start + nx];
+        let none: &[f64] = &[];
+        Neighbours {
+            x: row(c),
+            ym: row(c - nx),
+            yp: row(c + nx),
+            zm: if nz > 1 { row(c - plane) } else { none },
+            zp: if nz > 1 { row(c + plane) } else { none },
+        }
+    }
+}
+
+impl RowCoefficients<'_> {
+    /// `sum_f c_f x_nb(f)` of cell `i` (`0 < i < nx - 1`) of the row, the
+    /// terms added in the order of [`Level::off_sum`] (x-, x+, y-, y+, z-,
+    /// z+), so the value is bit-identical to it.
+    #[inline(always)]
+    fn sum(&self, x: &Neighbours<'_>, i: usize) -> f64 {
+        let s = self.cx[i] * x.x[i - 1] + self.cx[i + 1] * x.x[i + 1] + self.cym[i] * x.ym[i] + self.cyp[i] * x.yp[i];
+        if self.czm.is_empty() {
+            s
+        } else {
+            s + self.czm[i] * x.zm[i] + self.czp[i] * x.zp[i]
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A level of `n` cells with random positive face coefficients.
+    fn random_level(n: [usize; 3], periodic: [bool; 3], rng: &mut ChaCha8Rng) -> Level {
+        let mut l = Level::new(n, periodic, [1, 1, 1]);
+        for c in [&mut l.cx, &mut l.cy, &mut l.cz] {
+            c.iter_mut().for_each(|v| *v = rng.random_range(0.1..10.0));
+        }
+        l.finish();
+        l
+    }
+
+    #[test]
+    fn the_straight_row_loops_give_the_bits_of_the_general_stencil() {
+        // `apply` and `residual` take interior rows without the per-cell
+        // side tests; every cell must get exactly the value the general
+        // stencil (`off_sum`) gives it, in 2-D and 3-D, with and without
+        // periodic directions, on thin and odd boxes.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let shapes = [[5, 4, 3], [7, 6, 1], [3, 3, 3], [2, 5, 4], [9, 3, 5], [6, 7, 8]];
+        for n in shapes {
+            for periodic in [[false; 3], [true, false, false], [false, true, true], [true; 3]] {
+                let l = random_level(n, periodic, &mut rng);
+                let cells = l.cells();
+                let x: Vec<f64> = (0..cells).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let b: Vec<f64> = (0..cells).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let (mut out, mut r) = (vec![0.0; cells], vec![0.0; cells]);
+                l.apply(&x, &mut out);
+                l.residual(&x, &b, &mut r);
+                let [nx, ny, _] = n;
+                for c in 0..cells {
+                    let (i, j, k) = (c % nx, (c / nx) % ny, c / (nx * ny));
+                    let s = l.off_sum(|m| x[m], i, j, k);
+                    let applied = l.diag(c) * x[c] - s;
+                    let residual = b[c] - l.diag(c) * x[c] + s;
+                    assert!(out[c].to_bits() == applied.to_bits(), "apply {n:?} {periodic:?} cell {c}");
+                    assert!(r[c].to_bits() == residual.to_bits(), "residual {n:?} {periodic:?} cell {c}");
                 }
             }
         }
