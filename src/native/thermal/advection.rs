@@ -13,30 +13,29 @@
 
 use super::{ThermalError, ThermalSolver};
 use crate::mesh::layout::face_index;
-use crate::mesh::CellBox;
+use crate::mesh::{CellBox, Grid};
 use crate::native::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
+use rayon::prelude::*;
 
-/// A face with a flow: the cell below and above it (`None` beyond the box
-/// side), the donor cell, and the energy flux along +axis per cell volume.
-type FaceFlux = (Option<usize>, Option<usize>, usize, f64);
-
-/// Reusable buffers of [`ThermalSolver::advect`].
+/// Reusable buffers of [`ThermalSolver::advect`], on the touched box (the
+/// region and one layer of cells around it; [`Frame`]) and on the region's
+/// faces.
 #[derive(Debug, Clone, Default)]
 pub(super) struct AdvectionWork {
-    cells: Vec<usize>,
+    /// Enthalpy per touched cell, J/m3.
     h: Vec<f64>,
-    faces: Vec<FaceFlux>,
+    /// Energy flux along +axis per cell volume of each face of the region
+    /// (0 where the volume flux is 0).
+    flux: [Vec<f64>; 3],
     bounds: BoundsWork,
 }
 
-/// Reusable buffers of the local bounds ([`limit_outflow`]).
+/// Reusable buffers of the local bounds ([`limit_outflow`]), per touched
+/// cell.
 #[derive(Debug, Clone, Default)]
 struct BoundsWork {
-    t_lo: Vec<f64>,
-    t_hi: Vec<f64>,
     floor: Vec<f64>,
     ceiling: Vec<f64>,
-    out: Vec<f64>,
     scale: Vec<f64>,
 }
 
@@ -50,6 +49,128 @@ pub struct AdvectionFluxes<'a> {
     pub volume: [&'a [f64]; 3],
     /// Metal volume moved through each face, cell volumes.
     pub metal: [&'a [f64]; 3],
+}
+
+/// One face of the region seen from a cell: the axis, the face's index in
+/// the region's face layout, whether the cell is the face's upper cell
+/// (the face is its low face), and the face's two cells (`None` beyond
+/// the box side), as global indices.
+#[derive(Clone, Copy)]
+struct CellFace {
+    d: usize,
+    f: usize,
+    upper_side: bool,
+    lower: Option<usize>,
+    upper: Option<usize>,
+}
+
+impl CellFace {
+    /// The donor cell of a face with volume flux `phi`; across a box side
+    /// the inflow comes at the inner cell's temperature (zero gradient).
+    #[inline]
+    fn donor(&self, phi: f64) -> usize {
+        let d = if phi > 0.0 { self.lower.or(self.upper) } else { self.upper.or(self.lower) };
+        // A face always has a cell on one side at least.
+        d.unwrap_or(usize::MAX)
+    }
+
+    /// The face's other cell, seen from this one (`None` beyond the box).
+    #[inline]
+    fn neighbour(&self) -> Option<usize> {
+        if self.upper_side {
+            self.lower
+        } else {
+            self.upper
+        }
+    }
+}
+
+/// The grid, the region and the touched box, with the index maps between
+/// them.
+#[derive(Clone, Copy)]
+struct Frame {
+    g: Grid,
+    region: CellBox,
+    touched: CellBox,
+    dims: usize,
+}
+
+impl Frame {
+    /// Index in the touched box of the touched cell `q` (global coordinates).
+    #[inline]
+    fn local(&self, q: [usize; 3]) -> usize {
+        let (lo, n) = (self.touched.lo, self.touched.n);
+        (q[0] - lo[0]) + n[0] * ((q[1] - lo[1]) + n[1] * (q[2] - lo[2]))
+    }
+
+    /// Index in the touched box of the global cell `c`.
+    #[inline]
+    fn local_of(&self, c: usize) -> usize {
+        let (nx, ny) = (self.g.nx, self.g.ny);
+        self.local([c % nx, (c / nx) % ny, c / (nx * ny)])
+    }
+
+    /// The region's faces of the touched cell `q`, in the order the
+    /// face-by-face sweep (axis by axis, each axis's faces in index order)
+    /// meets them: per axis the low face, then the high face. Every sum
+    /// over a cell's faces runs in this order, so it is bit-identical to
+    /// that sweep's.
+    #[inline]
+    fn faces_of(&self, q: [usize; 3], mut visit: impl FnMut(CellFace)) {
+        let (lo, n) = (self.region.lo, self.region.n);
+        let lim = [self.g.nx, self.g.ny, self.g.nz];
+        let stride = [1, self.g.nx, self.g.nx * self.g.ny];
+        let c = q[0] + stride[1] * q[1] + stride[2] * q[2];
+        for d in 0..self.dims {
+            let across = (0..3).all(|e| e == d || (q[e] >= lo[e] && q[e] < lo[e] + n[e]));
+            if !across {
+                continue;
+            }
+            let mut fq: [usize; 3] = std::array::from_fn(|e| q[e].wrapping_sub(lo[e]));
+            // The low face (this cell above it), at position q[d].
+            if q[d] >= lo[d] && q[d] - lo[d] <= n[d] {
+                let lower = (q[d] > 0).then(|| c - stride[d]);
+                visit(CellFace { d, f: face_index(n, d, fq), upper_side: true, lower, upper: Some(c) });
+            }
+            // The high face (this cell below it), at position q[d] + 1.
+            if q[d] + 1 >= lo[d] && q[d] + 1 - lo[d] <= n[d] {
+                fq[d] = q[d] + 1 - lo[d];
+                let upper = (q[d] + 1 < lim[d]).then(|| c + stride[d]);
+                visit(CellFace { d, f: face_index(n, d, fq), upper_side: false, lower: Some(c), upper });
+            }
+        }
+    }
+
+    /// Run `per_cell(q, values)` over the touched cells `q` (global
+    /// coordinates), in parallel by touched z-plane; `values` are the cell's
+    /// entries of each of `arrays` (touched-box layout, sized here), mutable.
+    fn for_cells<const K: usize>(
+        &self,
+        arrays: [&mut Vec<f64>; K],
+        per_cell: impl Fn([usize; 3], [&mut f64; K]) + Sync,
+    ) {
+        let (lo, n) = (self.touched.lo, self.touched.n);
+        let plane = n[0] * n[1];
+        let mut chunks: Vec<Vec<&mut [f64]>> = (0..n[2]).map(|_| Vec::with_capacity(K)).collect();
+        for a in arrays {
+            a.resize(plane * n[2], 0.0);
+            for (k, ch) in a.chunks_mut(plane).enumerate() {
+                chunks[k].push(ch);
+            }
+        }
+        chunks.into_par_iter().enumerate().for_each(|(k, mut planes)| {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    let q = [lo[0] + i, lo[1] + j, lo[2] + k];
+                    let l = i + n[0] * j;
+                    let mut each = planes.iter_mut();
+                    let vals: [&mut f64; K] =
+                        std::array::from_fn(|_| &mut each.next().expect("one plane per array")[l]);
+                    per_cell(q, vals);
+                }
+            }
+        });
+    }
 }
 
 impl ThermalSolver {
@@ -89,35 +210,37 @@ impl ThermalSolver {
         w: &mut AdvectionWork,
     ) -> Result<f64, ThermalError> {
         let g = self.grid;
-        let n = g.cells();
         let dims = if g.nz == 1 { 2 } else { 3 };
         let law = self.law;
         // The cells a face of the region can change: the region and one
         // layer around it.
         let touched = fluxes.region.grown([1, 1, usize::from(dims == 3)], &g);
-        w.cells.clear();
-        w.cells.extend(touched.cell_indices(&g));
-        let cells = w.cells.as_slice();
-        let h = &mut w.h;
-        h.resize(n, 0.0);
-        for &c in cells {
-            h[c] = law.enthalpy(self.alpha[c], self.temperature[c]);
-        }
-        self.upwind_faces(fluxes, dims, &mut w.faces);
-        for face in w.faces.iter() {
-            apply_flux(h, face, face.3);
-        }
-        let local = Local { law: &law, temperature: &self.temperature, alpha_new, cells };
-        limit_outflow(&local, &mut w.faces, h, &mut w.bounds);
-        let mut boundary_in = 0.0;
-        for &(a, b, _, flux) in w.faces.iter() {
-            match (a, b) {
-                (Some(_), None) => boundary_in -= flux,
-                (None, Some(_)) => boundary_in += flux,
-                _ => {}
-            }
-        }
-        self.temperatures_from_enthalpy(alpha_new, cells, h)?;
+        let frame = Frame { g, region: fluxes.region, touched, dims };
+        let (alpha, temperature) = (&self.alpha, &self.temperature);
+        frame.for_cells([&mut w.h], |q, [h]| {
+            let c = g.index(q[0], q[1], q[2]);
+            *h = law.enthalpy(alpha[c], temperature[c]);
+        });
+        self.upwind_faces(&frame, fluxes, &mut w.flux);
+        // The enthalpy change of every touched cell: the sum of its faces'
+        // fluxes, in the sweep's order.
+        let flux = &w.flux;
+        frame.for_cells([&mut w.h], |q, [h]| {
+            frame.faces_of(q, |cf| {
+                if fluxes.volume[cf.d][cf.f] != 0.0 {
+                    let e = flux[cf.d][cf.f];
+                    if cf.upper_side {
+                        *h += e;
+                    } else {
+                        *h -= e;
+                    }
+                }
+            });
+        });
+        let local = Local { law: &law, temperature: &self.temperature, alpha_new };
+        limit_outflow(&local, &frame, fluxes, &mut w.flux, &mut w.h, &mut w.bounds);
+        let boundary_in = boundary_inflow(&frame, fluxes, &w.flux);
+        self.temperatures_from_enthalpy(alpha_new, &frame, &w.h)?;
         self.alpha.copy_from_slice(alpha_new);
         self.refresh_interface();
         let boundary_j = boundary_in * g.cell_volume();
@@ -125,82 +248,92 @@ impl ThermalSolver {
         Ok(boundary_j)
     }
 
-    /// Every face of the region with a flow, with its donor-cell energy
-    /// flux: the metal volume at the metal's enthalpy, the rest at the
-    /// gas's, both at the donor's temperature.
-    fn upwind_faces(&self, fluxes: &AdvectionFluxes<'_>, dims: usize, faces: &mut Vec<FaceFlux>) {
+    /// The donor-cell energy flux of every face of the region with a flow:
+    /// the metal volume at the metal's enthalpy, the rest at the gas's,
+    /// both at the donor's temperature (in parallel by face plane).
+    fn upwind_faces(&self, frame: &Frame, fluxes: &AdvectionFluxes<'_>, flux: &mut [Vec<f64>; 3]) {
         let g = self.grid;
-        let (nx, ny, nz) = (g.nx, g.ny, g.nz);
         let law = self.law;
         let region = fluxes.region;
-        let n3 = [nx, ny, nz];
-        // Every face with a flow: (cell below, cell above, donor, energy
-        // flux along +axis per cell volume).
-        faces.clear();
-        for d in 0..dims {
+        let lim = [g.nx, g.ny, g.nz];
+        let stride = [1, g.nx, g.nx * g.ny];
+        let temperature = &self.temperature;
+        for (d, flux_d) in flux.iter_mut().enumerate().take(frame.dims) {
             let mut fd = region.n;
             fd[d] += 1;
-            for k in 0..fd[2] {
+            flux_d.resize(fd[0] * fd[1] * fd[2], 0.0);
+            flux_d.par_chunks_mut(fd[0] * fd[1]).enumerate().for_each(|(k, plane)| {
                 for j in 0..fd[1] {
                     for i in 0..fd[0] {
-                        let f = face_index(region.n, d, [i, j, k]);
-                        let phi = fluxes.volume[d][f];
+                        let f = i + fd[0] * j;
+                        let face = face_index(region.n, d, [i, j, k]);
+                        let phi = fluxes.volume[d][face];
                         if phi == 0.0 {
+                            plane[f] = 0.0;
                             continue;
                         }
                         let q = [i + region.lo[0], j + region.lo[1], k + region.lo[2]];
-                        let pos = q[d];
-                        let lower = (pos > 0).then(|| {
-                            let mut c = q;
-                            c[d] -= 1;
-                            c[0] + nx * (c[1] + ny * c[2])
-                        });
-                        let upper = (pos < n3[d]).then(|| q[0] + nx * (q[1] + ny * q[2]));
-                        // The donor; across a box side the inflow comes at the
-                        // inner cell's temperature (zero gradient).
+                        let at = q[0] * stride[0] + q[1] * stride[1] + q[2] * stride[2];
+                        let lower = (q[d] > 0).then(|| at - stride[d]);
+                        let upper = (q[d] < lim[d]).then_some(at);
                         let donor = if phi > 0.0 { lower.or(upper) } else { upper.or(lower) };
-                        let Some(donor) = donor else { continue };
-                        let t = self.temperature[donor];
-                        let metal = fluxes.metal[d][f];
-                        let flux = metal * law.enthalpy(1.0, t) + (phi - metal) * law.enthalpy(0.0, t);
-                        faces.push((lower, upper, donor, flux));
+                        let Some(donor) = donor else {
+                            plane[f] = 0.0;
+                            continue;
+                        };
+                        let t = temperature[donor];
+                        let metal = fluxes.metal[d][face];
+                        plane[f] = metal * law.enthalpy(1.0, t) + (phi - metal) * law.enthalpy(0.0, t);
                     }
                 }
-            }
+            });
         }
     }
 
     /// Recover each touched cell's temperature from its new enthalpy and
-    /// metal fraction, and update the peak temperature.
-    fn temperatures_from_enthalpy(
-        &mut self,
-        alpha_new: &[f64],
-        cells: &[usize],
-        h: &[f64],
-    ) -> Result<(), ThermalError> {
+    /// metal fraction, and update the peak temperature (in parallel by
+    /// plane; a failure names the first failing cell in index order).
+    fn temperatures_from_enthalpy(&mut self, alpha_new: &[f64], frame: &Frame, h: &[f64]) -> Result<(), ThermalError> {
         let g = self.grid;
         let (nx, ny) = (g.nx, g.ny);
         let law = self.law;
-        for &c in cells {
-            let a = alpha_new[c];
-            let t_old = self.temperature[c];
-            let delta = h[c] - law.enthalpy(a, t_old);
-            match law.solve(a, t_old, delta, 0.0) {
-                Some(t) => self.temperature[c] = t,
-                None => {
-                    return Err(ThermalError::Unstable {
-                        step: self.clock.steps() + 1,
-                        time_s: self.clock.time(),
-                        i: c % nx,
-                        j: (c / nx) % ny,
-                        k: c / (nx * ny),
-                        temperature_k: t_old,
-                    })
+        let (lo, n) = (frame.touched.lo, frame.touched.n);
+        let plane = nx * ny;
+        let failed = self
+            .temperature
+            .par_chunks_mut(plane)
+            .zip(self.peak.par_chunks_mut(plane))
+            .enumerate()
+            .skip(lo[2])
+            .take(n[2])
+            .filter_map(|(k, (t_plane, peak_plane))| {
+                for j in lo[1]..lo[1] + n[1] {
+                    for i in lo[0]..lo[0] + n[0] {
+                        let (p, c) = (i + nx * j, i + nx * (j + ny * k));
+                        let a = alpha_new[c];
+                        let t_old = t_plane[p];
+                        let delta = h[frame.local([i, j, k])] - law.enthalpy(a, t_old);
+                        match law.solve(a, t_old, delta, 0.0) {
+                            Some(t) => t_plane[p] = t,
+                            None => return Some((c, t_old)),
+                        }
+                        peak_plane[p] = peak_plane[p].max(t_plane[p]);
+                    }
                 }
-            }
-            self.peak[c] = self.peak[c].max(self.temperature[c]);
+                None
+            })
+            .min_by_key(|&(c, _)| c);
+        match failed {
+            None => Ok(()),
+            Some((c, temperature_k)) => Err(ThermalError::Unstable {
+                step: self.clock.steps() + 1,
+                time_s: self.clock.time(),
+                i: c % nx,
+                j: (c / nx) % ny,
+                k: c / (nx * ny),
+                temperature_k,
+            }),
         }
-        Ok(())
     }
 
     /// Rebuild everything derived from alpha: the surface density, the
@@ -240,23 +373,53 @@ impl ThermalSolver {
     }
 }
 
-/// Adds `flux` leaving the face's lower cell and entering its upper one.
-fn apply_flux(h: &mut [f64], face: &FaceFlux, flux: f64) {
-    if let Some(a) = face.0 {
-        h[a] -= flux;
+/// The energy that entered through the domain's sides over the region's
+/// faces on them, per cell volume, summed face by face in the sweep's order
+/// (axis by axis, each axis's faces in index order).
+fn boundary_inflow(frame: &Frame, fluxes: &AdvectionFluxes<'_>, flux: &[Vec<f64>; 3]) -> f64 {
+    let region = frame.region;
+    let lim = [frame.g.nx, frame.g.ny, frame.g.nz];
+    let mut total = 0.0;
+    for (d, flux_d) in flux.iter().enumerate().take(frame.dims) {
+        let mut fd = region.n;
+        fd[d] += 1;
+        // The region's face positions along d on a domain side, in order.
+        let sides: Vec<usize> = [0, region.n[d]]
+            .into_iter()
+            .filter(|&p| region.lo[d] + p == 0 || region.lo[d] + p == lim[d])
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        for k in 0..fd[2] {
+            for j in 0..fd[1] {
+                for i in 0..fd[0] {
+                    let q = [i, j, k];
+                    if !sides.contains(&q[d]) {
+                        continue;
+                    }
+                    let f = face_index(region.n, d, q);
+                    if fluxes.volume[d][f] == 0.0 {
+                        continue;
+                    }
+                    // Out through a high side, in through a low one.
+                    if region.lo[d] + q[d] == 0 {
+                        total += flux_d[f];
+                    } else {
+                        total -= flux_d[f];
+                    }
+                }
+            }
+        }
     }
-    if let Some(b) = face.1 {
-        h[b] += flux;
-    }
+    total
 }
 
-/// What the local bounds read: the law, the old temperatures, the new
-/// metal fraction and the touched cells.
+/// What the local bounds read: the law, the old temperatures and the new
+/// metal fraction.
 struct Local<'a> {
     law: &'a crate::material::thermal::ThermalLaw,
     temperature: &'a [f64],
     alpha_new: &'a [f64],
-    cells: &'a [usize],
 }
 
 /// Local bounds: the donor-cell flux assumes the metal leaving a cell
@@ -265,65 +428,118 @@ struct Local<'a> {
 /// splash's path), and could drive its enthalpy below zero. Such a cell
 /// scales its outflow (flux form: every change is a face flux, shared,
 /// so energy stays exact) until it ends within the temperatures of its
-/// neighbourhood; repeated since the neighbours' inflow changes.
-fn limit_outflow(local: &Local<'_>, faces: &mut [FaceFlux], h: &mut [f64], w: &mut BoundsWork) {
-    let n = h.len();
-    let (t_lo, t_hi) = (&mut w.t_lo, &mut w.t_hi);
-    t_lo.resize(n, 0.0);
-    t_hi.resize(n, 0.0);
-    for &c in local.cells {
-        t_lo[c] = local.temperature[c];
-        t_hi[c] = local.temperature[c];
-    }
-    for &(a, b, _, _) in faces.iter() {
-        if let (Some(a), Some(b)) = (a, b) {
-            let (ta, tb) = (local.temperature[a], local.temperature[b]);
-            t_lo[a] = t_lo[a].min(tb);
-            t_lo[b] = t_lo[b].min(ta);
-            t_hi[a] = t_hi[a].max(tb);
-            t_hi[b] = t_hi[b].max(ta);
-        }
-    }
-    let (floor, ceiling) = (&mut w.floor, &mut w.ceiling);
-    floor.resize(n, 0.0);
-    ceiling.resize(n, 0.0);
-    for &c in local.cells {
-        floor[c] = local.law.enthalpy(local.alpha_new[c], t_lo[c]);
-        ceiling[c] = local.law.enthalpy(local.alpha_new[c], t_hi[c]);
-    }
-    let (out, scale) = (&mut w.out, &mut w.scale);
-    out.resize(n, 0.0);
-    scale.resize(n, 1.0);
-    for _ in 0..20 {
-        for &c in local.cells {
-            out[c] = 0.0;
-        }
-        for &(a, _, donor, flux) in faces.iter() {
-            // Energy leaving the donor through this face.
-            out[donor] += if Some(donor) == a { flux } else { -flux };
-        }
-        let mut any = false;
-        for &c in local.cells {
-            scale[c] = 1.0;
-            let tol = 1e-12 * (floor[c].abs() + ceiling[c].abs());
-            if out[c] > 0.0 && h[c] < floor[c] - tol {
-                scale[c] = (1.0 - (floor[c] - h[c]) / out[c]).max(0.0);
-                any = true;
-            } else if out[c] > 0.0 && h[c] > ceiling[c] + tol {
-                scale[c] = 1.0 + (h[c] - ceiling[c]) / out[c];
-                any = true;
+/// neighbourhood; repeated since the neighbours' inflow changes. Each
+/// cell's sums run over its faces in the sweep's order ([`Frame::faces_of`]).
+fn limit_outflow(
+    local: &Local<'_>,
+    frame: &Frame,
+    fluxes: &AdvectionFluxes<'_>,
+    flux: &mut [Vec<f64>; 3],
+    h: &mut Vec<f64>,
+    w: &mut BoundsWork,
+) {
+    let g = frame.g;
+    let t = local.temperature;
+    // The enthalpies of the coldest and hottest neighbour across a face
+    // with a flow (the cell's own temperature included).
+    frame.for_cells([&mut w.floor, &mut w.ceiling], |q, [floor, ceiling]| {
+        let c = g.index(q[0], q[1], q[2]);
+        let (mut lo, mut hi) = (t[c], t[c]);
+        frame.faces_of(q, |cf| {
+            if let (Some(_), Some(_), Some(nb)) = (cf.lower, cf.upper, cf.neighbour()) {
+                if fluxes.volume[cf.d][cf.f] != 0.0 {
+                    lo = lo.min(t[nb]);
+                    hi = hi.max(t[nb]);
+                }
             }
-        }
-        if !any {
+        });
+        *floor = local.law.enthalpy(local.alpha_new[c], lo);
+        *ceiling = local.law.enthalpy(local.alpha_new[c], hi);
+    });
+    for _ in 0..20 {
+        let (floor, ceiling, hh, fl) = (&w.floor, &w.ceiling, &*h, &*flux);
+        let any = std::sync::atomic::AtomicBool::new(false);
+        frame.for_cells([&mut w.scale], |q, [scale]| {
+            let c = g.index(q[0], q[1], q[2]);
+            let l = frame.local(q);
+            // Energy leaving the cell through the faces it is the donor of.
+            let mut out = 0.0;
+            frame.faces_of(q, |cf| {
+                let phi = fluxes.volume[cf.d][cf.f];
+                if phi != 0.0 && cf.donor(phi) == c {
+                    let e = fl[cf.d][cf.f];
+                    out += if cf.upper_side { -e } else { e };
+                }
+            });
+            *scale = 1.0;
+            let tol = 1e-12 * (floor[l].abs() + ceiling[l].abs());
+            if out > 0.0 && hh[l] < floor[l] - tol {
+                *scale = (1.0 - (floor[l] - hh[l]) / out).max(0.0);
+                any.store(true, std::sync::atomic::Ordering::Relaxed);
+            } else if out > 0.0 && hh[l] > ceiling[l] + tol {
+                *scale = 1.0 + (hh[l] - ceiling[l]) / out;
+                any.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        });
+        if !any.into_inner() {
             break;
         }
-        for face in faces.iter_mut() {
-            let s = scale[face.2];
-            if s != 1.0 {
-                let change = face.3 * (s - 1.0);
-                apply_flux(h, face, change);
-                face.3 *= s;
+        let (scale, fl) = (&w.scale, &*flux);
+        let scale_of = |cf: &CellFace, phi: f64| scale[frame.local_of(cf.donor(phi))];
+        // The enthalpy change of the scaled faces, then the faces' new fluxes.
+        frame.for_cells([h], |q, [h]| {
+            frame.faces_of(q, |cf| {
+                let phi = fluxes.volume[cf.d][cf.f];
+                if phi == 0.0 {
+                    return;
+                }
+                let s = scale_of(&cf, phi);
+                if s != 1.0 {
+                    let change = fl[cf.d][cf.f] * (s - 1.0);
+                    if cf.upper_side {
+                        *h += change;
+                    } else {
+                        *h -= change;
+                    }
+                }
+            });
+        });
+        scale_faces(frame, fluxes, flux, scale);
+    }
+}
+
+/// Every face of the region with a flow takes its donor's outflow scale.
+fn scale_faces(frame: &Frame, fluxes: &AdvectionFluxes<'_>, flux: &mut [Vec<f64>; 3], scale: &[f64]) {
+    let g = frame.g;
+    let region = frame.region;
+    let lim = [g.nx, g.ny, g.nz];
+    let stride = [1, g.nx, g.nx * g.ny];
+    for (d, flux_d) in flux.iter_mut().enumerate().take(frame.dims) {
+        let mut fd = region.n;
+        fd[d] += 1;
+        flux_d.par_chunks_mut(fd[0] * fd[1]).enumerate().for_each(|(k, plane)| {
+            for j in 0..fd[1] {
+                for i in 0..fd[0] {
+                    let face = face_index(region.n, d, [i, j, k]);
+                    let phi = fluxes.volume[d][face];
+                    if phi == 0.0 {
+                        continue;
+                    }
+                    let q = [i + region.lo[0], j + region.lo[1], k + region.lo[2]];
+                    let at = q[0] * stride[0] + q[1] * stride[1] + q[2] * stride[2];
+                    let cf = CellFace {
+                        d,
+                        f: face,
+                        upper_side: false,
+                        lower: (q[d] > 0).then(|| at - stride[d]),
+                        upper: (q[d] < lim[d]).then_some(at),
+                    };
+                    let s = scale[frame.local_of(cf.donor(phi))];
+                    if s != 1.0 {
+                        plane[i + fd[0] * j] *= s;
+                    }
+                }
             }
-        }
+        });
     }
 }

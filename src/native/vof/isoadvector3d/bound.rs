@@ -7,6 +7,7 @@ use super::IsoWork3;
 use crate::mesh::Grid;
 use crate::native::vof::velocity::FaceView;
 use crate::native::vof::Settings;
+use rayon::prelude::*;
 
 /// Which face array.
 #[derive(Clone, Copy)]
@@ -162,36 +163,36 @@ pub(super) fn limit_fluxes(
     let tol = st.bound_tol;
     let mut limited = 0;
     w.anew.resize(nx * ny * nz, 0.0);
+    let mut flagged = Vec::new();
     for pass in 0..=passes {
-        for k in 0..nz {
-            for j in 0..ny {
-                let xr = (nx + 1) * (j + ny * k);
-                let yr = nx * (j + (ny + 1) * k);
-                let cr = nx * (j + ny * k);
-                for i in 0..nx {
-                    let c = cr + i;
-                    let div = (w.fx[xr + i + 1] - w.fx[xr + i])
-                        + (w.fy[yr + i + nx] - w.fy[yr + i])
-                        + (w.fz[c + nx * ny] - w.fz[c]);
-                    w.anew[c] = alpha[c] - div;
-                }
+        let (fx, fy, fz) = (&w.fx, &w.fy, &w.fz);
+        w.anew.par_chunks_mut(nx).enumerate().for_each(|(q, row)| {
+            let (j, k) = (q % ny, q / ny);
+            let xr = (nx + 1) * (j + ny * k);
+            let yr = nx * (j + (ny + 1) * k);
+            let cr = nx * q;
+            for (i, v) in row.iter_mut().enumerate() {
+                let c = cr + i;
+                let div = (fx[xr + i + 1] - fx[xr + i]) + (fy[yr + i + nx] - fy[yr + i]) + (fz[c + nx * ny] - fz[c]);
+                *v = alpha[c] - div;
             }
-        }
+        });
         if pass == passes {
             break;
         }
-        let mut any = false;
-        for c in 0..nx * ny * nz {
-            let an = w.anew[c];
-            if an < -tol || an > 1.0 + tol {
-                any = true;
-                limited += 1;
-                let ijk = [c % nx, (c / nx) % ny, c / (nx * ny)];
-                limit_cell(grid, alpha[c], an, vel, kdt, periodic, ijk, pass >= passes / 2, w);
-            }
-        }
-        if !any {
+        // The cells out of range, in order (found in parallel; `anew` does
+        // not change while they are limited one after the other).
+        flagged.clear();
+        flagged.par_extend(
+            w.anew.par_iter().enumerate().filter(|&(_, &an)| an < -tol || an > 1.0 + tol).map(|(c, &an)| (c, an)),
+        );
+        if flagged.is_empty() {
             break;
+        }
+        for &(c, an) in &flagged {
+            limited += 1;
+            let ijk = [c % nx, (c / nx) % ny, c / (nx * ny)];
+            limit_cell(grid, alpha[c], an, vel, kdt, periodic, ijk, pass >= passes / 2, w);
         }
     }
     limited
@@ -203,6 +204,10 @@ pub(super) fn clean_up(grid: &Grid, alpha: &mut [f64], vel: &FaceView, periodic:
     let (nx, ny, nz) = (grid.nx, grid.ny, grid.nz);
     let tol = st.bound_tol;
     let mut moved = 0.0;
+    // Nothing to clean (the common case), found in parallel.
+    if alpha.par_iter().all(|&a| a <= 1.0 + tol && a >= -tol) {
+        return moved;
+    }
     for _ in 0..st.bound_sweeps {
         let mut any = false;
         for c in 0..nx * ny * nz {

@@ -71,6 +71,7 @@ use super::plic3d::{box_volume, Padded3};
 use super::velocity::{Boundary, FaceView};
 use super::{Settings, VofError};
 use crate::mesh::Grid;
+use rayon::prelude::*;
 
 /// Reusable buffers of the 3-D isoAdvector step.
 #[derive(Debug, Clone, Default)]
@@ -104,16 +105,16 @@ fn vertex_values(grid: &Grid, pad: &Padded3, vert: &mut Vec<f64>) {
     let (vx, vxy) = (nx + 1, (nx + 1) * (ny + 1));
     vert.resize(vxy * (nz + 1), 0.0);
     let p = &pad.a;
-    for k in 0..=nz {
+    vert.par_chunks_mut(vxy).enumerate().for_each(|(k, plane)| {
         for j in 0..=ny {
             for i in 0..=nx {
                 let q = i + sx * j + sxy * k;
                 let s = p[q] + p[q + 1] + p[q + sx] + p[q + sx + 1];
                 let t = p[q + sxy] + p[q + sxy + 1] + p[q + sxy + sx] + p[q + sxy + sx + 1];
-                vert[i + vx * j + vxy * k] = 0.125 * (s + t);
+                plane[i + vx * j] = 0.125 * (s + t);
             }
         }
-    }
+    });
 }
 
 /// The eight corner values of cell (i, j, k), corner `b = bx + 2 by + 4 bz`.
@@ -219,19 +220,21 @@ pub fn iso_step3(
     // 1. Vertex values.
     w.pad.fill(grid, alpha, vel.boundary);
     vertex_values(grid, &w.pad, &mut w.vert);
-    // 2-3. Isofaces of the surface cells.
+    // 2-3. Isofaces of the surface cells (each cell on its own: in
+    // parallel by plane).
     w.iso.resize(ncell, [0.0; 7]);
     w.surf.clear();
     w.surf.resize(ncell, false);
-    for k in 0..nz {
+    let vert = &w.vert;
+    w.iso.par_chunks_mut(nx * ny).zip(w.surf.par_chunks_mut(nx * ny)).enumerate().for_each(|(k, (iso, surf))| {
         for j in 0..ny {
             for i in 0..nx {
-                let c = i + nx * (j + ny * k);
+                let (q, c) = (i + nx * j, i + nx * (j + ny * k));
                 let a = alpha[c];
                 if !(a > tol && a < 1.0 - tol) {
                     continue;
                 }
-                let v = corners(grid, &w.vert, i, j, k);
+                let v = corners(grid, vert, i, j, k);
                 if let Some(face) = iso_face3(&v, a) {
                     let [xs, ys, zs] = face.centre;
                     let xl = i + (nx + 1) * (j + ny * k);
@@ -240,57 +243,58 @@ pub fn iso_step3(
                     let vs = vel.v[yl] + (vel.v[yl + nx] - vel.v[yl]) * ys;
                     let ws = vel.w[c] + (vel.w[c + nx * ny] - vel.w[c]) * zs;
                     let [n0, n1, n2] = face.normal;
-                    w.iso[c] = [xs, ys, zs, n0, n1, n2, (us * n0 + vs * n1 + ws * n2) * kdt];
-                    w.surf[c] = true;
+                    iso[q] = [xs, ys, zs, n0, n1, n2, (us * n0 + vs * n1 + ws * n2) * kdt];
+                    surf[q] = true;
                 }
             }
         }
-    }
-    // 4. Face fluxes (alpha units, + along the axis).
+    });
+    // 4. Face fluxes (alpha units, + along the axis), each face on its own.
     w.fx.resize((nx + 1) * ny * nz, 0.0);
     w.fy.resize(nx * (ny + 1) * nz, 0.0);
     w.fz.resize(nx * ny * (nz + 1), 0.0);
-    let flux = |c: f64, d: usize, axis: usize, iso: &[[f64; 7]], surf: &[bool]| -> f64 {
+    let (iso, surf) = (&w.iso, &w.surf);
+    let flux = |c: f64, d: usize, axis: usize| -> f64 {
         if surf[d] {
             c * face_fraction(&iso[d], axis, if c > 0.0 { 1.0 } else { 0.0 })
         } else {
             c * alpha[d]
         }
     };
-    for k in 0..nz {
+    w.fx.par_chunks_mut((nx + 1) * ny).zip(w.fy.par_chunks_mut(nx * (ny + 1))).enumerate().for_each(|(k, (fx, fy))| {
         for j in 0..ny {
             for i in 0..=nx {
-                let f = i + (nx + 1) * (j + ny * k);
-                let c = vel.u[f] * kdt;
-                w.fx[f] = match upwind_cell(c, i, nx, periodic) {
+                let q = i + (nx + 1) * j;
+                let c = vel.u[q + (nx + 1) * ny * k] * kdt;
+                fx[q] = match upwind_cell(c, i, nx, periodic) {
                     None => 0.0,
-                    Some(di) => flux(c, di + nx * (j + ny * k), 0, &w.iso, &w.surf),
+                    Some(di) => flux(c, di + nx * (j + ny * k), 0),
                 };
             }
         }
         for j in 0..=ny {
             for i in 0..nx {
-                let f = i + nx * (j + (ny + 1) * k);
-                let c = vel.v[f] * kdt;
-                w.fy[f] = match upwind_cell(c, j, ny, periodic) {
+                let q = i + nx * j;
+                let c = vel.v[q + nx * (ny + 1) * k] * kdt;
+                fy[q] = match upwind_cell(c, j, ny, periodic) {
                     None => 0.0,
-                    Some(dj) => flux(c, i + nx * (dj + ny * k), 1, &w.iso, &w.surf),
+                    Some(dj) => flux(c, i + nx * (dj + ny * k), 1),
                 };
             }
         }
-    }
-    for k in 0..=nz {
+    });
+    w.fz.par_chunks_mut(nx * ny).enumerate().for_each(|(k, fz)| {
         for j in 0..ny {
             for i in 0..nx {
-                let f = i + nx * (j + ny * k);
-                let c = vel.w[f] * kdt;
-                w.fz[f] = match upwind_cell(c, k, nz, periodic) {
+                let q = i + nx * j;
+                let c = vel.w[q + nx * ny * k] * kdt;
+                fz[q] = match upwind_cell(c, k, nz, periodic) {
                     None => 0.0,
-                    Some(dk) => flux(c, i + nx * (j + ny * dk), 2, &w.iso, &w.surf),
+                    Some(dk) => flux(c, i + nx * (j + ny * dk), 2),
                 };
             }
         }
-    }
+    });
     // 5-6. Update with flux-form bounding, 7. clean-up.
     let limited = bound::limit_fluxes(grid, alpha, vel, kdt, periodic, st, w);
     alpha.copy_from_slice(&w.anew);
