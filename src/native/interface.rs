@@ -2,36 +2,44 @@
 //! column, the cells the laser can heat.
 
 use crate::mesh::Grid;
+use rayon::prelude::*;
 
 /// |grad alpha| per cell, 1/m, by central differences (one-sided at the box
 /// faces, where alpha has zero gradient). Its integral across a flat
 /// interface is 1, so `|grad alpha| S` deposits S per unit interface area.
 pub fn surface_density(grid: &Grid, alpha: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; grid.cells()];
+    surface_density_into(grid, alpha, &mut out);
+    out
+}
+
+/// [`surface_density`] into `out` (one value per cell), in parallel by
+/// z-plane.
+pub fn surface_density_into(grid: &Grid, alpha: &[f64], out: &mut [f64]) {
     let (nx, ny, nz) = (grid.nx, grid.ny, grid.nz);
     let h = grid.cell_size;
-    let mut out = vec![0.0; grid.cells()];
     let diff = |lo: f64, hi: f64, span: f64| (hi - lo) / span;
-    for k in 0..nz {
+    let at = |i: usize, j: usize, k: usize| alpha[grid.index(i, j, k)];
+    // One-sided at the box faces, zero across a one-cell direction.
+    let g = |n: usize, idx: usize, get: &dyn Fn(usize) -> f64| {
+        let lo = if idx > 0 { idx - 1 } else { idx };
+        let hi = if idx + 1 < n { idx + 1 } else { idx };
+        if hi == lo {
+            0.0
+        } else {
+            diff(get(lo), get(hi), (hi - lo) as f64 * h)
+        }
+    };
+    out.par_chunks_mut(nx * ny).enumerate().take(nz).for_each(|(k, plane)| {
         for j in 0..ny {
             for i in 0..nx {
-                let at = |i: usize, j: usize, k: usize| alpha[grid.index(i, j, k)];
-                let g = |n: usize, idx: usize, get: &dyn Fn(usize) -> f64| {
-                    let lo = if idx > 0 { idx - 1 } else { idx };
-                    let hi = if idx + 1 < n { idx + 1 } else { idx };
-                    if hi == lo {
-                        0.0
-                    } else {
-                        diff(get(lo), get(hi), (hi - lo) as f64 * h)
-                    }
-                };
                 let gx = g(nx, i, &|ii| at(ii, j, k));
                 let gy = g(ny, j, &|jj| at(i, jj, k));
                 let gz = g(nz, k, &|kk| at(i, j, kk));
-                out[grid.index(i, j, k)] = (gx * gx + gy * gy + gz * gz).sqrt();
+                plane[i + nx * j] = (gx * gx + gy * gy + gz * gz).sqrt();
             }
         }
-    }
-    out
+    });
 }
 
 /// For each column (i, j), the cells with |grad alpha| > 0 as

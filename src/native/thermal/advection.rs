@@ -14,7 +14,7 @@
 use super::{ThermalError, ThermalSolver};
 use crate::mesh::layout::face_index;
 use crate::mesh::{CellBox, Grid};
-use crate::native::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
+use crate::native::interface::{first_metal_from_top, surface_density_into, ColumnSurfaces};
 use rayon::prelude::*;
 
 /// Reusable buffers of [`ThermalSolver::advect`], on the touched box (the
@@ -341,18 +341,16 @@ impl ThermalSolver {
     /// capacities.
     pub(super) fn refresh_interface(&mut self) {
         let g = self.grid;
-        self.surface = surface_density(&g, &self.alpha);
+        self.surface.resize(g.cells(), 0.0);
+        surface_density_into(&g, &self.alpha, &mut self.surface);
         self.columns = ColumnSurfaces::new(&g, &self.surface);
         self.first_hit = first_metal_from_top(&g, &self.alpha);
         self.update_conductivity();
-        if self.inverse_capacity.is_some() {
+        if let Some(inverse) = self.inverse_capacity.as_mut() {
             let law = self.law;
-            self.inverse_capacity = Some(
-                self.alpha
-                    .iter()
-                    .map(|&a| 1.0 / (a * law.metal_density * law.specific_heat[0] + (1.0 - a) * law.gas_capacity))
-                    .collect(),
-            );
+            inverse.par_iter_mut().zip(self.alpha.par_iter()).for_each(|(v, &a)| {
+                *v = 1.0 / (a * law.metal_density * law.specific_heat[0] + (1.0 - a) * law.gas_capacity);
+            });
         }
     }
 }
