@@ -372,3 +372,54 @@ pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
         peak_temperature_k: temperature.iter().cloned().fold(0.0, f64::max),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The state after `steps` coupled steps of the benchmark case on a
+    /// pool of `threads`: T, alpha, the face velocities and p_rgh on the
+    /// whole grid.
+    fn state_after(setup: &MeltBenchSetup, threads: usize) -> Vec<Vec<f64>> {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a pool");
+        pool.install(|| {
+            let (melt, dt, x0) = build(setup).expect("the case builds");
+            let y0 = 0.5 * setup.cells[1] as f64 * setup.cell_size;
+            let beam = |t: f64| BeamState {
+                position: [x0 + setup.speed * t, y0],
+                power: setup.power,
+                direction: [1.0, 0.0],
+                speed: setup.speed,
+            };
+            let mut stepper = Stepper::Flow(Box::new(melt));
+            for _ in 0..setup.steps {
+                stepper.advance(TimeScheme::Explicit, dt, &beam, &ImplicitSettings::default()).expect("a step");
+            }
+            let flow = stepper.flow().expect("the flow is on");
+            let mut out = vec![stepper.solver().temperature().to_vec(), stepper.solver().alpha().to_vec()];
+            out.extend(flow.velocity_full());
+            out.push(flow.pressure_full());
+            out
+        })
+    }
+
+    #[test]
+    fn the_coupled_step_gives_the_same_bits_on_any_thread_count() {
+        // Every parallel pass of the step (the pressure sweeps by slab of
+        // planes, the isoAdvector and enthalpy-advection passes by plane,
+        // the deterministic sums) must leave the values a serial run gives:
+        // 48 x 24 x 24 cells put the fine pressure level above the parallel
+        // threshold, and the active region exercises the advection's
+        // touched box.
+        for active_region in [None, Some(ActiveRegion::default())] {
+            let setup = MeltBenchSetup { cells: [48, 24, 24], steps: 3, active_region, ..MeltBenchSetup::default() };
+            let serial = state_after(&setup, 1);
+            for threads in [2, 3] {
+                let parallel = state_after(&setup, threads);
+                for (f, (a, b)) in serial.iter().zip(&parallel).enumerate() {
+                    assert!(a == b, "field {f} differs on {threads} threads (active region {active_region:?})");
+                }
+            }
+        }
+    }
+}
