@@ -10,6 +10,11 @@
 //! apart from what crosses an open box side (booked in
 //! [`super::Ledger::advected_in_j`]). After the update the temperature is
 //! recovered from the enthalpy with the new metal fraction.
+//!
+//! Each face's flux is one number in a face array, read by both its cells;
+//! the cells sum their faces in parallel, each in the fixed order of a
+//! face-by-face sweep ([`Frame::faces_of`]), so the result is the same bits
+//! on any thread count (docs/performance.md#what-changed-the-step).
 
 use super::{ThermalError, ThermalSolver};
 use crate::mesh::layout::face_index;
