@@ -59,6 +59,8 @@ pub struct PredictorInput<'a> {
     pub rho_new: &'a [f64],
     /// Cell viscosities, Pa s (empty: no viscous term).
     pub viscosity: &'a [f64],
+    /// Their reciprocals, 1/(Pa s) (empty with `viscosity`).
+    pub inverse_viscosity: &'a [f64],
     /// The six box sides (x-, x+, y-, y+, z-, z+).
     pub sides: [Side; 6],
     /// Time step, s.
@@ -122,9 +124,12 @@ fn momentum_outflow(l: &Layout, st: &Strides, inp: &PredictorInput<'_>, d: usize
 /// at the gas's momentum diffusivity, which the explicit step's limit
 /// `rho h^2 / (2 d mu)` is computed with; an arithmetic mean would put a
 /// quarter of the metal viscosity on a face of gas density.
+///
+/// Takes the four reciprocals `1 / mu` (computed once per cell, the same
+/// bits as dividing here).
 #[inline]
-fn harmonic4(a: f64, b: f64, c: f64, d: f64) -> f64 {
-    4.0 / (1.0 / a + 1.0 / b + 1.0 / c + 1.0 / d)
+fn harmonic4(inv_a: f64, inv_b: f64, inv_c: f64, inv_d: f64) -> f64 {
+    4.0 / (inv_a + inv_b + inv_c + inv_d)
 }
 
 /// Viscous force density on face `q` (component `d`, index `f0`, cells
@@ -140,7 +145,7 @@ fn viscous_force(
     (a, b): (usize, usize),
 ) -> f64 {
     let h = l.h;
-    let mu = inp.viscosity;
+    let (mu, inv) = (inp.viscosity, inp.inverse_viscosity);
     let u = inp.velocity[d];
     let sd = st.face[d];
     let sc = st.cell;
@@ -158,7 +163,7 @@ fn viscous_force(
         let (gp, gm) = (g, g - se[d]);
         // Upper edge (between faces q and q + e_e).
         let tau_top = if q[e] + 1 < l.n[e] {
-            let mu_e = harmonic4(mup, mum, mu[b + sc[e]], mu[a + sc[e]]);
+            let mu_e = harmonic4(inv[b], inv[a], inv[b + sc[e]], inv[a + sc[e]]);
             mu_e * ((u[f0 + sd[e]] - u[f0]) / h + (ue[gp + se[e]] - ue[gm + se[e]]) / h)
         } else {
             let mu_e = 2.0 * mup * mum / (mup + mum);
@@ -169,7 +174,7 @@ fn viscous_force(
         };
         // Lower edge (between faces q - e_e and q).
         let tau_bot = if q[e] > 0 {
-            let mu_e = harmonic4(mup, mum, mu[b - sc[e]], mu[a - sc[e]]);
+            let mu_e = harmonic4(inv[b], inv[a], inv[b - sc[e]], inv[a - sc[e]]);
             mu_e * ((u[f0] - u[f0 - sd[e]]) / h + (ue[gp] - ue[gm]) / h)
         } else {
             let mu_e = 2.0 * mup * mum / (mup + mum);

@@ -129,6 +129,8 @@ pub struct FlowSolver {
     rho_old: Vec<f64>,
     rho_new: Vec<f64>,
     viscosity: Vec<f64>,
+    /// `1 / viscosity` per cell.
+    inverse_viscosity: Vec<f64>,
     darcy_cell: Vec<f64>,
     cell_force: Vec<f64>,
     divergence: Vec<f64>,
@@ -175,6 +177,7 @@ impl FlowSolver {
             rho_old: vec![0.0; n],
             rho_new: vec![0.0; n],
             viscosity: vec![0.0; n],
+            inverse_viscosity: vec![0.0; n],
             darcy_cell: vec![0.0; n],
             cell_force: vec![0.0; 3 * n],
             divergence: vec![0.0; n],
@@ -332,10 +335,10 @@ impl FlowSolver {
         self.rho_old
             .par_iter_mut()
             .zip(self.rho_new.par_iter_mut())
-            .zip(self.viscosity.par_iter_mut())
+            .zip(self.viscosity.par_iter_mut().zip(self.inverse_viscosity.par_iter_mut()))
             .with_min_len(1024)
             .enumerate()
-            .for_each(|(i, ((ro, rn), mu))| {
+            .for_each(|(i, ((ro, rn), (mu, inv_mu)))| {
                 *ro = law.density(inp.alpha_old[i]);
                 *rn = law.density(inp.alpha_new[i]);
                 if viscous {
@@ -348,6 +351,8 @@ impl FlowSolver {
                     } else {
                         law.viscosity(a, t)
                     };
+                    // Once per cell, for the edges' harmonic means.
+                    *inv_mu = 1.0 / *mu;
                 }
             });
     }
@@ -377,6 +382,7 @@ impl FlowSolver {
                 rho_old: &self.rho_old,
                 rho_new: &self.rho_new,
                 viscosity: if self.terms.viscosity { &self.viscosity } else { &[] },
+                inverse_viscosity: if self.terms.viscosity { &self.inverse_viscosity } else { &[] },
                 sides: self.sides,
                 dt,
             };
