@@ -47,6 +47,24 @@ where
     });
 }
 
+/// [`par_fill`] of two arrays of the same `dims` in one pass.
+pub(crate) fn par_fill2<F>(dims: [usize; 3], a: &mut [f64], b: &mut [f64], f: F)
+where
+    F: Fn([usize; 3], &mut f64, &mut f64) + Sync,
+{
+    debug_assert_eq!(a.len(), dims[0] * dims[1] * dims[2]);
+    debug_assert_eq!(b.len(), a.len());
+    if dims[0] == 0 {
+        return;
+    }
+    a.par_chunks_mut(dims[0]).zip(b.par_chunks_mut(dims[0])).with_min_len(8).enumerate().for_each(|(r, (ra, rb))| {
+        let (j, k) = (r % dims[1], r / dims[1]);
+        for (i, (va, vb)) in ra.iter_mut().zip(rb.iter_mut()).enumerate() {
+            f([i, j, k], va, vb);
+        }
+    });
+}
+
 /// The inputs of [`predict`], face arrays in the layout of [`Layout::face`].
 pub struct PredictorInput<'a> {
     /// Face velocities at the start of the step, m/s.

@@ -23,7 +23,7 @@
 //! paper: the top).
 
 use super::forces::{darcy_coefficient, gravity_force, marangoni_force, recoil_force, surface_tension_force};
-use super::momentum::{par_fill, predict, PredictorInput};
+use super::momentum::{par_fill, par_fill2, predict, PredictorInput};
 use super::poisson::{PoissonSolver, Side as PressureSide};
 use super::{FlowError, MomentumPhases, PhaseClock};
 use crate::material::flow::FlowLaw;
@@ -485,7 +485,7 @@ impl FlowSolver {
                 if hi {
                     let (star, beta) = (&mut self.star[d], &mut self.beta[d]);
                     let (rho_new, force, darcy) = (&self.rho_new, &self.force[d], &self.darcy[d]);
-                    par_fill(fdim, star, |q, s| {
+                    par_fill2(fdim, star, beta, |q, s, b| {
                         if q[d] == 0 || q[d] == l.n[d] {
                             return;
                         }
@@ -495,16 +495,7 @@ impl FlowSolver {
                         let rho = 0.5 * (rho_new[l.cell(cm)] + rho_new[l.cell(q)]);
                         let denom = rho + dt * darcy[f];
                         *s = (rho * *s + dt * force[f]) / denom;
-                    });
-                    par_fill(fdim, beta, |q, b| {
-                        if q[d] == 0 || q[d] == l.n[d] {
-                            return;
-                        }
-                        let f = l.face(d, q);
-                        let mut cm = q;
-                        cm[d] -= 1;
-                        let rho = 0.5 * (rho_new[l.cell(cm)] + rho_new[l.cell(q)]);
-                        *b = dt / (rho + dt * darcy[f]);
+                        *b = dt / denom;
                     });
                 }
                 let side = self.sides[BoxFace::of(d, hi).index()];
