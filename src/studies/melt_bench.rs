@@ -283,12 +283,16 @@ fn build(s: &MeltBenchSetup) -> Result<(MeltFlow, f64, f64), MeltBenchError> {
     Ok((melt, dt, centre[0]))
 }
 
+/// The beam at time t: along +x from `x0` on the box's centre line.
+fn beam_path(s: &MeltBenchSetup, x0: f64) -> impl Fn(f64) -> BeamState + '_ {
+    let y0 = 0.5 * s.cells[1] as f64 * s.cell_size;
+    move |t: f64| BeamState { position: [x0 + s.speed * t, y0], power: s.power, direction: [1.0, 0.0], speed: s.speed }
+}
+
 /// Run the benchmark.
 pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
     let (melt, dt, x0) = build(s)?;
-    let y0 = 0.5 * s.cells[1] as f64 * s.cell_size;
-    let beam =
-        |t: f64| BeamState { position: [x0 + s.speed * t, y0], power: s.power, direction: [1.0, 0.0], speed: s.speed };
+    let beam = beam_path(s, x0);
     let mut stepper = Stepper::Flow(Box::new(melt));
     let implicit = ImplicitSettings::default();
     let advance = |stepper: &mut Stepper, step: usize| {
@@ -384,13 +388,7 @@ mod tests {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a pool");
         pool.install(|| {
             let (melt, dt, x0) = build(setup).expect("the case builds");
-            let y0 = 0.5 * setup.cells[1] as f64 * setup.cell_size;
-            let beam = |t: f64| BeamState {
-                position: [x0 + setup.speed * t, y0],
-                power: setup.power,
-                direction: [1.0, 0.0],
-                speed: setup.speed,
-            };
+            let beam = beam_path(setup, x0);
             let mut stepper = Stepper::Flow(Box::new(melt));
             for _ in 0..setup.steps {
                 stepper.advance(TimeScheme::Explicit, dt, &beam, &ImplicitSettings::default()).expect("a step");

@@ -146,6 +146,25 @@ impl Frame {
         }
     }
 
+    /// Face `fq` (region-local face coordinates) of axis `d` as seen from
+    /// its lower cell: its index and its two cells (`None` beyond the box
+    /// side), as global indices.
+    #[inline]
+    fn face(&self, d: usize, fq: [usize; 3]) -> CellFace {
+        let (lo, n) = (self.region.lo, self.region.n);
+        let lim = [self.g.nx, self.g.ny, self.g.nz];
+        let stride = [1, self.g.nx, self.g.nx * self.g.ny];
+        let q: [usize; 3] = std::array::from_fn(|e| fq[e] + lo[e]);
+        let at = q[0] * stride[0] + q[1] * stride[1] + q[2] * stride[2];
+        CellFace {
+            d,
+            f: face_index(n, d, fq),
+            upper_side: false,
+            lower: (q[d] > 0).then(|| at - stride[d]),
+            upper: (q[d] < lim[d]).then_some(at),
+        }
+    }
+
     /// Run `per_cell(q, values)` over the touched cells `q` (global
     /// coordinates), in parallel by touched z-plane; `values` are the cell's
     /// entries of each of `arrays` (touched-box layout, sized here), mutable.
@@ -257,11 +276,8 @@ impl ThermalSolver {
     /// the metal volume at the metal's enthalpy, the rest at the gas's,
     /// both at the donor's temperature (in parallel by face plane).
     fn upwind_faces(&self, frame: &Frame, fluxes: &AdvectionFluxes<'_>, flux: &mut [Vec<f64>; 3]) {
-        let g = self.grid;
         let law = self.law;
         let region = fluxes.region;
-        let lim = [g.nx, g.ny, g.nz];
-        let stride = [1, g.nx, g.nx * g.ny];
         let temperature = &self.temperature;
         for (d, flux_d) in flux.iter_mut().enumerate().take(frame.dims) {
             let mut fd = region.n;
@@ -270,25 +286,15 @@ impl ThermalSolver {
             flux_d.par_chunks_mut(fd[0] * fd[1]).enumerate().for_each(|(k, plane)| {
                 for j in 0..fd[1] {
                     for i in 0..fd[0] {
-                        let f = i + fd[0] * j;
-                        let face = face_index(region.n, d, [i, j, k]);
-                        let phi = fluxes.volume[d][face];
-                        if phi == 0.0 {
-                            plane[f] = 0.0;
-                            continue;
-                        }
-                        let q = [i + region.lo[0], j + region.lo[1], k + region.lo[2]];
-                        let at = q[0] * stride[0] + q[1] * stride[1] + q[2] * stride[2];
-                        let lower = (q[d] > 0).then(|| at - stride[d]);
-                        let upper = (q[d] < lim[d]).then_some(at);
-                        let donor = if phi > 0.0 { lower.or(upper) } else { upper.or(lower) };
-                        let Some(donor) = donor else {
-                            plane[f] = 0.0;
-                            continue;
+                        let cf = frame.face(d, [i, j, k]);
+                        let phi = fluxes.volume[d][cf.f];
+                        plane[i + fd[0] * j] = if phi == 0.0 {
+                            0.0
+                        } else {
+                            let t = temperature[cf.donor(phi)];
+                            let metal = fluxes.metal[d][cf.f];
+                            metal * law.enthalpy(1.0, t) + (phi - metal) * law.enthalpy(0.0, t)
                         };
-                        let t = temperature[donor];
-                        let metal = fluxes.metal[d][face];
-                        plane[f] = metal * law.enthalpy(1.0, t) + (phi - metal) * law.enthalpy(0.0, t);
                     }
                 }
             });
@@ -386,25 +392,24 @@ fn boundary_inflow(frame: &Frame, fluxes: &AdvectionFluxes<'_>, flux: &[Vec<f64>
     for (d, flux_d) in flux.iter().enumerate().take(frame.dims) {
         let mut fd = region.n;
         fd[d] += 1;
-        // The region's face positions along d on a domain side, in order.
-        let sides: Vec<usize> = [0, region.n[d]]
-            .into_iter()
-            .filter(|&p| region.lo[d] + p == 0 || region.lo[d] + p == lim[d])
-            .collect::<std::collections::BTreeSet<_>>()
-            .into_iter()
-            .collect();
-        for k in 0..fd[2] {
-            for j in 0..fd[1] {
-                for i in 0..fd[0] {
+        // Along d only the face positions on a domain side (low before
+        // high, as in the sweep); across it every face.
+        let ranges: [Vec<usize>; 3] = std::array::from_fn(|e| {
+            if e == d {
+                [0, region.n[d]].into_iter().filter(|&p| region.lo[d] + p == 0 || region.lo[d] + p == lim[d]).collect()
+            } else {
+                (0..fd[e]).collect()
+            }
+        });
+        for &k in &ranges[2] {
+            for &j in &ranges[1] {
+                for &i in &ranges[0] {
                     let q = [i, j, k];
-                    if !sides.contains(&q[d]) {
-                        continue;
-                    }
                     let f = face_index(region.n, d, q);
                     if fluxes.volume[d][f] == 0.0 {
                         continue;
                     }
-                    // Out through a high side, in through a low one.
+                    // In through a low side, out through a high one.
                     if region.lo[d] + q[d] == 0 {
                         total += flux_d[f];
                     } else {
@@ -513,30 +518,18 @@ fn limit_outflow(
 
 /// Every face of the region with a flow takes its donor's outflow scale.
 fn scale_faces(frame: &Frame, fluxes: &AdvectionFluxes<'_>, flux: &mut [Vec<f64>; 3], scale: &[f64]) {
-    let g = frame.g;
     let region = frame.region;
-    let lim = [g.nx, g.ny, g.nz];
-    let stride = [1, g.nx, g.nx * g.ny];
     for (d, flux_d) in flux.iter_mut().enumerate().take(frame.dims) {
         let mut fd = region.n;
         fd[d] += 1;
         flux_d.par_chunks_mut(fd[0] * fd[1]).enumerate().for_each(|(k, plane)| {
             for j in 0..fd[1] {
                 for i in 0..fd[0] {
-                    let face = face_index(region.n, d, [i, j, k]);
-                    let phi = fluxes.volume[d][face];
+                    let cf = frame.face(d, [i, j, k]);
+                    let phi = fluxes.volume[d][cf.f];
                     if phi == 0.0 {
                         continue;
                     }
-                    let q = [i + region.lo[0], j + region.lo[1], k + region.lo[2]];
-                    let at = q[0] * stride[0] + q[1] * stride[1] + q[2] * stride[2];
-                    let cf = CellFace {
-                        d,
-                        f: face,
-                        upper_side: false,
-                        lower: (q[d] > 0).then(|| at - stride[d]),
-                        upper: (q[d] < lim[d]).then_some(at),
-                    };
                     let s = scale[frame.local_of(cf.donor(phi))];
                     if s != 1.0 {
                         plane[i + fd[0] * j] *= s;
