@@ -6,17 +6,10 @@ use slmsim::geometry::alpha::add_spheres;
 use slmsim::mesh::Grid;
 use slmsim::native::optics::{fresnel_absorptance, trace, Ray, RefractiveIndex, TraceSettings, TITANIUM_1070NM};
 
-/// The unit tests' strongly reflecting index (A changes by 1.44 % per
-/// degree at 60 deg): 3 % bound on inclined PLIC planes, titanium 1 %.
-const GLOSSY: RefractiveIndex = RefractiveIndex { n: 0.3, k: 7.0 };
+#[path = "../src/native/optics/tests/glossy.rs"]
+mod glossy;
 
-fn plic_bound(index: RefractiveIndex) -> f64 {
-    if index == GLOSSY {
-        0.03
-    } else {
-        0.01
-    }
-}
+use glossy::{plic_bound, GLOSSY};
 
 const H: f64 = 1e-5;
 

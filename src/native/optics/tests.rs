@@ -4,23 +4,9 @@
 use super::*;
 use crate::mesh::Grid;
 
-/// A strongly reflecting index whose absorptance varies strongly with angle
-/// (A(0) = 0.0237, A(60) = 0.0285, +1.44 % per degree at 60 deg against
-/// titanium's +0.33 %): makes the angle tests sensitive to the normals.
-const GLOSSY: RefractiveIndex = RefractiveIndex { n: 0.3, k: 7.0 };
+mod glossy;
 
-/// Relative bound on an absorbed fraction that rests on PLIC planes of
-/// inclined surfaces. Titanium: 1 %. The glossy index: 3 %, since Youngs'
-/// normals of these exact planes are off by up to about 2 deg
-/// ([`youngs_normals_of_the_test_planes`]) and its A changes by 1.44 % per
-/// degree at 60 deg.
-fn plic_bound(index: RefractiveIndex) -> f64 {
-    if index == GLOSSY {
-        0.03
-    } else {
-        0.01
-    }
-}
+use glossy::{plic_bound, GLOSSY};
 
 const H: f64 = 1e-5;
 
