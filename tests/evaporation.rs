@@ -1,6 +1,7 @@
 //! Evaporation and recoil (beyond the paper, added as named terms): the evaporative loss caps a spot under a strong beam
 //! below the temperature at which it alone carries the absorbed flux, the
-//! energy ledger closes with it booked (explicit and implicit steps), and
+//! energy ledger closes with it booked (explicit and implicit steps), the
+//! evaporated metal leaves (a flat surface recedes at m / rho), and
 //! the recoil pressure adds its analytic jump to a static drop's Laplace
 //! pressure with the balanced-force discretisation.
 
@@ -23,13 +24,14 @@ use slmsim::scene::schema::Deposition;
 const CELL: f64 = 4e-6;
 const RADIUS: f64 = 20e-6;
 const ABSORPTIVITY: f64 = 0.5;
+const SUBSTRATE: f64 = 23.3 * CELL;
 
-/// A 30 x 30 x 20 bed of 4 um cells, substrate 13.3 cells thick, bottom
+/// A 30 x 30 x 30 bed of 4 um cells, substrate 23.3 cells thick, bottom
 /// held at 393 K, radiation and convection on, evaporation as given.
 fn bed(evaporation: Option<Vapour>) -> (ThermalSolver, f64) {
     let m = TI64_LITERATURE;
-    let grid = Grid { nx: 30, ny: 30, nz: 20, cell_size: CELL };
-    let alpha = slmsim::geometry::substrate_alpha(&grid, 13.3 * CELL);
+    let grid = Grid { nx: 30, ny: 30, nz: 30, cell_size: CELL };
+    let alpha = slmsim::geometry::substrate_alpha(&grid, SUBSTRATE);
     let law = ThermalLaw::new(&m, true);
     let mut boundaries: [Boundary; 6] = std::array::from_fn(|_| Boundary::Adiabatic);
     boundaries[BoxFace::ZMin as usize] = Boundary::Fixed(393.15);
@@ -43,7 +45,7 @@ fn bed(evaporation: Option<Vapour>) -> (ThermalSolver, f64) {
             radius: RADIUS,
             absorptivity: ABSORPTIVITY,
             wavelength: 1.07e-6,
-            focus_height: 13.3 * CELL,
+            focus_height: SUBSTRATE,
             deposition: Deposition::FirstHit,
         },
         losses: SurfaceLosses {
@@ -88,14 +90,16 @@ fn surface_temperature(s: &ThermalSolver) -> f64 {
 /// surface temperature stays below the temperature `T_e` at which `q_e(T_e)`
 /// equals the beam's peak flux `2 eta P / (pi R^2)`. Without evaporation the same spot runs thousands of
 /// kelvin past it. The ledger books the evaporated energy and closes to
-/// round-off, in the explicit and the implicit step.
+/// round-off, in the explicit and the implicit step. The spot drills: the
+/// metal it evaporates (2 % of the bed in 40 us) leaves, and the metal left
+/// plus the evaporated mass is the metal at the start.
 #[test]
 fn evaporation_caps_a_spot_below_the_flux_balance_temperature_and_the_ledger_closes() {
     let vapour = TI64_LITERATURE.vapour();
     let power = 150.0;
     let peak_flux = 2.0 * ABSORPTIVITY * power / (std::f64::consts::PI * RADIUS * RADIUS);
     let t_e = vapour.temperature_for_heat_flux(peak_flux);
-    let duration = 100e-6;
+    let duration = 40e-6;
 
     let (mut dry, limit) = bed(None);
     let dt = 0.9 * limit;
@@ -124,6 +128,30 @@ fn evaporation_caps_a_spot_below_the_flux_balance_temperature_and_the_ledger_clo
     assert!(peak_dry > t_e + 1000.0, "without evaporation the spot should run far past T_e ({peak_dry} K)");
     assert!(l.evaporated_j > 0.0 && dry.ledger.evaporated_j == 0.0);
     assert!(wet.balance_error() < 1e-9, "energy balance error {:e}", wet.balance_error());
+    // The evaporated metal left: the metal now and the evaporated mass add
+    // up to the metal at the start, and all but round-off of the mass the
+    // booked heat vaporised found metal to leave from.
+    let metal_kg = |s: &ThermalSolver| s.alpha().iter().sum::<f64>() * s.grid().cell_volume() * s.law().metal_density;
+    let (start_kg, now_kg) = (metal_kg(&dry), metal_kg(&wet));
+    let depth = (0..wet.grid().nz).filter(|&k| wet.alpha()[wet.grid().index(14, 14, k)] < 0.5).count();
+    println!(
+        "evaporated {:.4e} kg ({:.2e} of the metal), unremoved {:.1e} kg; the column under the beam is open {depth} cells \
+         down",
+        l.evaporated_kg,
+        l.evaporated_kg / start_kg,
+        l.evaporation_unremoved_kg
+    );
+    assert!(((now_kg + l.evaporated_kg) / start_kg - 1.0).abs() < 1e-12, "metal not conserved");
+    assert!(l.evaporation_unremoved_kg.abs() < 1e-12 * l.evaporated_kg, "evaporated metal found no metal to leave");
+    // The heat booked over L_v is the mass removed, less the negative
+    // linearised loss of cells that cooled by hundreds of kelvin in a step
+    // (they gain heat, and no metal condenses).
+    let heat_mass = l.evaporated_j / vapour.vaporization_heat;
+    println!(
+        "heat of vaporisation over L_v: {heat_mass:.4e} kg ({:+.1e} of the mass removed)",
+        heat_mass / l.evaporated_kg - 1.0
+    );
+    assert!(heat_mass <= l.evaporated_kg * (1.0 + 1e-12));
 
     // The implicit step, 5 times the explicit limit.
     let (mut imp, _) = bed(Some(vapour));
@@ -141,7 +169,7 @@ fn evaporation_caps_a_spot_below_the_flux_balance_temperature_and_the_ledger_clo
     );
     assert!(surface_imp < t_e && surface_imp > vapour.boiling_temperature);
     // At the end (near steady) the two schemes agree; the largest
-    // temperature ever differs more (6047 against 5755 K): the losses are
+    // temperature ever differs more (6047 against 5497 K): the losses are
     // linearised about T^n, and the implicit step's 5 times longer first
     // steps overshoot before the evaporation, still cold, takes hold.
     let hottest = |s: &ThermalSolver| s.temperature().iter().cloned().fold(0.0, f64::max);
@@ -234,4 +262,96 @@ fn recoil_adds_its_jump_to_a_static_drop() {
     assert!(err < 0.02, "jump error {err:e}");
     assert!(((jump - jump_st) / recoil - 1.0).abs() < 0.01, "recoil part {} of {recoil}", jump - jump_st);
     assert!(u < 2.0 * u_st + 1e-9, "recoil raised the spurious currents from {u_st:e} to {u:e} m/s");
+}
+
+/// The metal column's height, m: the metal fraction summed up the column.
+fn column_height(s: &ThermalSolver) -> f64 {
+    s.alpha().iter().sum::<f64>() * s.grid().cell_size
+}
+
+/// Evaporated metal leaves (docs/physics.md#evaporated-mass-leaves-the-metal):
+/// a flat liquid surface held at 3800 K, above the 3315 K boiling point,
+/// recedes at the Hertz-Knudsen-Langmuir rate `m(T) / rho`. The column is
+/// one cell wide with every side held at 3800 K and a conductivity of 2000
+/// W/(m K) in both phases, so evaporation cools the surface by well under
+/// 1 K (0.3 % of m through its 3.7e-3 /K slope at 3800 K); the implicit step
+/// keeps the highly conducting gas stable. The 2 % bound is the rate's
+/// tolerance; what it checks is that the sink's metal all comes off the
+/// interface (none is lost in the empty cell above it or left stranded),
+/// through 2.5 cells of recession. The interface stays sharp (one partly
+/// filled cell, full below and empty above), the mass booked is the heat of
+/// vaporisation over L_v, and the ledger closes.
+#[test]
+fn a_flat_liquid_surface_held_above_boiling_recedes_at_the_hkl_rate() {
+    let m = TI64_LITERATURE;
+    let vapour = m.vapour();
+    let h = 4e-6;
+    let held = 3800.0;
+    let grid = Grid { nx: 1, ny: 1, nz: 16, cell_size: h };
+    let mut law = ThermalLaw::new(&m, true);
+    law.conductivity = [2000.0, 0.0, 0.0];
+    law.gas_conductivity = 2000.0;
+    let setup = ThermalSetup {
+        grid,
+        temperature: vec![held; grid.cells()],
+        alpha: slmsim::geometry::substrate_alpha(&grid, 10.3 * h),
+        law,
+        beam: Beam {
+            radius: RADIUS,
+            absorptivity: ABSORPTIVITY,
+            wavelength: 1.07e-6,
+            focus_height: 0.0,
+            deposition: Deposition::FirstHit,
+        },
+        losses: SurfaceLosses {
+            emissivity: 0.0,
+            convection_coefficient: 0.0,
+            ambient_temperature: held,
+            evaporation: Some(vapour),
+        },
+        boundaries: std::array::from_fn(|_| Boundary::Fixed(held)),
+    };
+    let mut s = ThermalSolver::new(setup).expect("setup");
+    let rate = vapour.mass_flux(held) / law.metal_density;
+    let dt = 2e-8;
+    let steps = (2.5 * h / rate / dt).ceil() as usize;
+    let start = column_height(&s);
+    let off = BeamState { position: [0.0, 0.0], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
+    let settings = ImplicitSettings::default();
+    let mut coolest = held;
+    for _ in 0..steps {
+        s.step_implicit(dt, &off, &settings).expect("converges");
+        coolest = s.temperature().iter().cloned().fold(coolest, f64::min);
+    }
+    let time = steps as f64 * dt;
+    let receded = start - column_height(&s);
+    let measured = receded / time;
+    let err = measured / rate - 1.0;
+    let l = s.ledger;
+    let alpha = s.alpha();
+    println!(
+        "flat surface at {held} K: m {:.1} kg/(m2 s), HKL rate m/rho {rate:.4e} m/s, measured {measured:.4e} m/s \
+         (error {err:+.2e}) over {receded:.3e} m in {steps} steps; coolest cell {coolest:.2} K; evaporated {:.4e} kg, \
+         unremoved {:.1e} kg, vapour enthalpy {:.3e} J, balance error {:.1e}; alpha {:?}",
+        vapour.mass_flux(held),
+        l.evaporated_kg,
+        l.evaporation_unremoved_kg,
+        l.vapour_enthalpy_j,
+        s.balance_error(),
+        &alpha[6..11]
+    );
+    assert!(receded > 2.0 * h, "the surface receded only {receded:e} m");
+    assert!(err.abs() < 0.02, "recession rate {measured:e} m/s against m/rho = {rate:e} m/s");
+    // Sharp: full below, at most one partly filled cell, empty above.
+    let partial = alpha.iter().filter(|&&a| a > 1e-9 && a < 1.0 - 1e-9).count();
+    let monotone = alpha.windows(2).all(|w| w[1] <= w[0]);
+    assert!(partial <= 1 && monotone, "the interface smeared: {alpha:?}");
+    // Mass: what left is what the booked heat vaporised, and the metal in
+    // the column plus the evaporated mass is the metal at the start.
+    let v = grid.cell_volume();
+    let metal_kg = |h_m: f64| h_m / h * v * law.metal_density;
+    assert!(((metal_kg(column_height(&s)) + l.evaporated_kg) / metal_kg(start) - 1.0).abs() < 1e-12);
+    assert!((l.evaporated_kg / (l.evaporated_j / vapour.vaporization_heat) - 1.0).abs() < 1e-12);
+    assert!(l.evaporation_unremoved_kg.abs() < 1e-12 * l.evaporated_kg);
+    assert!(s.balance_error() < 1e-8, "energy balance error {:e}", s.balance_error());
 }

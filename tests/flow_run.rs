@@ -108,3 +108,55 @@ fn flow_track_melts_moves_solidifies_and_resumes_bit_for_bit() {
         assert!(a == b, "{name} after the resume differs from the uninterrupted run");
     }
 }
+
+/// Evaporated metal leaves with flow on (tests/scenes/evaporating-flow.toml:
+/// the reduced track at 250 W with evaporation, past boiling): the metal at
+/// the end of the melt stage, the evaporated mass and the spatter add up to
+/// the metal of the alpha stage to 1e-10 (the interface scheme conserves to
+/// about 1e-12; the rest is the sum over the cells), every evaporating cell
+/// found metal to leave from, the summary's `evaporated_metal_rel` is that
+/// mass over the metal at the start, and the energy ledger, now booking the
+/// enthalpy the vapour carried off, still closes.
+#[test]
+fn evaporated_metal_leaves_the_flow_and_the_books_balance() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let out = tmp.path().join("run");
+    let scene = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/evaporating-flow.toml");
+    let r = bin().args(["run", "--json", "--out"]).arg(&out).arg(&scene).output().expect("runs");
+    assert!(r.status.success(), "run failed: {}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&r.stdout).expect("one JSON value");
+    let melt = &report["melt"][0];
+    let num = |v: &serde_json::Value| v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"));
+    let l = &melt["ledger"];
+    let (kg, unremoved) = (num(&l["evaporated_kg"]), num(&l["evaporation_unremoved_kg"]));
+    let a0: f64 = field(&out.join("layer-01/alpha/alpha.bin"), "alpha").iter().sum();
+    let a1: f64 = field(&out.join("layer-01/melt/state.bin"), "alpha").iter().sum();
+    // The scene's preset (ti64-literature) and 8 um cells.
+    let cell_kg = slmsim::material::TI64_LITERATURE.density * 8e-6f64.powi(3);
+    let spatter = num(&melt["flow"]["metal_left_rel"]) * a0;
+    let closure = (a1 + spatter + kg / cell_kg) / a0 - 1.0;
+    let balance = num(&melt["energy_balance_error"]);
+    println!(
+        "evaporating track: peak {:.0} K, evaporated {kg:.4e} kg ({:.3} % of the metal), unremoved {unremoved:.1e} kg, \
+         vapour enthalpy {:.3e} J beside {:.3e} J of vaporisation heat; metal closure {closure:.1e}, energy balance \
+         {balance:.1e}",
+        num(&melt["peak_temperature_k"]),
+        100.0 * num(&melt["evaporated_metal_rel"]),
+        num(&l["vapour_enthalpy_j"]),
+        num(&l["evaporated_j"])
+    );
+    assert!(num(&melt["peak_temperature_k"]) > 3315.0, "the surface should pass boiling");
+    assert!(kg > 0.0, "nothing evaporated");
+    assert!(closure.abs() < 1e-10, "metal + evaporated + spatter differs from the start by {closure:e}");
+    assert!(((kg / cell_kg) / a0 / num(&melt["evaporated_metal_rel"]) - 1.0).abs() < 1e-12);
+    assert!(unremoved.abs() < 1e-9 * kg, "{unremoved:e} kg found no metal to leave from");
+    assert!(num(&l["vapour_enthalpy_j"]) > 0.0);
+    assert!(balance < 1e-8, "energy balance error {balance:e}");
+    // The history carries the evaporated mass.
+    let csv = std::fs::read_to_string(out.join("layer-01/melt/history.csv")).expect("history.csv");
+    let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+    let col = header.iter().position(|c| *c == "evaporated_kg").expect("an evaporated_kg column");
+    let last: f64 = csv.lines().last().expect("rows").split(',').nth(col).expect("value").parse().expect("number");
+    // (The CSV holds 10 significant digits.)
+    assert!(last > 0.0 && last <= kg * (1.0 + 1e-9), "history's last evaporated_kg {last:e} against {kg:e}");
+}

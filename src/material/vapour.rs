@@ -16,13 +16,9 @@
 //!   `q_e = L_v m` (as in Khairallah et al. 2016, Acta Mater. 108:36,
 //!   Eq. 3-4).
 //!
-//! The evaporated mass (`q_e / L_v` per area) is booked, not removed from
-//! the metal: the ledger's `evaporated_j` divided by L_v is its mass. That
-//! is a real approximation where the surface runs far above boiling, as it
-//! does without recoil: the paper-size 300 W powder scene at 6 um had, by
-//! 263 us, evaporated 71 % of the absorbed energy, 2.8e-9 kg (2970 cell
-//! volumes): 2.2 % of the metal in the box, 41 % of the metal the track had
-//! melted. No I/O happens here.
+//! The evaporated mass (`q_e / L_v` per area) leaves the metal fraction at
+//! the end of each energy step (`native::thermal`,
+//! docs/physics.md#evaporated-mass-leaves-the-metal). No I/O happens here.
 
 use serde::Serialize;
 

@@ -69,6 +69,10 @@ pub struct MeltSummary {
     pub melted_track_width_m: f64,
     pub melted_track_depth_m: f64,
     pub ledger: Ledger,
+    /// The metal that evaporated and left (`ledger.evaporated_kg`),
+    /// relative to the metal at the stage's start.
+    #[serde(default)]
+    pub evaporated_metal_rel: f64,
     pub stored_enthalpy_change_j: f64,
     pub energy_balance_error: f64,
     /// `explicit` or `implicit`.

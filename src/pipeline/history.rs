@@ -65,6 +65,8 @@ history_row! {
     boundary_in_j,
     /// Energy taken by evaporation so far, J.
     evaporated_j,
+    /// Metal that evaporated and left the metal fraction so far, kg.
+    evaporated_kg,
     /// Relative energy balance error of the ledger, 1.
     energy_balance_error,
     /// Stage steps taken (a count).
@@ -91,10 +93,10 @@ mod tests {
 
     #[test]
     fn columns_follow_the_fields_and_values_follow_the_columns() {
-        assert_eq!(HistoryRow::COLUMNS.len(), 21);
+        assert_eq!(HistoryRow::COLUMNS.len(), 22);
         assert_eq!(HistoryRow::COLUMNS[0], "time_s");
-        assert_eq!(HistoryRow::COLUMNS[20], "wall_time_s");
-        let mut values = [0.0; 21];
+        assert_eq!(HistoryRow::COLUMNS[21], "wall_time_s");
+        let mut values = [0.0; 22];
         for (i, v) in values.iter_mut().enumerate() {
             *v = i as f64;
         }

@@ -167,6 +167,7 @@ fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: 
         convected_j: l.convected_j,
         boundary_in_j: l.boundary_in_j,
         evaporated_j: l.evaporated_j,
+        evaporated_kg: l.evaporated_kg,
         energy_balance_error: solver.balance_error_at(stored),
         step: solver.steps() as f64,
         wall_time_s: wall,
@@ -527,19 +528,25 @@ fn check_bounds(stepper: &Stepper, metal_0: f64) -> Result<(), String> {
         }
     } else {
         // The flow moves metal: it may not vanish unnoticed. Metal that
-        // left through the open top (spatter) is booked, not lost.
-        let left = stepper.flow().map_or(0.0, |f| f.metal_left);
+        // left through the open top (spatter) or evaporated is booked, not
+        // lost.
+        let left = stepper.flow().map_or(0.0, |f| f.metal_left) + evaporated_volume(solver);
         let v: f64 = solver.alpha().iter().sum();
         let change = (v + left - metal_0) / metal_0.max(f64::MIN_POSITIVE);
         if change.is_nan() || change.abs() > crate::native::melt::METAL_VOLUME_TOLERANCE {
             return Err(format!(
                 "the metal volume changed by {change:.3e} relative (bound {:e}), beyond what left through the open \
-                 top: the interface scheme lost it",
+                 top or evaporated: the interface scheme lost it",
                 crate::native::melt::METAL_VOLUME_TOLERANCE
             ));
         }
     }
     Ok(())
+}
+
+/// The metal that evaporated so far, cell volumes.
+fn evaporated_volume(solver: &ThermalSolver) -> f64 {
+    solver.ledger.evaporated_kg / (solver.law().metal_density * solver.grid().cell_volume())
 }
 
 /// What the end of the time loop hands to [`finish`].
@@ -590,6 +597,7 @@ fn finish(
         melted_track_width_m: track_size.width_m,
         melted_track_depth_m: track_size.depth_m,
         ledger: solver.ledger,
+        evaporated_metal_rel: evaporated_volume(solver) / ends.metal_0.max(f64::MIN_POSITIVE),
         stored_enthalpy_change_j: stored - solver.initial_enthalpy_j(),
         energy_balance_error: solver.balance_error_at(stored),
         time_scheme: match ends.scheme {

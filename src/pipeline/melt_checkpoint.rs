@@ -20,7 +20,7 @@ use std::path::Path;
 pub const CHECKPOINT_KIND: &str = "melt-checkpoint";
 
 /// Format version this build writes and reads.
-pub const CHECKPOINT_VERSION: u32 = 2;
+pub const CHECKPOINT_VERSION: u32 = 3;
 
 /// The scan-end snapshot's scalars (its temperature is an array).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -136,8 +136,8 @@ pub struct SavedState {
     pub temperature: Vec<f64>,
     /// Peak temperature so far, K per cell.
     pub peak_temperature: Vec<f64>,
-    /// The metal fraction, when the flow moves it (conduction leaves the
-    /// stage's alpha as it was).
+    /// The metal fraction, when the flow or evaporation moves it (empty:
+    /// the stage's alpha as it was).
     pub alpha: Vec<f64>,
     /// The flow, when on.
     pub flow: Option<FlowState>,
@@ -161,15 +161,14 @@ impl SavedState {
         self.grid = Some(*solver.grid());
         copy_into(&mut self.temperature, solver.temperature());
         copy_into(&mut self.peak_temperature, solver.peak_temperature());
+        if stepper.flow().is_some() || solver.evaporates() {
+            copy_into(&mut self.alpha, solver.alpha());
+        } else {
+            self.alpha.clear();
+        }
         match stepper.flow() {
-            Some(f) => {
-                copy_into(&mut self.alpha, solver.alpha());
-                f.save_into(self.flow.get_or_insert_with(FlowState::default));
-            }
-            None => {
-                self.alpha.clear();
-                self.flow = None;
-            }
+            Some(f) => f.save_into(self.flow.get_or_insert_with(FlowState::default)),
+            None => self.flow = None,
         }
     }
 
@@ -235,10 +234,13 @@ pub fn write_checkpoint(path: &Path, c: &Checkpoint) -> Result<(), ArtifactError
         (Some(f), Some(g)) => Some((f.velocity_full(&g), f.pressure_full(&g))),
         _ => None,
     };
-    if let Some((velocity, pressure)) = &full {
-        // The interface moved: alpha, the face velocities and p_rgh resume
-        // (whole grid, zero outside the flow's region, which the header holds).
+    if !state.alpha.is_empty() {
+        // The interface moved (flow, evaporation): alpha resumes.
         fields.push(("alpha", &state.alpha));
+    }
+    if let Some((velocity, pressure)) = &full {
+        // The face velocities and p_rgh resume (whole grid, zero outside
+        // the flow's region, which the header holds).
         for (name, v) in VELOCITY.into_iter().zip(velocity) {
             fields.push((name, v));
         }
@@ -335,10 +337,15 @@ pub fn read_checkpoint(
     let get = |name: &str| fields.iter().find(|(n, _)| n == name).map(|(_, v)| v.clone());
     let t = get("temperature").ok_or_else(|| bad("no temperature"))?;
     let p = get("peak_temperature").ok_or_else(|| bad("no peak temperature"))?;
+    let alpha = get("alpha");
+    if alpha.is_none() && (stepper.flow().is_some() || stepper.solver().evaporates()) {
+        return Err(bad("no alpha (the flow or evaporation moves it)"));
+    }
+    if let Some(a) = &alpha {
+        stepper.solver_mut().set_alpha(a).map_err(|e| bad(&e.to_string()))?;
+    }
     if let Some(f) = stepper.flow_mut() {
         let saved = h.flow.ok_or_else(|| bad("no flow header (flow checkpoint)"))?;
-        let a = get("alpha").ok_or_else(|| bad("no alpha (flow checkpoint)"))?;
-        f.thermal.set_alpha(&a).map_err(|e| bad(&e.to_string()))?;
         let mut velocity: [Vec<f64>; 3] = Default::default();
         for (v, name) in velocity.iter_mut().zip(VELOCITY) {
             *v = get(name).ok_or_else(|| bad(&format!("no {name}")))?;
@@ -362,6 +369,8 @@ pub fn read_checkpoint(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::native::thermal::ThermalSolver;
+    use crate::scene::scan::BeamState;
 
     fn header() -> CheckpointHeader {
         let row = HistoryRow {
@@ -383,6 +392,7 @@ mod tests {
             convected_j: 1e-10,
             boundary_in_j: 0.0,
             evaporated_j: 0.1 + 0.2,
+            evaporated_kg: 1e-12,
             energy_balance_error: 1e-14,
             step: 12.0,
             wall_time_s: 0.5,
@@ -437,6 +447,93 @@ mod tests {
             assert!(text.contains(&format!("version {found}")) && text.contains(&format!("{CHECKPOINT_VERSION}")));
             assert!(text.contains("checkpoint.bin") && text.contains("Delete the file"), "{text}");
         }
+    }
+
+    /// A conduction solver on a 12 x 8 x 10 plate of 4 um cells under a
+    /// 150 W spot, with evaporation: its metal fraction changes.
+    fn evaporating_plate() -> ThermalSolver {
+        use crate::material::thermal::ThermalLaw;
+        use crate::native::laser::Beam;
+        use crate::native::thermal::{Boundary, SurfaceLosses, ThermalSetup};
+        let m = crate::material::TI64_LITERATURE;
+        let grid = Grid { nx: 12, ny: 8, nz: 10, cell_size: 4e-6 };
+        let setup = ThermalSetup {
+            grid,
+            alpha: crate::geometry::substrate_alpha(&grid, 26e-6),
+            temperature: vec![3000.0; grid.cells()],
+            law: ThermalLaw::new(&m, true),
+            beam: Beam {
+                radius: 12e-6,
+                absorptivity: 0.5,
+                wavelength: 1.07e-6,
+                focus_height: 26e-6,
+                deposition: crate::scene::schema::Deposition::FirstHit,
+            },
+            losses: SurfaceLosses {
+                emissivity: 0.0,
+                convection_coefficient: 0.0,
+                ambient_temperature: 300.0,
+                evaporation: Some(m.vapour()),
+            },
+            boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
+        };
+        ThermalSolver::new(setup).expect("setup")
+    }
+
+    /// Evaporation moves the metal fraction without flow, so a conduction
+    /// checkpoint carries alpha: resumed from it, the stage goes on to the
+    /// same bits as one that never stopped (and without alpha in the file
+    /// the resume is refused, not silently wrong).
+    #[test]
+    fn a_conduction_stage_with_evaporation_resumes_its_metal_fraction_bit_for_bit() {
+        let beam = BeamState { position: [24e-6, 16e-6], power: 150.0, direction: [1.0, 0.0], speed: 0.0 };
+        let dt = 2e-8;
+        let mut run = Stepper::Conduction(evaporating_plate());
+        let step = |s: &mut Stepper| match s {
+            Stepper::Conduction(t) => {
+                t.step(dt, &beam).expect("stable");
+            }
+            Stepper::Flow(_) => unreachable!(),
+        };
+        for _ in 0..40 {
+            step(&mut run);
+        }
+        let start_alpha: f64 = evaporating_plate().alpha().iter().sum();
+        assert!(run.solver().alpha().iter().sum::<f64>() < start_alpha, "nothing evaporated");
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("checkpoint.bin");
+        let plan = StepPlan { scene_dt_s: dt, dt_s: dt, steps: 80 };
+        let state = SavedState::of(&run);
+        let c = Checkpoint {
+            state: &state,
+            history: &[],
+            inputs_hash: "h",
+            scan_end: None,
+            wall_time_s: 0.0,
+            step_plan: plan,
+            totals: Totals::default(),
+        };
+        write_checkpoint(&path, &c).expect("write");
+        for _ in 0..40 {
+            step(&mut run);
+        }
+        let mut resumed = Stepper::Conduction(evaporating_plate());
+        read_checkpoint(&path, &mut resumed, "h").expect("read").expect("these inputs");
+        for _ in 0..40 {
+            step(&mut resumed);
+        }
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(resumed.solver().alpha()), bits(run.solver().alpha()));
+        assert_eq!(bits(resumed.solver().temperature()), bits(run.solver().temperature()));
+        assert_eq!(resumed.solver().ledger, run.solver().ledger);
+        // A conduction checkpoint without alpha cannot resume an evaporating stage.
+        let (raw, fields) = read_fields(&path).expect("read");
+        let kept: Vec<(&str, &[f64])> =
+            fields.iter().filter(|(n, _)| n != "alpha").map(|(n, v)| (n.as_str(), v.as_slice())).collect();
+        write_fields(&path, &raw, &kept).expect("write");
+        let mut fresh = Stepper::Conduction(evaporating_plate());
+        let e = read_checkpoint(&path, &mut fresh, "h").err().expect("refused");
+        assert!(e.to_string().contains("no alpha"), "{e}");
     }
 
     #[test]

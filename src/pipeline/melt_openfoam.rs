@@ -126,6 +126,7 @@ fn history_rows(run: &FoamMeltRun, path: &ScanPath, plan: &Plan) -> Vec<HistoryR
             convected_j: 0.0,
             boundary_in_j: f64::NAN,
             evaporated_j: 0.0,
+            evaporated_kg: 0.0,
             energy_balance_error: f64::NAN,
             step: (f.time_s / plan.dt_s).round(),
             wall_time_s: f64::NAN,
@@ -175,6 +176,8 @@ fn melt_summary(
         melted_track_width_m: track_size.width_m,
         melted_track_depth_m: track_size.depth_m,
         ledger: Ledger { absorbed_j: run.absorbed_energy_j, ..Ledger::default() },
+        // The reference has no evaporation.
+        evaporated_metal_rel: 0.0,
         // Not booked by the reference.
         stored_enthalpy_change_j: f64::NAN,
         energy_balance_error: f64::NAN,

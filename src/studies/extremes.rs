@@ -478,15 +478,16 @@ fn metal_problem(
 ) -> Option<String> {
     match alpha0 {
         Ok(a0) if a0 > 0.0 => {
-            // Spatter through the open top and removed debris are booked
-            // (flow.metal_left_rel); only an unbooked change is a failure.
-            let booked = m.flow.map_or(0.0, |f| f.metal_left_rel);
+            // Spatter through the open top, removed debris
+            // (flow.metal_left_rel) and evaporated metal are booked; only an
+            // unbooked change is a failure.
+            let booked = m.flow.map_or(0.0, |f| f.metal_left_rel) + m.evaporated_metal_rel;
             let change = (metal_volume(alpha) - a0) / a0 + booked;
             r.metal_volume_change_rel = Some(change);
             r.spatter_rel = m.flow.map(|f| f.metal_left_rel);
             if change.is_nan() || change.abs() > METAL_TOLERANCE {
                 return Some(format!(
-                    "metal volume changed by {change:.3e} beyond the booked spatter {booked:.3e} (tolerance \
+                    "metal volume changed by {change:.3e} beyond the booked spatter and evaporation {booked:.3e} (tolerance \
                      {METAL_TOLERANCE:e})"
                 ));
             }

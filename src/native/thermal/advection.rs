@@ -351,6 +351,7 @@ impl ThermalSolver {
     /// beam's first-hit cells and column interfaces, conductances and
     /// capacities.
     pub(super) fn refresh_interface(&mut self) {
+        self.interface_stale = false;
         let g = self.grid;
         self.surface.resize(g.cells(), 0.0);
         surface_density_into(&g, &self.alpha, &mut self.surface);

@@ -194,6 +194,7 @@ impl ThermalSolver {
         beam: &BeamState,
         settings: &ImplicitSettings,
     ) -> Result<(Ledger, ImplicitStats), ThermalError> {
+        self.refresh_if_stale();
         let (absorbed_w, escaped_w) = self.deposit(beam)?;
         if !self.constant_k {
             self.update_conductivity();
@@ -207,6 +208,7 @@ impl ThermalSolver {
         ledger.escaped_j = escaped_w * dt;
         self.peak.par_iter_mut().zip(&t).for_each(|(pk, tc)| *pk = pk.max(*tc));
         self.temperature = t;
+        ledger = ledger.add(self.remove_evaporated(dt, &t_old));
         self.ledger = self.ledger.add(ledger);
         self.clock = self.clock.after(dt);
         Ok((ledger, stats))

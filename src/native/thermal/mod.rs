@@ -16,6 +16,7 @@
 //! [`super::stability`]. No I/O happens here.
 
 mod advection;
+mod evaporation;
 mod implicit;
 
 pub use advection::AdvectionFluxes;
@@ -142,6 +143,23 @@ pub struct Ledger {
     /// the stored energy).
     #[serde(default)]
     pub escaped_j: f64,
+    /// Metal that evaporated and left the metal fraction, kg
+    /// ([`evaporation`]: the heat `evaporated_j` took, over L_v).
+    #[serde(default)]
+    pub evaporated_kg: f64,
+    /// Sensible and latent enthalpy the evaporated metal carried off (the
+    /// metal's enthalpy at its cell's temperature less that of the gas that
+    /// took its place; the heat of vaporisation is `evaporated_j`), J.
+    #[serde(default)]
+    pub vapour_enthalpy_j: f64,
+    /// Evaporated mass the sink found no metal for within two cells (zero
+    /// while every evaporating cell has metal within reach), kg. With it,
+    /// `evaporated_kg + evaporation_unremoved_kg` is `evaporated_j / L_v`
+    /// but for the cells whose linearised loss was negative (a cell that
+    /// cooled by more than about T^2 / (L_v M / R) in one step gains heat
+    /// there, and no metal condenses).
+    #[serde(default)]
+    pub evaporation_unremoved_kg: f64,
 }
 
 impl Ledger {
@@ -155,6 +173,9 @@ impl Ledger {
             evaporated_j: self.evaporated_j + o.evaporated_j,
             debris_j: self.debris_j + o.debris_j,
             escaped_j: self.escaped_j + o.escaped_j,
+            evaporated_kg: self.evaporated_kg + o.evaporated_kg,
+            vapour_enthalpy_j: self.vapour_enthalpy_j + o.vapour_enthalpy_j,
+            evaporation_unremoved_kg: self.evaporation_unremoved_kg + o.evaporation_unremoved_kg,
         }
     }
 
@@ -169,12 +190,20 @@ impl Ledger {
             evaporated_j: self.evaporated_j - before.evaporated_j,
             debris_j: self.debris_j - before.debris_j,
             escaped_j: self.escaped_j - before.escaped_j,
+            evaporated_kg: self.evaporated_kg - before.evaporated_kg,
+            vapour_enthalpy_j: self.vapour_enthalpy_j - before.vapour_enthalpy_j,
+            evaporation_unremoved_kg: self.evaporation_unremoved_kg - before.evaporation_unremoved_kg,
         }
     }
 
     /// Net energy that should now be stored above the initial state, J.
     pub fn net_in_j(&self) -> f64 {
-        self.absorbed_j - self.radiated_j - self.convected_j - self.evaporated_j - self.debris_j
+        self.absorbed_j
+            - self.radiated_j
+            - self.convected_j
+            - self.evaporated_j
+            - self.vapour_enthalpy_j
+            - self.debris_j
             + self.boundary_in_j
             + self.advected_in_j
     }
@@ -230,6 +259,9 @@ pub struct ThermalSolver {
     absorption: Absorption,
     /// Power per cell of the last trace, W (Fresnel absorption only).
     traced: Vec<f64>,
+    /// The metal fraction changed (evaporation) since the interface
+    /// geometry was derived from it; the next step refreshes it first.
+    interface_stale: bool,
 }
 
 #[inline]
@@ -297,6 +329,7 @@ impl ThermalSolver {
             advection: advection::AdvectionWork::default(),
             absorption: Absorption::Constant,
             traced: Vec::new(),
+            interface_stale: false,
         };
         s.initial_enthalpy_j = s.stored_enthalpy_j();
         s.update_face_conductances();
@@ -343,9 +376,17 @@ impl ThermalSolver {
     pub fn law(&self) -> &ThermalLaw {
         &self.law
     }
-    /// |grad alpha| per cell, 1/m.
+    /// |grad alpha| per cell, 1/m, of the metal fraction the last step
+    /// started from (evaporation changes alpha at the end of a step; the
+    /// next step derives its interface anew).
     pub fn surface(&self) -> &[f64] {
         &self.surface
+    }
+
+    /// Whether evaporation is on, so the metal fraction changes
+    /// ([`evaporation`]).
+    pub fn evaporates(&self) -> bool {
+        self.losses.evaporation.is_some()
     }
 
     /// How the laser is absorbed (constant absorptivity by default).
@@ -440,6 +481,13 @@ impl ThermalSolver {
         let net = self.ledger.net_in_j();
         let scale = self.ledger.absorbed_j.abs().max(net.abs()).max(self.ledger.boundary_in_j.abs()).max(1e-300);
         (stored - net).abs() / scale
+    }
+
+    /// Derive the interface geometry again when evaporation changed alpha.
+    fn refresh_if_stale(&mut self) {
+        if self.interface_stale {
+            self.refresh_interface();
+        }
     }
 
     fn update_conductivity(&mut self) {
@@ -575,6 +623,7 @@ impl ThermalSolver {
 
     /// Advance by `dt` s with the beam in state `beam` (taken at mid-step by the caller).
     pub fn step(&mut self, dt: f64, beam: &BeamState) -> Result<Ledger, ThermalError> {
+        self.refresh_if_stale();
         let (absorbed_w, escaped_w) = self.deposit(beam)?;
         if !self.constant_k {
             self.update_conductivity();
@@ -599,6 +648,10 @@ impl ThermalSolver {
                 std::mem::swap(&mut self.temperature, &mut self.next);
                 l.absorbed_j = absorbed_w * dt;
                 l.escaped_j = escaped_w * dt;
+                // `next` holds the temperatures the step started from.
+                let t_old = std::mem::take(&mut self.next);
+                l = l.add(self.remove_evaporated(dt, &t_old));
+                self.next = t_old;
                 self.ledger = self.ledger.add(l);
                 self.clock = self.clock.after(dt);
                 Ok(l)
