@@ -32,6 +32,16 @@ use rayon::prelude::*;
 /// holds the interface is chosen.
 const EMPTY: f64 = 1e-9;
 
+/// Cell volumes of metal below which a cell's share of the sink is not
+/// taken: under half an ulp of a metal fraction of 1/4, so removing it
+/// would leave the fraction unchanged.
+const NEGLIGIBLE: f64 = 1e-17;
+
+/// What is left of a share after its cells gave what they hold, relative
+/// to the share, below which the rest is round-off and no further cell is
+/// searched.
+const ROUND_OFF: f64 = 1e-12;
+
 /// Where one cell's share of the sink is taken.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum SinkTarget {
@@ -81,6 +91,13 @@ impl ThermalSolver {
                 continue;
             }
             let mut want = kg / metal_mass;
+            if want < NEGLIGIBLE {
+                // Below the last bit of any metal fraction (a cold surface
+                // evaporates some 1e-50 of a cell per step): nothing leaves.
+                shortfall += want;
+                continue;
+            }
+            let asked = want;
             let target = self.sink_target(c);
             if let SinkTarget::Neighbour(n) = target {
                 want -= self.take_metal(n, want, &mut booked);
@@ -90,7 +107,7 @@ impl ThermalSolver {
             }
             // The interface left the cells within the step: the rest comes
             // from the nearest cells that hold metal (within two cells).
-            while want > 0.0 {
+            while want > ROUND_OFF * asked {
                 let Some(n) = self.nearest_metal_within_two(c) else { break };
                 let got = self.take_metal(n, want, &mut booked);
                 if got <= 0.0 {

@@ -153,7 +153,9 @@ pub struct Ledger {
     #[serde(default)]
     pub vapour_enthalpy_j: f64,
     /// Evaporated mass the sink found no metal for within two cells (zero
-    /// while every evaporating cell has metal within reach), kg. With it,
+    /// while every evaporating cell has metal within reach), and the shares
+    /// below 1e-17 cell volumes, which would leave a metal fraction
+    /// unchanged (a cold surface's), kg. With it,
     /// `evaporated_kg + evaporation_unremoved_kg` is `evaporated_j / L_v`
     /// but for the cells whose linearised loss was negative (a cell that
     /// cooled by more than about T^2 / (L_v M / R) in one step gains heat
