@@ -99,6 +99,62 @@ pub fn unresolved_fragments(
     out
 }
 
+/// Metal fraction at or below which a molten cell with no cell at least
+/// half metal around it is a stray ([`stray_cells`]).
+pub const STRAY_FRACTION: f64 = 0.1;
+
+/// Cells (whole-grid indices) of molten metal the grid cannot carry even
+/// though they join a larger fragment: cells of `region` with `tolerance <
+/// alpha <= STRAY_FRACTION` and `T > solidus` none of whose 26 neighbours
+/// is at least half metal. Where the interface is resolved (locally
+/// planar) every partly filled cell has such a neighbour: the neighbour a
+/// cell step inwards along each component of the normal has its centre at
+/// least `h (1 - sqrt(3)/2)` inside the metal, so it is more than half
+/// full. A stray is the tip of a ligament or a droplet below the grid, held
+/// to the pool by a thread: its curvature reads the Laplace pressure of a
+/// micrometre drop (1e6 Pa at 8 um cells in the paper-size powder scene,
+/// where the gas beside such a tip blew up to 366 m/s), so it is removed
+/// with the debris. Cells on an inner side of the region are kept (their
+/// neighbours beyond it are not looked at).
+pub fn stray_cells(
+    grid: &Grid,
+    alpha: &[f64],
+    temperature: &[f64],
+    region: CellBox,
+    tolerance: f64,
+    solidus: f64,
+) -> Vec<usize> {
+    let lo = region.lo;
+    let hi = region.hi();
+    let whole = [grid.nx, grid.ny, grid.nz];
+    let mut out = Vec::new();
+    for k in lo[2]..hi[2] {
+        for j in lo[1]..hi[1] {
+            for i in lo[0]..hi[0] {
+                let c = grid.index(i, j, k);
+                let a = alpha[c];
+                if a <= tolerance || a > STRAY_FRACTION || temperature[c] <= solidus {
+                    continue;
+                }
+                let q = [i, j, k];
+                let inner_side =
+                    (0..3).any(|d| (q[d] == lo[d] && lo[d] > 0) || (q[d] + 1 == hi[d] && hi[d] < whole[d]));
+                if inner_side {
+                    continue;
+                }
+                let span = |x: usize, n: usize| x.saturating_sub(1)..(x + 2).min(n);
+                let held = span(k, grid.nz).any(|kk| {
+                    span(j, grid.ny).any(|jj| span(i, grid.nx).any(|ii| alpha[grid.index(ii, jj, kk)] >= 0.5))
+                });
+                if !held {
+                    out.push(c);
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -131,5 +187,51 @@ mod tests {
         assert_eq!(unresolved_fragments(&grid, &alpha, part, 1e-8, 1.0), vec![grid.index(8, 3, 5)]);
         // Off: nothing.
         assert!(unresolved_fragments(&grid, &alpha, whole, 1e-8, 0.0).is_empty());
+    }
+
+    /// A molten droplet tip of 0.035 held by a 0.27 thread above a pool is a
+    /// stray; the gas-side cells of a resolved interface (plane at any
+    /// angle) are not, nor a cold or a fuller tip.
+    #[test]
+    fn strays_are_molten_tips_with_no_half_full_cell_around_them() {
+        let grid = Grid { nx: 10, ny: 10, nz: 10, cell_size: 1.0 };
+        let solidus = 1900.0;
+        let hot = vec![2500.0; grid.cells()];
+        let whole = CellBox::whole(&grid);
+        // An oblique plane, alpha from the cell centre's signed distance d
+        // as 1/2 + d clipped to [0, 1] (a cell's true fraction is also 1/2
+        // at d = 0 and grows with d, which is all the rule uses).
+        let n = [0.3f64, 0.5, 0.81];
+        let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let mut plane = vec![0.0; grid.cells()];
+        for k in 0..10 {
+            for j in 0..10 {
+                for i in 0..10 {
+                    let d = 4.0 - (n[0] * i as f64 + n[1] * j as f64 + n[2] * k as f64) / norm;
+                    plane[grid.index(i, j, k)] = (0.5 + d).clamp(0.0, 1.0);
+                }
+            }
+        }
+        assert!(plane.iter().any(|&a| a > 1e-3 && a <= STRAY_FRACTION), "the plane has thin gas-side cells");
+        assert!(stray_cells(&grid, &plane, &hot, whole, 1e-3, solidus).is_empty());
+        // A pool, a thread and a tip.
+        let mut alpha = vec![0.0; grid.cells()];
+        for j in 0..10 {
+            for i in 0..10 {
+                for k in 0..3 {
+                    alpha[grid.index(i, j, k)] = 1.0;
+                }
+            }
+        }
+        alpha[grid.index(5, 5, 3)] = 0.27;
+        alpha[grid.index(5, 5, 4)] = 0.27;
+        alpha[grid.index(5, 5, 5)] = 0.035;
+        assert_eq!(stray_cells(&grid, &alpha, &hot, whole, 1e-3, solidus), vec![grid.index(5, 5, 5)]);
+        // The same tip solid, or fuller than STRAY_FRACTION: kept.
+        let mut cold = hot.clone();
+        cold[grid.index(5, 5, 5)] = 1500.0;
+        assert!(stray_cells(&grid, &alpha, &cold, whole, 1e-3, solidus).is_empty());
+        alpha[grid.index(5, 5, 5)] = 0.2;
+        assert!(stray_cells(&grid, &alpha, &hot, whole, 1e-3, solidus).is_empty());
     }
 }

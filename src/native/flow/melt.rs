@@ -23,7 +23,7 @@
 //! interface scheme (the region's inner sides are walls).
 
 use super::active::{needed_box, next_region, ActiveRegion, Needs};
-use super::debris::{unresolved_fragments, FRAGMENT_THRESHOLD};
+use super::debris::{stray_cells, unresolved_fragments, FRAGMENT_THRESHOLD};
 use super::interface::InterfaceStep;
 use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
 use super::{FlowError, MeltPhases, PhaseClock};
@@ -438,13 +438,15 @@ impl MeltFlow {
     pub fn remove_debris(&mut self) -> f64 {
         let Some(region) = self.region() else { return 0.0 };
         let g = *self.thermal.grid();
-        let cells = unresolved_fragments(
-            &g,
-            self.thermal.alpha(),
-            region,
-            self.vof.surface_tol.max(FRAGMENT_THRESHOLD),
-            self.debris_cells,
-        );
+        let tolerance = self.vof.surface_tol.max(FRAGMENT_THRESHOLD);
+        let mut cells = unresolved_fragments(&g, self.thermal.alpha(), region, tolerance, self.debris_cells);
+        if self.debris_cells > 0.0 {
+            let (alpha, t) = (self.thermal.alpha(), self.thermal.temperature());
+            let strays = stray_cells(&g, alpha, t, region, tolerance, self.law.solidus);
+            cells.extend(strays);
+            cells.sort_unstable();
+            cells.dedup();
+        }
         if cells.is_empty() {
             return 0.0;
         }
