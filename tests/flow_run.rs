@@ -51,10 +51,15 @@ fn flow_track_melts_moves_solidifies_and_resumes_bit_for_bit() {
     assert!(speed > 0.1 && speed < 50.0, "max speed {speed} m/s");
     assert!(depth > 2.0 * 8e-6, "the track is {depth} m deep");
     assert!(balance < 1e-8, "energy balance error {balance:e}");
-    // Metal conserved from the alpha stage to the end of the melt stage.
+    // Metal conserved from the alpha stage to the end of the melt stage,
+    // but for what left as booked spatter (through the open top, or removed
+    // as debris and molten strays).
     let a0: f64 = field(&reference.join("layer-01/alpha/alpha.bin"), "alpha").iter().sum();
     let a1: f64 = field(&reference.join("layer-01/melt/state.bin"), "alpha").iter().sum();
-    assert!(((a1 - a0) / a0).abs() < 1e-10, "metal volume changed by {:e} relative", (a1 - a0) / a0);
+    let spatter = flow["metal_left_rel"].as_f64().expect("number");
+    let change = (a1 - a0) / a0 + spatter;
+    println!("metal: {:.3e} of the start left as spatter; unbooked change {change:.1e}", spatter);
+    assert!(change.abs() < 1e-10, "metal volume changed by {change:e} relative beyond the booked spatter");
     let layer: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(reference.join("layer-01/surface/layer.json")).expect("layer.json"),
     )
