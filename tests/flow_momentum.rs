@@ -139,3 +139,71 @@ fn thermocapillary_flat_layer_matches_the_return_flow_profile() {
     // by O(h / d).
     assert!(err < 0.1 * exact_surface.abs(), "profile error {err:e} vs surface speed {exact_surface:e}");
 }
+
+/// An open side is the same on the low and the high end of an axis: the
+/// thermocapillary layer with the x-min side open and the temperature
+/// rising in x is the mirror image of the layer with the x-max side open
+/// and the temperature falling in x. Marangoni drives the surface towards
+/// the cold end and out through the open side there, so the forces act on
+/// the faces next to the open side, which the open side's zero-gradient
+/// velocity copies. Mirrored face for face, the two velocity fields agree to
+/// the pressure solver's tolerance (the red-black sweeps and isoAdvector are
+/// not exactly mirror-symmetric); the bound, 1e-6 of the largest speed, is
+/// far below the dt F / rho a face without the forces would miss.
+#[test]
+fn an_open_low_side_is_the_mirror_image_of_an_open_high_side() {
+    let mut law = FlowLaw::new(&TI64_PAPER);
+    law.gravity = [0.0; 3];
+    law.gas_viscosity = 1e-6 * law.gas_density;
+    let h = 2e-6;
+    let (nx, ny) = (24, 12);
+    let grid = Grid { nx, ny, nz: 1, cell_size: h };
+    let gradient = 5.0e5; // K/m
+    let run = |low_open: bool| {
+        let mut alpha = vec![0.0; grid.cells()];
+        let mut t = vec![0.0; grid.cells()];
+        for k in 0..ny {
+            for i in 0..nx {
+                alpha[i + nx * k] = (6.0 - k as f64).clamp(0.0, 1.0);
+                let x = if low_open { i as f64 + 0.5 } else { nx as f64 - i as f64 - 0.5 };
+                t[i + nx * k] = 2200.0 + gradient * x * h;
+            }
+        }
+        let mut sides = [Side::Wall; 6];
+        sides[if low_open { 0 } else { 1 }] = Side::Open;
+        let terms = FlowTerms {
+            surface_tension: true,
+            marangoni: true,
+            darcy: true,
+            buoyancy: false,
+            recoil: false,
+            viscosity: true,
+        };
+        let mut sys = TwoPhase::new(&grid, law, terms, sides, alpha, t, Scheme::IsoAdvector).expect("setup");
+        for _ in 0..40 {
+            sys.step(2e-9).unwrap_or_else(|e| panic!("step {}: {e}", sys.steps()));
+        }
+        sys.flow.velocity.clone()
+    };
+    let (low, high) = (run(true), run(false));
+    let (mut worst, mut fastest) = (0.0f64, 0.0f64);
+    for k in 0..ny {
+        for i in 0..=nx {
+            // x-faces: u at face i is -u at face nx - i of the mirror.
+            let (a, b) = (low[0][i + (nx + 1) * k], high[0][(nx - i) + (nx + 1) * k]);
+            worst = worst.max((a + b).abs());
+            fastest = fastest.max(a.abs());
+        }
+    }
+    for k in 0..=ny {
+        for i in 0..nx {
+            let (a, b) = (low[1][i + nx * k], high[1][(nx - 1 - i) + nx * k]);
+            worst = worst.max((a - b).abs());
+            fastest = fastest.max(a.abs());
+        }
+    }
+    let outflow = low[0][(nx + 1) * 5];
+    println!("open side mirror: largest speed {fastest:.4e} m/s, outflow at the open side {outflow:.3e} m/s, largest mirror difference {worst:.2e} m/s");
+    assert!(fastest > 0.0 && outflow < 0.0, "the surface should flow out through the open side");
+    assert!(worst < 1e-6 * fastest, "mirror difference {worst:e} m/s of {fastest:e} m/s");
+}

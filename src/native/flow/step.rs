@@ -481,23 +481,25 @@ impl FlowSolver {
                     q
                 })
             };
+            // The interior faces first: an open side copies the face one
+            // cell inside it with its forces and Darcy term applied.
+            {
+                let (star, beta) = (&mut self.star[d], &mut self.beta[d]);
+                let (rho_new, force, darcy) = (&self.rho_new, &self.force[d], &self.darcy[d]);
+                par_fill2(fdim, star, beta, |q, s, b| {
+                    if q[d] == 0 || q[d] == l.n[d] {
+                        return;
+                    }
+                    let f = l.face(d, q);
+                    let mut cm = q;
+                    cm[d] -= 1;
+                    let rho = 0.5 * (rho_new[l.cell(cm)] + rho_new[l.cell(q)]);
+                    let denom = rho + dt * darcy[f];
+                    *s = (rho * *s + dt * force[f]) / denom;
+                    *b = dt / denom;
+                });
+            }
             for hi in [false, true] {
-                if hi {
-                    let (star, beta) = (&mut self.star[d], &mut self.beta[d]);
-                    let (rho_new, force, darcy) = (&self.rho_new, &self.force[d], &self.darcy[d]);
-                    par_fill2(fdim, star, beta, |q, s, b| {
-                        if q[d] == 0 || q[d] == l.n[d] {
-                            return;
-                        }
-                        let f = l.face(d, q);
-                        let mut cm = q;
-                        cm[d] -= 1;
-                        let rho = 0.5 * (rho_new[l.cell(cm)] + rho_new[l.cell(q)]);
-                        let denom = rho + dt * darcy[f];
-                        *s = (rho * *s + dt * force[f]) / denom;
-                        *b = dt / denom;
-                    });
-                }
                 let side = self.sides[BoxFace::of(d, hi).index()];
                 for q in boundary(hi) {
                     let f = l.face(d, q);
