@@ -111,6 +111,20 @@ impl CellBox {
         CellBox { lo, n: std::array::from_fn(|d| top[d] - lo[d]) }
     }
 
+    /// Whether cell `q` (whole-grid indices) lies on a side of the box that
+    /// is not on the boundary of `grid` (an inner side: what lies beyond it
+    /// is outside the box).
+    pub fn on_inner_side(&self, q: [usize; 3], grid: &Grid) -> bool {
+        let (hi, whole) = (self.hi(), [grid.nx, grid.ny, grid.nz]);
+        (0..3).any(|d| (q[d] == self.lo[d] && self.lo[d] > 0) || (q[d] + 1 == hi[d] && hi[d] < whole[d]))
+    }
+
+    /// The cells within `reach` cells of cell `q` along every axis, clipped
+    /// to `grid`.
+    pub fn around(q: [usize; 3], reach: usize, grid: &Grid) -> CellBox {
+        CellBox { lo: q, n: [1; 3] }.grown([reach; 3], grid)
+    }
+
     /// Global index of every cell of the box, x fastest.
     pub fn cell_indices<'a>(&self, grid: &'a Grid) -> impl Iterator<Item = usize> + 'a {
         let (lo, n) = (self.lo, self.n);

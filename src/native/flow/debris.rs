@@ -40,8 +40,6 @@ pub fn unresolved_fragments(
     }
     let n = region.n;
     let lo = region.lo;
-    let hi = region.hi();
-    let whole = [grid.nx, grid.ny, grid.nz];
     let local = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
     let global = |c: [usize; 3]| grid.index(lo[0] + c[0], lo[1] + c[1], lo[2] + c[2]);
     let mut seen = vec![false; n[0] * n[1] * n[2]];
@@ -64,11 +62,9 @@ pub fn unresolved_fragments(
                     let g = global(c);
                     volume += alpha[g];
                     piece.push(g);
+                    // An inner side of the region: the piece may go on outside.
+                    open |= region.on_inner_side(std::array::from_fn(|d| lo[d] + c[d]), grid);
                     for d in 0..3 {
-                        // An inner side of the region: the piece may go on outside.
-                        if (c[d] == 0 && lo[d] > 0) || (c[d] + 1 == n[d] && hi[d] < whole[d]) {
-                            open = true;
-                        }
                         for up in [false, true] {
                             let mut m = c;
                             if up {
@@ -124,35 +120,21 @@ pub fn stray_cells(
     tolerance: f64,
     solidus: f64,
 ) -> Vec<usize> {
-    let lo = region.lo;
-    let hi = region.hi();
-    let whole = [grid.nx, grid.ny, grid.nz];
-    let mut out = Vec::new();
-    for k in lo[2]..hi[2] {
-        for j in lo[1]..hi[1] {
-            for i in lo[0]..hi[0] {
-                let c = grid.index(i, j, k);
-                let a = alpha[c];
-                if a <= tolerance || a > STRAY_FRACTION || temperature[c] <= solidus {
-                    continue;
-                }
-                let q = [i, j, k];
-                let inner_side =
-                    (0..3).any(|d| (q[d] == lo[d] && lo[d] > 0) || (q[d] + 1 == hi[d] && hi[d] < whole[d]));
-                if inner_side {
-                    continue;
-                }
-                let span = |x: usize, n: usize| x.saturating_sub(1)..(x + 2).min(n);
-                let held = span(k, grid.nz).any(|kk| {
-                    span(j, grid.ny).any(|jj| span(i, grid.nx).any(|ii| alpha[grid.index(ii, jj, kk)] >= 0.5))
-                });
-                if !held {
-                    out.push(c);
-                }
+    let plane = grid.plane();
+    region
+        .cell_indices(grid)
+        .filter(|&c| {
+            let a = alpha[c];
+            if a <= tolerance || a > STRAY_FRACTION || temperature[c] <= solidus {
+                return false;
             }
-        }
-    }
-    out
+            let q = [c % grid.nx, (c / grid.nx) % grid.ny, c / plane];
+            if region.on_inner_side(q, grid) {
+                return false;
+            }
+            !CellBox::around(q, 1, grid).cell_indices(grid).any(|n| alpha[n] >= 0.5)
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -26,6 +26,7 @@
 //! count.
 
 use super::{Ledger, ThermalSolver};
+use crate::mesh::CellBox;
 use rayon::prelude::*;
 
 /// Metal fractions at or below this count as empty when the cell that
@@ -162,38 +163,37 @@ impl ThermalSolver {
         .flatten()
     }
 
+    /// The first face neighbour of `c` (in face order) whose metal fraction
+    /// no other neighbour's beats by `beats`.
+    fn first_neighbour_by(&self, c: usize, beats: impl Fn(f64, f64) -> bool) -> Option<usize> {
+        let alpha = &self.alpha;
+        self.face_neighbours(c).fold(None, |best, n| match best {
+            Some(b) if !beats(alpha[n], alpha[b]) => Some(b),
+            _ => Some(n),
+        })
+    }
+
     /// The first face neighbour of `c` with the most metal, when any holds
     /// metal.
     fn fullest_neighbour(&self, c: usize) -> Option<usize> {
-        let alpha = &self.alpha;
-        self.face_neighbours(c)
-            .fold(None, |best: Option<usize>, n| match best {
-                Some(b) if alpha[b] >= alpha[n] => Some(b),
-                _ => Some(n),
-            })
-            .filter(|&n| alpha[n] > 0.0)
+        self.first_neighbour_by(c, |a, b| a > b).filter(|&n| self.alpha[n] > 0.0)
     }
 
     /// The nearest cell holding metal among those within two cells of `c`
     /// along every axis (ties: the fuller, then the first), when any does.
     fn nearest_metal_within_two(&self, c: usize) -> Option<usize> {
         let g = self.grid;
-        let (i, j, k) = (c % g.nx, (c / g.nx) % g.ny, c / g.plane());
-        let span = |x: usize, n: usize| x.saturating_sub(2)..(x + 3).min(n);
+        let at = |n: usize| [n % g.nx, (n / g.nx) % g.ny, n / g.plane()];
+        let q = at(c);
         let mut best: Option<(usize, usize)> = None;
-        for kk in span(k, g.nz) {
-            for jj in span(j, g.ny) {
-                for ii in span(i, g.nx) {
-                    let n = g.index(ii, jj, kk);
-                    if self.alpha[n] <= 0.0 {
-                        continue;
-                    }
-                    let d = ii.abs_diff(i).pow(2) + jj.abs_diff(j).pow(2) + kk.abs_diff(k).pow(2);
-                    let better = best.is_none_or(|(bd, b)| d < bd || (d == bd && self.alpha[n] > self.alpha[b]));
-                    if better {
-                        best = Some((d, n));
-                    }
-                }
+        for n in CellBox::around(q, 2, &g).cell_indices(&g) {
+            if self.alpha[n] <= 0.0 {
+                continue;
+            }
+            let d: usize = at(n).iter().zip(q).map(|(&a, b)| a.abs_diff(b).pow(2)).sum();
+            let better = best.is_none_or(|(bd, b)| d < bd || (d == bd && self.alpha[n] > self.alpha[b]));
+            if better {
+                best = Some((d, n));
             }
         }
         best.map(|(_, n)| n)
@@ -218,11 +218,7 @@ impl ThermalSolver {
         let mut at = c;
         loop {
             // The first emptiest neighbour in face order.
-            let emptiest = self.face_neighbours(at).fold(None, |best: Option<usize>, n| match best {
-                Some(b) if alpha[b] <= alpha[n] => Some(b),
-                _ => Some(n),
-            });
-            match emptiest {
+            match self.first_neighbour_by(at, |a, b| a < b) {
                 Some(n) if alpha[n] > EMPTY && alpha[n] < alpha[at] => at = n,
                 _ => break,
             }
