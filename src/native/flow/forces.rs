@@ -27,6 +27,30 @@ pub fn surface_tension_force(
     });
 }
 
+/// The cells whose curvature [`surface_tension_force`] reads with a non-zero
+/// weight, into `wanted`: both cells of every interior face with a jump of
+/// alpha and `sigma(T_face) != 0`. Below the freezing range the surface
+/// tension is zero ([`FlowLaw::surface_tension`]: `f_l = 0` exactly), so the
+/// solid powder and the solidified track need no curvature; the force is
+/// the same bits with the curvature taken in these cells only (a
+/// zero-weight face adds zero either way).
+pub fn surface_tension_cells(l: &Layout, law: &FlowLaw, alpha: &[f64], temperature: &[f64], wanted: &mut [bool]) {
+    let n = l.n;
+    let st = [1, n[0], n[0] * n[1]];
+    let dims = l.dims;
+    let loaded = |a: usize, b: usize| {
+        alpha[a] != alpha[b] && law.surface_tension(0.5 * (temperature[a] + temperature[b])) != 0.0
+    };
+    wanted.par_chunks_mut(n[0]).with_min_len(8).enumerate().for_each(|(row, w)| {
+        let (j, k) = (row % n[1], row / n[1]);
+        for (i, v) in w.iter_mut().enumerate() {
+            let c = [i, j, k];
+            let a = row * n[0] + i;
+            *v = (0..dims).any(|d| (c[d] > 0 && loaded(a - st[d], a)) || (c[d] + 1 < n[d] && loaded(a, a + st[d])));
+        }
+    });
+}
+
 /// `coefficient(a, b) (alpha_b - alpha_a) / h` on every interior face with
 /// a jump of alpha between its cells `a` (low side) and `b`, N/m3, added to
 /// `force`: the shape every normal interface stress takes on the velocity
@@ -242,5 +266,56 @@ pub fn darcy_coefficient(
                 0.5 * (cell[l.cell(cm)] + cell[l.cell(q)])
             };
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::TI64_PAPER;
+    use crate::mesh::Grid;
+    use crate::native::vof::height::HeightWork;
+    use crate::native::vof::shapes::Shape;
+    use crate::native::vof::Boundary;
+
+    #[test]
+    fn surface_tension_from_the_wanted_cells_only_has_the_bits_of_the_whole_field() {
+        // A drop of metal across the freezing range (150 K a cell; the
+        // paper's alloy has f_l = 0 only 690 K below the middle of its
+        // 459 K range): solid on one side, liquid on the other, so part of
+        // its surface carries no tension.
+        let grid = Grid { nx: 20, ny: 16, nz: 16, cell_size: 8e-6 };
+        let l = Layout::new(&grid);
+        let law = FlowLaw::new(&TI64_PAPER);
+        let h = grid.cell_size;
+        let alpha = Shape::Sphere { centre: [10.2 * h, 7.9 * h, 8.1 * h], radius: 6.0 * h }.fractions(&grid);
+        let mid = 0.5 * (law.solidus + law.liquidus);
+        let temperature: Vec<f64> = (0..grid.cells()).map(|c| mid + 150.0 * ((c % grid.nx) as f64 - 14.0)).collect();
+        let mut wanted = vec![false; grid.cells()];
+        surface_tension_cells(&l, &law, &alpha, &temperature, &mut wanted);
+        // All molten, every cell beside a jump of alpha is wanted.
+        let mut molten = vec![false; grid.cells()];
+        surface_tension_cells(&l, &law, &alpha, &vec![law.liquidus + 100.0; grid.cells()], &mut molten);
+        let count = |w: &[bool]| w.iter().filter(|&&w| w).count();
+        let (chosen, all) = (count(&wanted), count(&molten));
+        assert!(chosen > all / 4 && chosen < 3 * all / 4, "{chosen} of {all} cells wanted");
+        let settings = crate::native::vof::height::HeightSettings::default();
+        let forces = |mask: Option<&[bool]>| {
+            let mut kappa = vec![0.0; grid.cells()];
+            HeightWork::new().curvature_where(&grid, &alpha, Boundary::Closed, &settings, mask, &mut kappa).unwrap();
+            let mut f = [vec![0.0; l.faces(0)], vec![0.0; l.faces(1)], vec![0.0; l.faces(2)]];
+            let [fx, fy, fz] = &mut f;
+            surface_tension_force(&l, &law, &alpha, &temperature, &kappa, [fx, fy, fz]);
+            f
+        };
+        let (whole, part) = (forces(None), forces(Some(&wanted)));
+        let mut loaded = 0;
+        for d in 0..3 {
+            for (q, (a, b)) in whole[d].iter().zip(&part[d]).enumerate() {
+                assert_eq!(a.to_bits(), b.to_bits(), "axis {d} face {q}: {a} against {b}");
+                loaded += (*a != 0.0) as usize;
+            }
+        }
+        assert!(loaded > 0);
     }
 }

@@ -58,10 +58,23 @@ impl InterfaceStep {
         Ok(self.advector.advect(self.scheme, grid, alpha, &view, dt, &self.vof, step)?)
     }
 
-    /// Height-function curvature of `alpha` into [`InterfaceStep::curvature`];
-    /// returns the interface cells whose curvature did not come from heights.
-    pub fn update_curvature(&mut self, grid: &Grid, alpha: &[f64]) -> Result<usize, FlowError> {
-        let st = self.height_work.curvature(grid, alpha, Boundary::Closed, &self.heights, &mut self.curvature)?;
+    /// Height-function curvature of `alpha` into [`InterfaceStep::curvature`],
+    /// in the cells `wanted` (all when `None`; NaN elsewhere); returns the
+    /// interface cells whose curvature did not come from heights.
+    pub fn update_curvature(
+        &mut self,
+        grid: &Grid,
+        alpha: &[f64],
+        wanted: Option<&[bool]>,
+    ) -> Result<usize, FlowError> {
+        let st = self.height_work.curvature_where(
+            grid,
+            alpha,
+            Boundary::Closed,
+            &self.heights,
+            wanted,
+            &mut self.curvature,
+        )?;
         Ok(st.fallbacks())
     }
 

@@ -24,6 +24,7 @@
 
 use super::active::{needed_box, next_region, ActiveRegion, Needs};
 use super::debris::{stray_cells, unresolved_fragments, FRAGMENT_THRESHOLD};
+use super::forces::surface_tension_cells;
 use super::interface::InterfaceStep;
 use super::step::{FlowInput, FlowSolver, FlowStepStats, FlowTerms};
 use super::{FlowError, MeltPhases, PhaseClock};
@@ -68,6 +69,8 @@ struct Region {
     interface: InterfaceStep,
     alpha: Vec<f64>,
     temperature: Vec<f64>,
+    /// Cells whose curvature the surface tension reads (liquid interface).
+    wanted: Vec<bool>,
     volume_flux: [Vec<f64>; 3],
 }
 
@@ -426,6 +429,7 @@ impl MeltFlow {
             interface: InterfaceStep::new(&grid, self.scheme, self.vof),
             alpha: vec![0.0; cells.cells()],
             temperature: vec![0.0; cells.cells()],
+            wanted: vec![false; cells.cells()],
             volume_flux: [vec![0.0; l.faces(0)], vec![0.0; l.faces(1)], vec![0.0; l.faces(2)]],
         })
     }
@@ -532,13 +536,15 @@ impl MeltFlow {
         )?;
         let ledger = self.thermal.step(dt, beam)?;
         phases.energy_s = clock.lap();
-        // 3. Curvature of the new interface.
+        // 3. Curvature of the new interface, where the surface tension is
+        // not zero (the solid powder and track carry none).
+        r.cells.gather(&whole, self.thermal.temperature(), &mut r.temperature);
         if self.terms.surface_tension {
-            r.interface.update_curvature(&grid, &r.alpha)?;
+            surface_tension_cells(r.flow.layout(), &self.law, &r.alpha, &r.temperature, &mut r.wanted);
+            r.interface.update_curvature(&grid, &r.alpha, Some(&r.wanted))?;
         }
         phases.curvature_s = clock.lap();
         // 4. Momentum.
-        r.cells.gather(&whole, self.thermal.temperature(), &mut r.temperature);
         let i = &r.interface;
         let flow = r.flow.step(&FlowInput {
             alpha_old: &i.alpha_old,

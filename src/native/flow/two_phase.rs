@@ -98,7 +98,7 @@ impl TwoPhase {
         let vof = self.interface.advance(&self.grid, &mut self.alpha, &self.flow.velocity, dt, self.clock.steps())?;
         let mut fallbacks = 0;
         if self.flow.terms().surface_tension {
-            fallbacks = self.interface.update_curvature(&self.grid, &self.alpha)?;
+            fallbacks = self.interface.update_curvature(&self.grid, &self.alpha, None)?;
         }
         let i = &self.interface;
         let stats = self.flow.step(&FlowInput {

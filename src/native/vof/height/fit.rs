@@ -17,7 +17,10 @@ use crate::native::vof::plic3d::cube_cell_alpha;
 pub(crate) fn facet_centroid3(n: [f64; 3], f: f64) -> Option<([f64; 3], f64)> {
     let al = cube_cell_alpha(n, f);
     let phi = |p: [f64; 3]| n[0] * p[0] + n[1] * p[1] + n[2] * p[2] - al;
-    let mut pts: Vec<[f64; 3]> = Vec::with_capacity(12);
+    // At most one crossing per edge; a fixed array (no allocation in the
+    // per-cell fallback).
+    let mut pts = [[0.0; 3]; 12];
+    let mut len = 0;
     for d in 0..3 {
         let (e1, e2) = ((d + 1) % 3, (d + 2) % 3);
         for c in 0..4 {
@@ -31,26 +34,31 @@ pub(crate) fn facet_centroid3(n: [f64; 3], f: f64) -> Option<([f64; 3], f64)> {
                 let t = if fp == fq { 0.0 } else { fp / (fp - fq) };
                 let mut x = p;
                 x[d] = t;
-                if !pts.iter().any(|y| (y[0] - x[0]).abs() + (y[1] - x[1]).abs() + (y[2] - x[2]).abs() < 1e-12) {
-                    pts.push(x);
+                if !pts[..len].iter().any(|y| (y[0] - x[0]).abs() + (y[1] - x[1]).abs() + (y[2] - x[2]).abs() < 1e-12) {
+                    pts[len] = x;
+                    len += 1;
                 }
             }
         }
     }
-    if pts.len() < 3 {
+    if len < 3 {
         return None;
     }
-    let k = pts.len() as f64;
-    let m = pts.iter().fold([0.0; 3], |s, p| [s[0] + p[0] / k, s[1] + p[1] / k, s[2] + p[2] / k]);
+    let k = len as f64;
+    let m = pts[..len].iter().fold([0.0; 3], |s, p| [s[0] + p[0] / k, s[1] + p[1] / k, s[2] + p[2] / k]);
     let (u, v) = frame(n);
-    let ang = |p: &[f64; 3]| {
+    // Each vertex's angle about the mean, computed once (the stable sort
+    // meets the same comparisons as one that recomputes them).
+    let mut by_angle = [(0.0, [0.0; 3]); 12];
+    for (slot, p) in by_angle.iter_mut().zip(&pts[..len]) {
         let r = [p[0] - m[0], p[1] - m[1], p[2] - m[2]];
-        dot(r, v).atan2(dot(r, u))
-    };
-    pts.sort_by(|a, b| ang(a).total_cmp(&ang(b)));
+        *slot = (dot(r, v).atan2(dot(r, u)), *p);
+    }
+    let ring = &mut by_angle[..len];
+    ring.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (mut area, mut c) = (0.0, [0.0; 3]);
-    for e in 0..pts.len() {
-        let (a, b) = (pts[e], pts[(e + 1) % pts.len()]);
+    for e in 0..len {
+        let (a, b) = (ring[e].1, ring[(e + 1) % len].1);
         let ra = [a[0] - m[0], a[1] - m[1], a[2] - m[2]];
         let rb = [b[0] - m[0], b[1] - m[1], b[2] - m[2]];
         let cr = [ra[1] * rb[2] - ra[2] * rb[1], ra[2] * rb[0] - ra[0] * rb[2], ra[0] * rb[1] - ra[1] * rb[0]];

@@ -149,6 +149,49 @@ pub struct HeightWork {
     field: Ghosted,
     method: Vec<CurvatureMethod>,
     normal: Vec<[f64; 3]>,
+    /// Cells whose heights a masked call evaluates (the wanted cells and
+    /// their 26 neighbours).
+    evaluated: Vec<bool>,
+    scratch: Vec<bool>,
+}
+
+/// `out` = `wanted` dilated by one cell in every direction (the 3 x 3 x 3
+/// block; 3 x 3 in 2-D), as three one-axis passes; periodic sides wrap,
+/// closed sides end.
+fn dilate_block(grid: &Grid, boundary: Boundary, wanted: &[bool], out: &mut Vec<bool>, scratch: &mut Vec<bool>) {
+    let n = [grid.nx, grid.ny, grid.nz];
+    out.clear();
+    out.extend_from_slice(wanted);
+    scratch.resize(wanted.len(), false);
+    for (d, &m) in n.iter().enumerate() {
+        if m == 1 {
+            continue;
+        }
+        let stride = [1, n[0], n[0] * n[1]][d];
+        scratch.copy_from_slice(out);
+        let src: &[bool] = scratch;
+        out.par_chunks_mut(n[0]).enumerate().for_each(|(row, o)| {
+            let (j, k) = (row % n[1], row / n[1]);
+            for (i, v) in o.iter_mut().enumerate() {
+                if *v {
+                    continue;
+                }
+                let c = [i, j, k];
+                let at = c[d] as isize;
+                let base = row * n[0] + i - c[d] * stride;
+                *v = [at - 1, at + 1].iter().any(|&q| {
+                    let q = if (0..m as isize).contains(&q) {
+                        q as usize
+                    } else if boundary == Boundary::Periodic {
+                        map_index(q, m, boundary)
+                    } else {
+                        return false;
+                    };
+                    src[base + q * stride]
+                });
+            }
+        });
+    }
 }
 
 fn check(grid: &Grid, alpha: &[f64], out: usize) -> Result<(), VofError> {
@@ -220,7 +263,33 @@ impl HeightWork {
         settings: &HeightSettings,
         kappa: &mut [f64],
     ) -> Result<CurvatureStats, VofError> {
+        self.curvature_where(grid, alpha, boundary, settings, None, kappa)
+    }
+
+    /// [`HeightWork::curvature`] in the cells where `wanted` is true (all
+    /// cells when `None`): those get the bits the whole-field call gives
+    /// them, every other cell NaN and [`CurvatureMethod::NotInterface`].
+    /// The heights (steps 1-2) run in the wanted cells and their 26
+    /// neighbours, whose results the neighbour average (step 3) reads; the
+    /// fallbacks run in the wanted cells only. The counts cover the cells
+    /// evaluated.
+    pub fn curvature_where(
+        &mut self,
+        grid: &Grid,
+        alpha: &[f64],
+        boundary: Boundary,
+        settings: &HeightSettings,
+        wanted: Option<&[bool]>,
+        kappa: &mut [f64],
+    ) -> Result<CurvatureStats, VofError> {
         check(grid, alpha, kappa.len())?;
+        if let Some(w) = wanted {
+            if w.len() != grid.cells() {
+                return Err(VofError::SizeMismatch { what: "wanted cells", expected: grid.cells(), got: w.len() });
+            }
+            dilate_block(grid, boundary, w, &mut self.evaluated, &mut self.scratch);
+        }
+        let evaluated: Option<&[bool]> = wanted.map(|_| &self.evaluated[..]);
         let n = grid.cells();
         let inv_h = 1.0 / grid.cell_size;
         let reach = settings.reach.clamp(1, MAX_REACH);
@@ -241,6 +310,10 @@ impl HeightWork {
                 let (j, k) = (row % grid.ny, row / grid.ny);
                 let mut ext = 0;
                 for i in 0..nx {
+                    if evaluated.is_some_and(|e| !e[row * nx + i]) {
+                        kr[i] = f64::NAN;
+                        continue;
+                    }
                     let p = f.pos(i, j, k);
                     let (kh, nv, m, e) = first_pass(f, p, settings, reach);
                     kr[i] = if m.from_heights() { kh * inv_h } else { f64::NAN };
@@ -253,7 +326,8 @@ impl HeightWork {
             .sum();
         // Pass 2: fallbacks for the cells left (tagged Failed so far), from
         // pass-1 results only, so the order does not matter.
-        let pending: Vec<usize> = (0..n).filter(|&c| self.method[c] == CurvatureMethod::Failed).collect();
+        let pending: Vec<usize> =
+            (0..n).filter(|&c| self.method[c] == CurvatureMethod::Failed && wanted.is_none_or(|w| w[c])).collect();
         let methods = &self.method;
         let kap: &[f64] = kappa;
         let fixes: Vec<(usize, f64, CurvatureMethod)> = pending
@@ -287,6 +361,15 @@ impl HeightWork {
         for (c, k, m) in fixes {
             kappa[c] = k;
             self.method[c] = m;
+        }
+        if let Some(w) = wanted {
+            // The neighbours evaluated for the average only: not results.
+            kappa.par_iter_mut().zip(self.method.par_iter_mut()).zip(w.par_iter()).for_each(|((k, m), &w)| {
+                if !w {
+                    *k = f64::NAN;
+                    *m = CurvatureMethod::NotInterface;
+                }
+            });
         }
         let mut stats = CurvatureStats { extended, ..CurvatureStats::default() };
         for m in &self.method {
@@ -464,5 +547,37 @@ mod tests {
             }
         }
         assert!(worst < 0.1, "worst {worst}");
+    }
+
+    #[test]
+    fn curvature_in_the_wanted_cells_has_the_bits_of_the_whole_field() {
+        // A sphere of 5 cells, where nearly half the interface cells fall
+        // back to the neighbour average, cut by a mask through its middle:
+        // the cells at the mask's edge average neighbours outside it.
+        for boundary in [Boundary::Closed, Boundary::Periodic] {
+            let grid = Grid { nx: 16, ny: 16, nz: 16, cell_size: 1.0 };
+            let alpha =
+                crate::native::vof::shapes::Shape::Sphere { centre: [8.1, 7.9, 8.2], radius: 5.0 }.fractions(&grid);
+            let settings = HeightSettings::default();
+            let mut whole = vec![0.0; grid.cells()];
+            let mut all = HeightWork::new();
+            all.curvature(&grid, &alpha, boundary, &settings, &mut whole).unwrap();
+            let wanted: Vec<bool> = (0..grid.cells()).map(|c| c % 16 < 8 && (c / 16) % 16 != 3).collect();
+            let mut part = vec![0.0; grid.cells()];
+            let mut work = HeightWork::new();
+            work.curvature_where(&grid, &alpha, boundary, &settings, Some(&wanted), &mut part).unwrap();
+            let mut edge_averages = 0;
+            for c in 0..grid.cells() {
+                if wanted[c] {
+                    assert_eq!(part[c].to_bits(), whole[c].to_bits(), "cell {c}");
+                    assert_eq!(work.methods()[c], all.methods()[c], "cell {c}");
+                    let near_edge = c % 16 == 7 || (c / 16) % 16 == 2 || (c / 16) % 16 == 4;
+                    edge_averages += (near_edge && work.methods()[c] == CurvatureMethod::NeighbourAverage) as usize;
+                } else {
+                    assert!(part[c].is_nan() && work.methods()[c] == CurvatureMethod::NotInterface, "cell {c}");
+                }
+            }
+            assert!(edge_averages > 0, "the mask's edge holds no neighbour average ({boundary:?})");
+        }
     }
 }
