@@ -18,13 +18,11 @@ fn scene(name: &str) -> PathBuf {
 }
 
 fn run(out: &Path, extra: &[&str]) -> serde_json::Value {
-    let r = bin()
-        .args(["run", "--json", "--out"])
-        .arg(out)
-        .args(extra)
-        .arg(scene("three-layers.toml"))
-        .output()
-        .expect("runs");
+    run_scene("three-layers.toml", out, extra)
+}
+
+fn run_scene(name: &str, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let r = bin().args(["run", "--json", "--out"]).arg(out).args(extra).arg(scene(name)).output().expect("runs");
     assert!(r.status.success(), "run failed: {}", String::from_utf8_lossy(&r.stderr));
     serde_json::from_slice(&r.stdout).expect("one JSON value")
 }
@@ -159,6 +157,117 @@ fn three_layers_run_end_to_end_and_resume_after_sigkill_bit_for_bit() {
     assert_eq!(ran, ["layer-02/melt"], "only the damaged stage is redone (its product is identical)");
     assert_eq!(std::fs::read(&melt_state).expect("state"), bytes, "the redone melt stage differs");
     assert_eq!(final_state(&killed), final_state(&reference));
+}
+
+fn field(path: &Path, name: &str) -> Vec<f64> {
+    let (_, fields) = read_fields(path).expect("readable");
+    fields.into_iter().find(|(n, _)| n == name).map(|(_, v)| v).unwrap_or_else(|| panic!("no {name} in {path:?}"))
+}
+
+/// Two layers with the full melting model: the second layer's powder
+/// lands on the first layer's flowed and frozen track, its pool melts back
+/// into it, the metal is booked through both layers (spatter and vapour
+/// included) and a run killed inside either melt stage resumes to the same
+/// bits.
+#[test]
+fn two_layers_with_flow_run_end_to_end_and_resume_after_sigkill_bit_for_bit() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let reference = tmp.path().join("reference");
+    let t0 = Instant::now();
+    let report = run_scene("two-layers-flow.toml", &reference, &[]);
+    let wall = t0.elapsed().as_secs_f64();
+    let stages = report["stages_run"].as_array().expect("list");
+    assert_eq!(stages.len(), 8, "{stages:?}");
+    let m = manifest(&reference);
+    let cell = 8e-6f64;
+    let cell_kg = slmsim::material::TI64_LITERATURE.density * cell.powi(3);
+    let num = |v: &serde_json::Value| v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"));
+    let layers: Vec<serde_json::Value> = (1..=2)
+        .map(|l| {
+            let path = reference.join(format!("layer-{l:02}/surface/layer.json"));
+            serde_json::from_str(&std::fs::read_to_string(path).expect("layer.json")).expect("json")
+        })
+        .collect();
+    for layer in 1..=2u64 {
+        let melt = &stage(&m, layer, "melt")["summary"];
+        let flow = &melt["flow"];
+        assert!(flow.is_object(), "layer {layer}: the melt stage did not run the flow");
+        let speed = num(&flow["max_speed_m_s"]);
+        assert!(speed > 0.1 && speed < 300.0, "layer {layer}: max speed {speed} m/s");
+        assert!(num(&melt["energy_balance_error"]) < 1e-8, "layer {layer}: energy balance");
+        // Metal from this layer's alpha stage to the end of its melt, less
+        // the booked spatter and vapour.
+        let dir = reference.join(format!("layer-{layer:02}"));
+        let a0: f64 = field(&dir.join("alpha/alpha.bin"), "alpha").iter().sum();
+        let a1: f64 = field(&dir.join("melt/state.bin"), "alpha").iter().sum();
+        let spatter = num(&flow["metal_left_rel"]) * a0;
+        let vapour = num(&melt["ledger"]["evaporated_kg"]) / cell_kg;
+        let closure = (a1 + spatter + vapour) / a0 - 1.0;
+        assert!(closure.abs() < 1e-10, "layer {layer}: metal closure {closure:e}");
+        eprintln!(
+            "layer {layer}: max |U| {speed:.2} m/s, peak {:.0} K, track {:.1} um wide, {:.1} um deep, spatter {:.2e}, \
+             vapour {:.2e} of the metal, liquid left {:.2} cells",
+            num(&melt["peak_temperature_k"]),
+            1e6 * num(&layers[layer as usize - 1]["tracks"][0]["width_mean_m"]),
+            1e6 * num(&layers[layer as usize - 1]["tracks"][0]["depth_m"]),
+            spatter / a0,
+            vapour / a0,
+            num(&layers[layer as usize - 1]["liquid_metal_m3"]) / cell.powi(3)
+        );
+    }
+    // The first layer froze under the flow before its surface was taken:
+    // the second layer's powder lands on a solid track.
+    let liquid = num(&layers[0]["liquid_metal_m3"]);
+    assert!(liquid < 1e-3 * cell.powi(3), "layer 1 handed over {liquid:e} m3 of liquid metal");
+    // The second layer's floor is the first layer's end state, exactly,
+    // and its metal that floor plus the new particles.
+    let a = &stage(&m, 2, "alpha")["summary"];
+    let carried: f64 = field(&reference.join("layer-01/surface/state.bin"), "alpha").iter().sum::<f64>() * cell.powi(3);
+    let floor = num(&a["floor_metal_volume_m3"]);
+    assert!((floor - carried).abs() < 1e-12 * carried, "floor {floor} vs carried {carried}");
+    let p = &a["particles"];
+    let want = floor + num(&p["particle_volume_m3"]) - num(&p["capped_volume_m3"]) - num(&p["clipped_volume_m3"]);
+    let total = num(&a["metal_volume_m3"]);
+    assert!((total - want).abs() < 1e-9 * total, "layer 2: metal {total} vs {want}");
+    // The second track is turned by 90 degrees and melts back into the first
+    // layer (its pool reaches more than a cell below the surface it was
+    // deposited on): the layers bond.
+    let d = (num(&layers[1]["hatch_angle_deg"]) - num(&layers[0]["hatch_angle_deg"])).rem_euclid(360.0);
+    assert!((d - 90.0).abs() < 1e-9, "hatch turned by {d}");
+    let depth = num(&layers[1]["tracks"][0]["depth_m"]);
+    assert!(depth > cell, "layer 2 melted {depth:e} m into layer 1");
+
+    // SIGKILL inside the first and inside the second melt stage, resume.
+    let killed = tmp.path().join("killed");
+    let final_state = |out: &Path| std::fs::read(out.join("layer-02/surface/state.bin")).expect("final state");
+    let mut kills = 0;
+    for fraction in [0.2, 0.7] {
+        let mut cmd = bin();
+        cmd.args(["run", "--out"]).arg(&killed);
+        if killed.join("manifest.json").exists() {
+            cmd.arg("--resume");
+        }
+        let mut child =
+            cmd.arg(scene("two-layers-flow.toml")).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("spawns");
+        std::thread::sleep(Duration::from_secs_f64(fraction * wall));
+        if child.try_wait().expect("wait").is_none() {
+            let pid = child.id().to_string();
+            assert!(Command::new("kill").args(["-KILL", &pid]).status().expect("kill").success());
+            kills += 1;
+        }
+        let _ = child.wait();
+    }
+    assert!(kills >= 1, "the run finished before the kills; the test needs a longer scene");
+    let resumed = run_scene("two-layers-flow.toml", &killed, &["--resume"]);
+    assert!(!resumed["stages_skipped"].as_array().expect("list").is_empty(), "nothing was kept across the kills");
+    assert_eq!(final_state(&killed), final_state(&reference), "resumed after SIGKILL differs");
+    for f in ["layers.csv", "layer-02/melt/state.bin"] {
+        assert_eq!(
+            std::fs::read(killed.join(f)).expect("killed"),
+            std::fs::read(reference.join(f)).expect("reference"),
+            "{f} differs after kills and resume"
+        );
+    }
 }
 
 /// The platform frame: the box moves with the recoater, so after layer 1 the

@@ -8,7 +8,7 @@ use super::surface_stage::LayerSummary;
 use std::path::{Path, PathBuf};
 
 /// Columns of `layers.csv`.
-pub const COLUMNS: [&str; 24] = [
+pub const COLUMNS: [&str; 25] = [
     "layer",
     "track",
     "hatch_angle_deg",
@@ -33,6 +33,7 @@ pub const COLUMNS: [&str; 24] = [
     "relative_density",
     "metal_left_domain_m3",
     "next_gap_volume_m3",
+    "liquid_metal_m3",
 ];
 
 /// The rows: each layer's numbers repeated on each of its tracks (a layer
@@ -67,6 +68,7 @@ pub fn rows(layers: &[LayerSummary]) -> Vec<Vec<f64>> {
                 l.relative_density,
                 l.metal_left_domain_m3,
                 l.next_gap_volume_m3,
+                l.liquid_metal_m3,
             ]
         };
         if l.tracks.is_empty() {

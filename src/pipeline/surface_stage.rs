@@ -14,7 +14,7 @@ use super::{product_hash, PipelineError, RunReport};
 use crate::geometry::layer_metrics::{self, HeightMap, ParticleMeltSummary, Roughness, Track, TrackMetrics};
 use crate::geometry::pores::{self, PoreReport};
 use crate::geometry::surface::{self, Surface, SurfaceOptions};
-use crate::material::thermal::ThermalLaw;
+use crate::material::thermal::{MeltRange, ThermalLaw};
 use crate::mesh::triangle::Tri;
 use crate::mesh::Grid;
 use crate::native::consolidate::{consolidate, ConsolidationReport};
@@ -85,6 +85,12 @@ pub struct LayerSummary {
     pub surface_triangles: usize,
     /// Open edges of the surface away from the four periodic box sides (0 for a clean sheet).
     pub surface_open_edges_inside: usize,
+    /// Liquid metal when the surface was taken, `sum alpha f_l(T) V`, m3:
+    /// not zero when the melt stage ended before the pool froze (the dwell
+    /// that follows is conduction only, so that metal keeps the shape it
+    /// had). Summaries written before it was kept read as NaN.
+    #[serde(default = "nan", deserialize_with = "crate::geometry::serde_nan::f64_or_nan")]
+    pub liquid_metal_m3: f64,
     #[serde(deserialize_with = "crate::geometry::serde_nan::f64_or_nan")]
     pub dwell_time_s: f64,
     /// Energy that left during the dwell (radiation, convection, boundaries), J.
@@ -191,6 +197,7 @@ pub fn run(
     let consolidation = consolidate_powder(job, &mut alpha, &mut temperature);
     let mut files: Vec<PathBuf> = Vec::new();
     // 2. The solidified surface.
+    let liquid_metal_m3 = liquid_metal(job, &alpha, &temperature);
     let solid = write_solid_surface(layer, &grid, &alpha, &stage_dir, &mut files)?;
     // 3. Metrics.
     let metrics = measure_layer(job, &grid, &alpha, &stage_dir, &mut files)?;
@@ -223,6 +230,7 @@ pub fn run(
         consolidation,
         surface_triangles: solid.surface.triangles.len(),
         surface_open_edges_inside: solid.open_inside,
+        liquid_metal_m3,
         dwell_time_s: dwell,
         dwell_energy_out_j: dwell_out,
         metal_left_domain_m3: handover.metal_left_m3,
@@ -280,6 +288,30 @@ fn consolidate_powder(job: &SurfaceJob, alpha: &mut [f64], temperature: &mut [f6
         );
     }
     consolidation
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+/// The liquid metal of the melt stage's end state, `sum alpha f_l(T) V`
+/// (m3, the energy equation's liquid fraction); warns when more than one
+/// cell of it is left, since the surface taken from it is not yet frozen.
+fn liquid_metal(job: &SurfaceJob, alpha: &[f64], temperature: &[f64]) -> f64 {
+    let m = &job.scene.material;
+    let range = MeltRange::new(m.solidus, m.liquidus);
+    let cell = job.melt.grid.cell_size.powi(3);
+    let liquid: f64 = alpha.iter().zip(temperature).map(|(a, &t)| a * range.liquid_fraction(t)).sum::<f64>() * cell;
+    if liquid > cell && !job.last {
+        tracing::warn!(
+            layer = job.layer,
+            liquid_metal_m3 = liquid,
+            cells = liquid / cell,
+            "the melt stage ended with the pool still liquid: the next layer lands on the shape it had then \
+             (the dwell is conduction only); a longer time.cool_down lets it freeze under the flow"
+        );
+    }
+    liquid
 }
 
 /// The solidified alpha = 0.5 surface and its open edges away from the four
