@@ -87,6 +87,29 @@ enum Command {
         #[command(subcommand)]
         which: Bench,
     },
+    /// A parameter sweep: one run per case of a base scene with values
+    /// changed, run locally (`--jobs`) or as a SLURM job array (`--slurm`),
+    /// gathered into sweep.csv, sweep.json and sweep.png.
+    Sweep {
+        /// The sweep file (base scene, parameter lists; see the README).
+        sweep: PathBuf,
+        /// Sweep directory (default: runs/sweep-<sweep file name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Cases run at once as local processes (each gets its share of
+        /// the cores unless RAYON_NUM_THREADS is set).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Write sweep.sbatch (one array task per case) and submit it with sbatch.
+        #[arg(long, conflicts_with = "collect")]
+        slurm: bool,
+        /// Gather the finished cases' results without running anything.
+        #[arg(long)]
+        collect: bool,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// Speed against accuracy: grid convergence and stress cases.
     Study {
         #[command(subcommand)]
@@ -305,6 +328,10 @@ fn main() -> ExitCode {
         Command::Study { which: Study::Convergence { scene, cell_sizes, dt, profile_height, out, progress, json } } => {
             init_stderr_logging();
             study_convergence(&scene, &cell_sizes, dt.as_deref(), profile_height, out, progress, json)
+        }
+        Command::Sweep { sweep, out, jobs, slurm, collect, json } => {
+            init_stderr_logging();
+            sweep_cmd(&sweep, out, jobs, slurm, collect, json)
         }
         Command::Study { which: Study::Extremes { reduced, only, out, json } } => {
             init_stderr_logging();
@@ -1645,4 +1672,200 @@ fn study_extremes(reduced: bool, only: Option<&str>, out: Option<PathBuf>, json:
     } else {
         ExitCode::SUCCESS
     }
+}
+
+/// `slmsim sweep`: prepare the cases, run them (locally or through SLURM)
+/// or only gather them, and write the sweep's table and plot.
+fn sweep_cmd(file: &Path, out: Option<PathBuf>, jobs: usize, slurm: bool, collect: bool, json: bool) -> ExitCode {
+    use slmsim::studies::sweep::{self, Sweep, SweepDir};
+    let fail = |e: &dyn std::fmt::Display, code: u8| {
+        eprintln!("error: {e}");
+        ExitCode::from(code)
+    };
+    let sw = match Sweep::load(file) {
+        Ok(s) => s,
+        Err(e) => return fail(&e, EXIT_BAD_INPUT),
+    };
+    if jobs == 0 {
+        return fail(&"--jobs: at least 1", EXIT_BAD_INPUT);
+    }
+    let cases = match sw.cases() {
+        Ok(c) => c,
+        Err(e) => return fail(&e, EXIT_BAD_INPUT),
+    };
+    let stem = file.file_stem().map_or("sweep".into(), |s| s.to_string_lossy().into_owned());
+    let dir = SweepDir { root: out.unwrap_or_else(|| PathBuf::from("runs").join(format!("sweep-{stem}"))) };
+    if let Err(e) = dir.prepare(&sw, &cases) {
+        return fail(&e, EXIT_FAILURE);
+    }
+    let mut submitted = None;
+    if slurm {
+        match submit_sweep(&dir, &sw, &cases) {
+            Ok(id) => submitted = Some(id),
+            Err(e) => return fail(&e, EXIT_FAILURE),
+        }
+    } else if !collect {
+        run_sweep_locally(&dir, &cases, jobs);
+    }
+    let rows = match sweep::collect(&dir, &cases) {
+        Ok(r) => r,
+        Err(e) => return fail(&e, EXIT_FAILURE),
+    };
+    let files = match sweep::write_outputs(&dir, &sw, &rows) {
+        Ok(f) => f,
+        Err(e) => return fail(&e, EXIT_FAILURE),
+    };
+    let count = |s: &str| rows.iter().filter(|r| r.status == s).count();
+    let (done, failed) = (count("done"), count("failed"));
+    let pending = count("pending") + count("interrupted");
+    if json {
+        let v = serde_json::json!({
+            "sweep_dir": dir.root,
+            "cases": rows.len(),
+            "done": done,
+            "failed": failed,
+            "pending": pending,
+            "slurm_job_id": submitted,
+            "files": files,
+        });
+        println!("{v}");
+    } else {
+        println!("{}: {} cases, {done} done, {failed} failed, {pending} pending", dir.root.display(), rows.len());
+        if let Some(id) = &submitted {
+            println!("submitted SLURM job {id}; gather with: slmsim sweep {} --collect", file.display());
+        }
+        for f in &files {
+            println!("  {}", f.display());
+        }
+    }
+    if failed > 0 {
+        for r in rows.iter().filter(|r| r.status == "failed") {
+            eprintln!(
+                "case {} failed; its log: {}",
+                r.case,
+                dir.root.join("cases").join(format!("{}.log", r.case)).display()
+            );
+        }
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    ExitCode::SUCCESS
+}
+
+/// Run the unfinished cases as `slmsim run` processes, `jobs` at a time;
+/// a case's report is renamed into place only when its run succeeded, its
+/// log (stderr) is kept either way.
+fn run_sweep_locally(dir: &slmsim::studies::sweep::SweepDir, cases: &[slmsim::studies::sweep::Case], jobs: usize) {
+    let todo: Vec<&slmsim::studies::sweep::Case> = cases.iter().filter(|c| !dir.is_done(c)).collect();
+    let bar = indicatif::ProgressBar::new(cases.len() as u64);
+    bar.set_position((cases.len() - todo.len()) as u64);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| (cores / jobs).max(1).to_string());
+    let exe = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("slmsim"));
+    let mut queue = todo.into_iter();
+    let mut running: Vec<(&slmsim::studies::sweep::Case, std::process::Child)> = Vec::new();
+    loop {
+        while running.len() < jobs {
+            let Some(c) = queue.next() else { break };
+            match spawn_case(dir, c, &exe, &threads) {
+                Ok(child) => {
+                    tracing::info!(case = %c.name, values = %c.label(), "case starts");
+                    running.push((c, child));
+                }
+                Err(e) => tracing::error!(case = %c.name, "cannot start: {e}"),
+            }
+        }
+        if running.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        running.retain_mut(|(c, child)| match child.try_wait() {
+            Ok(None) => true,
+            Ok(Some(status)) => {
+                finish_case(dir, c, status.success());
+                bar.inc(1);
+                false
+            }
+            Err(e) => {
+                tracing::error!(case = %c.name, "lost its process: {e}");
+                false
+            }
+        });
+    }
+    bar.finish_and_clear();
+}
+
+fn spawn_case(
+    dir: &slmsim::studies::sweep::SweepDir,
+    c: &slmsim::studies::sweep::Case,
+    exe: &Path,
+    threads: &str,
+) -> std::io::Result<std::process::Child> {
+    let partial = dir.case_partial_report(c);
+    let stdout = std::fs::File::create(&partial)?;
+    let stderr = std::fs::File::create(dir.case_log(c))?;
+    let run_dir = dir.case_run(c);
+    let mut cmd = std::process::Command::new(exe);
+    cmd.args(["run", "--json", "--out"]).arg(&run_dir);
+    if run_dir.join("manifest.json").exists() {
+        cmd.arg("--resume");
+    }
+    cmd.arg(dir.case_scene(c)).env("RAYON_NUM_THREADS", threads).stdout(stdout).stderr(stderr).spawn()
+}
+
+fn finish_case(dir: &slmsim::studies::sweep::SweepDir, c: &slmsim::studies::sweep::Case, success: bool) {
+    let partial = dir.case_partial_report(c);
+    if success {
+        if let Err(e) = std::fs::rename(&partial, dir.case_report(c)) {
+            tracing::error!(case = %c.name, "cannot keep its report: {e}");
+        }
+        tracing::info!(case = %c.name, "case done");
+    } else {
+        let _ = std::fs::remove_file(&partial);
+        tracing::warn!(case = %c.name, log = %dir.case_log(c).display(), "case failed");
+    }
+}
+
+/// Write `sweep.sbatch` with resources from the cases' plans (memory) and
+/// this machine's wall-time estimates, and submit it; returns the job id.
+fn submit_sweep(
+    dir: &slmsim::studies::sweep::SweepDir,
+    sw: &slmsim::studies::sweep::Sweep,
+    cases: &[slmsim::studies::sweep::Case],
+) -> anyhow::Result<String> {
+    use anyhow::Context;
+    let mut memory = 0usize;
+    let mut time_s: f64 = 0.0;
+    for c in cases {
+        let scene = Scene::from_str_at(&c.source, &dir.case_scene(c))?;
+        let plan = Plan::new(&scene)?;
+        memory = memory.max(plan.memory_bytes);
+        let deposit = match scene.spec.powder {
+            Some(_) => Some(pipeline::deposit::plan_deposit(&scene, &plan.grid, 1)?),
+            None => None,
+        };
+        let e = estimate_for(&scene, &plan, deposit.as_ref(), false)
+            .with_context(|| format!("{}: no wall-time estimate for the job's time limit", c.name))?;
+        time_s = time_s.max(e.estimated_wall_time_s);
+    }
+    let resources = slmsim::studies::sweep::Resources {
+        memory_mib: (sw.slurm.memory_factor * memory as f64 / 1048576.0).ceil() as u64,
+        time_s: (sw.slurm.time_factor * time_s).max(600.0),
+    };
+    let exe = std::env::current_exe().context("the slmsim binary's path")?;
+    let script = dir.root.join("sweep.sbatch");
+    let text = slmsim::studies::sweep::sbatch_script(dir, sw, cases, &exe, resources);
+    std::fs::write(&script, text).with_context(|| script.display().to_string())?;
+    let out = std::process::Command::new("sbatch").arg("--parsable").arg(&script).output().map_err(|e| {
+        anyhow::anyhow!(
+            "sbatch: {e}: the job script is {}; submit it with `sbatch {0}` where SLURM runs",
+            script.display()
+        )
+    })?;
+    if !out.status.success() {
+        anyhow::bail!("sbatch refused {}: {}", script.display(), String::from_utf8_lossy(&out.stderr).trim());
+    }
+    let id = String::from_utf8_lossy(&out.stdout).trim().split(';').next().unwrap_or("").to_string();
+    let record = serde_json::json!({ "job_id": id, "script": script, "resources": resources, "cases": cases.len() });
+    std::fs::write(dir.root.join("slurm.json"), record.to_string()).context("slurm.json")?;
+    Ok(id)
 }

@@ -13,3 +13,4 @@ pub mod gci;
 pub mod melt_bench;
 pub mod scene_edit;
 pub mod stream;
+pub mod sweep;

@@ -9,6 +9,7 @@ use crate::scene::{ParseError, Scene, SceneError};
 #[derive(Debug, Clone, PartialEq)]
 pub enum SetValue {
     Float(f64),
+    Int(i64),
     Str(String),
     Bool(bool),
 }
@@ -59,6 +60,7 @@ pub fn with_values(scene: &Scene, sets: &[(&str, SetValue)]) -> Result<Scene, Sc
         }
         item[last] = match v {
             SetValue::Float(x) => toml_edit::value(*x),
+            SetValue::Int(i) => toml_edit::value(*i),
             SetValue::Str(s) => toml_edit::value(s.as_str()),
             SetValue::Bool(b) => toml_edit::value(*b),
         };
