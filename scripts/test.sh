@@ -26,6 +26,13 @@ if ! python3 -c "import vtk" >/dev/null 2>&1 && [ "${SLMSIM_NO_INSTALL:-0}" != 1
     python3 -m pip install -q vtk
 fi
 
+# A single-node SLURM for the sweep's job-array test, where this machine can
+# run one (root, no SLURM configuration of its own); the test skips saying
+# why where none runs.
+if [ "${SLMSIM_NO_INSTALL:-0}" != 1 ] && [ "$(id -u)" = 0 ]; then
+    bash scripts/slurm-local.sh || echo "no local SLURM: the SLURM sweep test will skip"
+fi
+
 # The wall-time estimates of `check` and `run` come from a throughput
 # measured once per machine and cached; the suite measures its own (under its
 # own load) apart from the user's cache.

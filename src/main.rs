@@ -1848,7 +1848,9 @@ fn submit_sweep(
         time_s = time_s.max(e.estimated_wall_time_s);
     }
     let resources = slmsim::studies::sweep::Resources {
-        memory_mib: (sw.slurm.memory_factor * memory as f64 / 1048576.0).ceil() as u64,
+        // The plan counts the fields; the process itself (code, threads,
+        // buffers of the writers) takes about 256 MiB more.
+        memory_mib: (sw.slurm.memory_factor * memory as f64 / 1048576.0).ceil() as u64 + 256,
         time_s: (sw.slurm.time_factor * time_s).max(600.0),
     };
     let exe = std::env::current_exe().context("the slmsim binary's path")?;

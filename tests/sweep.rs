@@ -2,7 +2,9 @@
 //! laser powers run as processes two at a time, gathered into sweep.csv,
 //! sweep.json and sweep.png; a sweep killed (SIGKILL to its whole process
 //! group) while its second case runs continues case by case: the finished
-//! case is not run again and the table comes out the same.
+//! case is not run again and the table comes out the same. The same sweep
+//! as a SLURM job array on the single-node SLURM that
+//! `scripts/slurm-local.sh` starts (skipped, saying why, where none runs).
 
 mod common;
 
@@ -126,4 +128,57 @@ fn sbatch_missing_is_an_error_that_names_the_script() {
     assert!(err.contains("sbatch") && err.contains("sweep.sbatch"), "{err}");
     let script = std::fs::read_to_string(out.join("sweep.sbatch")).expect("script written");
     assert!(script.contains("#SBATCH --array=1-3"), "{script}");
+}
+
+/// Why no SLURM can take a job here, or `None` when one can.
+fn no_slurm() -> Option<String> {
+    let sinfo = match std::process::Command::new("sinfo").args(["-h", "-o", "%T"]).output() {
+        Ok(o) => o,
+        Err(e) => return Some(format!("sinfo: {e} (install slurm-wlm, or run scripts/slurm-local.sh as root)")),
+    };
+    let states = String::from_utf8_lossy(&sinfo.stdout).to_string();
+    if !sinfo.status.success() || !states.lines().any(|s| ["idle", "mixed", "allocated"].contains(&s.trim())) {
+        return Some(format!(
+            "no SLURM node is up (sinfo: {}{}); scripts/slurm-local.sh starts one",
+            states.trim(),
+            String::from_utf8_lossy(&sinfo.stderr).trim()
+        ));
+    }
+    None
+}
+
+#[test]
+fn a_slurm_sweep_runs_as_a_job_array_and_is_collected() {
+    if let Some(reason) = no_slurm() {
+        eprintln!("skipped: {reason}");
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("tmp");
+    let file = sweep_file(tmp.path());
+    let out = tmp.path().join("slurm");
+    let submitted = sweep(&file, &out, &["--slurm"]);
+    let id = submitted["slurm_job_id"].as_str().expect("job id").to_string();
+    assert!(!id.is_empty() && id.chars().all(|c| c.is_ascii_digit()), "job id {id:?}");
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("slurm.json")).expect("slurm.json")).expect("json");
+    assert_eq!(record["job_id"].as_str(), Some(id.as_str()));
+    let start = Instant::now();
+    loop {
+        let q = std::process::Command::new("squeue").args(["-h", "-j", &id]).output().expect("squeue");
+        if String::from_utf8_lossy(&q.stdout).trim().is_empty() {
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(600), "job {id} still queued or running after 10 min");
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    let collected = sweep(&file, &out, &["--collect"]);
+    assert_eq!(collected["done"].as_u64(), Some(3), "{collected}");
+    // Each case ran as its own array task.
+    for task in 1..=3 {
+        assert!(out.join(format!("cases/slurm-{id}_{task}.out")).is_file(), "task {task} left no SLURM output");
+    }
+    let (header, rows) = table(&out);
+    let col = |name: &str| header.iter().position(|h| h == name).expect(name);
+    let peaks: Vec<f64> = rows.iter().map(|r| r[col("peak_temperature_k")].parse().expect("number")).collect();
+    assert!(peaks.windows(2).all(|w| w[1] > w[0]), "peak T against power: {peaks:?}");
 }

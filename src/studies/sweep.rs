@@ -670,7 +670,7 @@ fn plot(dir: &SweepDir, sweep: &Sweep, rows: &[Row]) -> Result<Option<PathBuf>, 
 /// The resources of the SLURM job array.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Resources {
-    /// Memory per task, MiB.
+    /// Memory per task, MiB (the plan's fields times the factor, plus the process).
     pub memory_mib: u64,
     /// Time limit per task, s.
     pub time_s: f64,
