@@ -9,14 +9,14 @@ use super::melt_checkpoint::{
 use super::melt_flow::stepper;
 use super::plan::Plan;
 use crate::geometry::layer_metrics::height_map;
-use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
+use crate::geometry::pool::{pool_size, pool_under_beam, track_extents, PoolSize};
 use crate::material::thermal::ThermalLaw;
 use crate::mesh::Grid;
 use crate::native::laser::Beam;
 use crate::native::melt::{Stepper, StepperError};
 use crate::native::optics::{Absorption, RefractiveIndex, TraceSettings};
 use crate::native::thermal::{Boundary, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
-use crate::scene::scan::ScanPath;
+use crate::scene::scan::{BeamState, ScanPath};
 use crate::scene::schema::{AbsorptionModel, PhysicsModel, ThermalBoundarySpec, TimeScheme};
 use crate::scene::Scene;
 use std::path::Path;
@@ -136,18 +136,26 @@ pub fn build_solver(
     Ok(solver)
 }
 
-/// Melt-pool metrics of the current state: (liquid, mushy).
-pub fn pool_now(solver: &ThermalSolver, scene: &Scene, direction: [f64; 2], surface: f64) -> (PoolSize, PoolSize) {
+/// Melt-pool metrics of the current state: (liquid, mushy), each the hot
+/// metal connected to the metal under the beam's spot (radius R0).
+pub fn pool_now(solver: &ThermalSolver, scene: &Scene, beam: &BeamState, surface: f64) -> (PoolSize, PoolSize) {
     let g = solver.grid();
     let m = &scene.material;
-    let liquid = isotherm_extents(g, solver.temperature(), solver.alpha(), m.liquidus);
-    let mushy = isotherm_extents(g, solver.temperature(), solver.alpha(), m.solidus);
-    (pool_size(liquid, direction, surface), pool_size(mushy, direction, surface))
+    let r0 = scene.spec.laser.radius;
+    let (t, a) = (solver.temperature(), solver.alpha());
+    let liquid = pool_under_beam(g, t, a, m.liquidus, beam.position, r0);
+    let mushy = pool_under_beam(g, t, a, m.solidus, beam.position, r0);
+    (pool_size(liquid, beam.direction, surface), pool_size(mushy, beam.direction, surface))
+}
+
+/// The scan path's segments with the beam on, as (from, to).
+pub fn lit_segments(path: &ScanPath) -> Vec<([f64; 2], [f64; 2])> {
+    path.segments.iter().filter(|s| s.power > 0.0 && s.duration > 0.0).map(|s| (s.from, s.to)).collect()
 }
 
 fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: f64, wall: f64) -> HistoryRow {
     let beam = path.beam_at(solver.time());
-    let (liq, mushy) = pool_now(solver, scene, beam.direction, surface);
+    let (liq, mushy) = pool_now(solver, scene, &beam, surface);
     let l = solver.ledger;
     let stored = solver.stored_enthalpy_j();
     HistoryRow {
@@ -602,7 +610,8 @@ fn finish(
     let t = &ends.totals;
     let m = &scene.material;
     let g = *solver.grid();
-    let track = isotherm_extents(&g, solver.peak_temperature(), solver.alpha(), m.liquidus);
+    let lit = lit_segments(path);
+    let track = track_extents(&g, solver.peak_temperature(), solver.alpha(), m.liquidus, &lit, scene.spec.laser.radius);
     let track_size = pool_size(track, path.beam_at(0.0).direction, surface);
     let stored = solver.stored_enthalpy_j();
     let warnings = physics_warnings(scene, peak_metal_temperature(solver.peak_temperature(), solver.alpha()));

@@ -16,7 +16,7 @@ use super::history::HistoryRow;
 use super::melt::{peak_metal_temperature, physics_warnings, MeltError, MeltRun, Snapshot};
 use super::plan::Plan;
 use crate::engines::openfoam::melt::{self, FoamMeltRun, MeltCase, RunSettings};
-use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
+use crate::geometry::pool::{pool_size, track_extents, PoolSize};
 use crate::native::thermal::Ledger;
 use crate::scene::scan::ScanPath;
 use crate::scene::schema::PhysicsModel;
@@ -151,7 +151,8 @@ fn melt_summary(
     let m = &scene.material;
     let direction = path.beam_at(0.0).direction;
     let surface = alpha.surface_height;
-    let track = isotherm_extents(&g, &run.peak_temperature, metal, m.liquidus);
+    let lit = super::melt::lit_segments(path);
+    let track = track_extents(&g, &run.peak_temperature, metal, m.liquidus, &lit, scene.spec.laser.radius);
     let track_size = pool_size(track, direction, surface);
     let largest = |sel: fn(&melt::FrameMetrics) -> PoolSize| {
         run.frames.iter().map(sel).fold(PoolSize::default(), |a, b| PoolSize {

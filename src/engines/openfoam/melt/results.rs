@@ -7,7 +7,7 @@
 
 use super::{log_tail, MeltCase, OpenFoamMeltError, DIVERGED_TEMPERATURE_K};
 use crate::formats::foam::{read_vol_field, FieldData};
-use crate::geometry::pool::{isotherm_extents, pool_size, PoolSize};
+use crate::geometry::pool::{pool_size, pool_under_beam, PoolSize};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -147,8 +147,11 @@ pub fn measure(case: &MeltCase, frame: &FoamFrame) -> FrameMetrics {
         [d[0] / l, d[1] / l]
     });
     let surface = surface_height(case);
-    let melt = pool_size(isotherm_extents(g, &frame.temperature, &metal, m.liquidus), direction, surface);
-    let mushy = pool_size(isotherm_extents(g, &frame.temperature, &metal, m.solidus), direction, surface);
+    // The same measure as the native side: the pool under the beam's spot.
+    let beam = case.path.beam_at(frame.time_s).position;
+    let r0 = case.beam_radius;
+    let melt = pool_size(pool_under_beam(g, &frame.temperature, &metal, m.liquidus, beam, r0), direction, surface);
+    let mushy = pool_size(pool_under_beam(g, &frame.temperature, &metal, m.solidus, beam, r0), direction, surface);
     FrameMetrics {
         time_s: frame.time_s,
         peak_temperature_k: frame.temperature.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
