@@ -182,3 +182,19 @@ fn a_slurm_sweep_runs_as_a_job_array_and_is_collected() {
     let peaks: Vec<f64> = rows.iter().map(|r| r[col("peak_temperature_k")].parse().expect("number")).collect();
     assert!(peaks.windows(2).all(|w| w[1] > w[0]), "peak T against power: {peaks:?}");
 }
+
+#[test]
+fn the_shipped_studies_load_with_every_case_valid() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("studies");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).expect("studies/") {
+        let path = e.expect("entry").path();
+        if path.extension().is_some_and(|x| x == "toml") {
+            let s = slmsim::studies::sweep::Sweep::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            let cases = s.cases().expect("cases");
+            assert!(cases.len() >= 3, "{}: {} cases", path.display(), cases.len());
+            n += 1;
+        }
+    }
+    assert!(n >= 2, "no sweep files in studies/");
+}
