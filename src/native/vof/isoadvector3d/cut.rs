@@ -100,12 +100,20 @@ pub fn cube_cut(v: &[f64; 8], f: f64) -> CubeCut {
     for b in 0..8 {
         wet[b] = v[b] >= f;
     }
-    cut_with(v, f, &wet)
+    cut_with::<true>(v, f, &wet)
+}
+
+/// The submerged volume of [`cut_with`] alone (the searches of
+/// [`iso_value`] need no area or centre): the same arithmetic, so the same
+/// bits.
+fn volume_with(v: &[f64; 8], f: f64, wet: &[bool; 8]) -> f64 {
+    cut_with::<false>(v, f, wet).volume
 }
 
 /// [`cube_cut`] with the submerged corners given: the continuous extension
 /// of one bracket's cut to its end points (cut points clamped to the edges).
-fn cut_with(v: &[f64; 8], f: f64, wet: &[bool; 8]) -> CubeCut {
+/// With `FULL = false` only the volume is computed (area and centre zero).
+fn cut_with<const FULL: bool>(v: &[f64; 8], f: f64, wet: &[bool; 8]) -> CubeCut {
     // Cut points.
     let mut pt = [[0.0; 3]; 12];
     let mut cut = [false; 12];
@@ -203,13 +211,15 @@ fn cut_with(v: &[f64; 8], f: f64, wet: &[bool; 8]) -> CubeCut {
             let (p, q) = (pt[lp[r]], pt[lp[(r + 1) % n]]);
             let s = cross(sub(q, c), sub(p, c));
             let s = [0.5 * s[0], 0.5 * s[1], 0.5 * s[2]];
-            let a = dot(s, s).sqrt();
             vol_iso += dot(co, s);
-            for d in 0..3 {
-                sv[d] += s[d];
-                cen[d] += a * (c[d] + p[d] + q[d]) / 3.0;
+            if FULL {
+                let a = dot(s, s).sqrt();
+                for d in 0..3 {
+                    sv[d] += s[d];
+                    cen[d] += a * (c[d] + p[d] + q[d]) / 3.0;
+                }
+                area += a;
             }
-            area += a;
         }
     }
     let mut volume = vol_iso;
@@ -271,7 +281,7 @@ pub fn iso_value(v: &[f64; 8], alpha: f64) -> Option<(f64, CubeCut, bool)> {
     let mut vlo = 1.0;
     while hi - lo > 1 {
         let mid = (lo + hi) / 2;
-        let lm = cut_with(v, w[mid], &wet_above(w[mid])).volume;
+        let lm = volume_with(v, w[mid], &wet_above(w[mid]));
         if lm >= alpha {
             lo = mid;
             vlo = lm;
@@ -281,7 +291,7 @@ pub fn iso_value(v: &[f64; 8], alpha: f64) -> Option<(f64, CubeCut, bool)> {
     }
     let (fa, fb) = (w[lo], w[hi]);
     let wet = wet_above(fa);
-    let rb = cut_with(v, fb, &wet);
+    let rb = cut_with::<true>(v, fb, &wet);
     if alpha >= rb.volume {
         return Some(solve_bracket(v, fa, fb, &wet, vlo, rb.volume, alpha));
     }
@@ -292,14 +302,14 @@ pub fn iso_value(v: &[f64; 8], alpha: f64) -> Option<(f64, CubeCut, bool)> {
             continue;
         }
         let wk = wet_above(w[k]);
-        let (l, r) = (cut_with(v, w[k], &wk).volume, cut_with(v, w[k + 1], &wk).volume);
+        let (l, r) = (volume_with(v, w[k], &wk), volume_with(v, w[k + 1], &wk));
         // (Brackets where the volume rises with f are skipped.)
         if l >= alpha && alpha >= r {
             return Some(solve_bracket(v, w[k], w[k + 1], &wk, l, r, alpha));
         }
     }
     // Not attainable: the nearer one-sided cut.
-    let below = cut_with(v, fb, &wet_above(fb));
+    let below = cut_with::<true>(v, fb, &wet_above(fb));
     let best = if (rb.volume - alpha).abs() <= (below.volume - alpha).abs() { rb } else { below };
     let exact = (best.volume - alpha).abs() <= 1e-12;
     Some((fb, best, exact))
@@ -318,8 +328,8 @@ fn solve_bracket(
 ) -> (f64, CubeCut, bool) {
     let at = |s: f64| fa + (fb - fa) * (s / 3.0);
     // Exact cubic through s = 0, 1, 2, 3 (f = fa .. fb), Newton form.
-    let p1 = cut_with(v, at(1.0), wet).volume;
-    let p2 = cut_with(v, at(2.0), wet).volume;
+    let p1 = volume_with(v, at(1.0), wet);
+    let p2 = volume_with(v, at(2.0), wet);
     let d1 = p1 - p0;
     let d2 = p2 - 2.0 * p1 + p0;
     let d3 = p3 - 3.0 * p2 + 3.0 * p1 - p0;
@@ -349,7 +359,7 @@ fn solve_bracket(
     }
     // Polish against the true volume (the cubic carries the samples'
     // round-off): a few safeguarded Newton steps, keeping the best.
-    let mut best = (s, cut_with(v, at(s), wet));
+    let mut best = (s, cut_with::<true>(v, at(s), wet));
     for _ in 0..4 {
         let err = best.1.volume - alpha;
         if err.abs() <= 1e-15 {
@@ -360,7 +370,7 @@ fn solve_bracket(
             break;
         }
         let sn = (best.0 - err / dp).clamp(0.0, 3.0);
-        let cand = cut_with(v, at(sn), wet);
+        let cand = cut_with::<true>(v, at(sn), wet);
         if (cand.volume - alpha).abs() < err.abs() {
             best = (sn, cand);
         } else {
@@ -403,4 +413,27 @@ pub fn iso_face3(v: &[f64; 8], alpha: f64) -> Option<IsoFace3> {
         return None;
     }
     Some(IsoFace3 { value, centre: cut.centre, normal: [s[0] / nn, s[1] / nn, s[2] / nn], area: cut.area, exact })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_volume_alone_has_the_bits_of_the_full_cut() {
+        // Corner values from a fixed linear congruential sequence, cut at
+        // every bracket end and inside, with every corner pattern.
+        let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut next = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..2000 {
+            let v: [f64; 8] = std::array::from_fn(|_| next());
+            let f = next();
+            let wet: [bool; 8] = std::array::from_fn(|b| v[b] >= f);
+            let full = cut_with::<true>(&v, f, &wet).volume;
+            assert_eq!(volume_with(&v, f, &wet).to_bits(), full.to_bits(), "{v:?} at {f}");
+        }
+    }
 }
