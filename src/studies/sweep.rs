@@ -220,7 +220,8 @@ impl Sweep {
                 let name = format!("case-{:0width$}", i + 1);
                 let mut sets: Vec<(&str, SetValue)> = values.iter().map(|(k, v)| (k.as_str(), v.set_value())).collect();
                 // A relative scan-path file resolves against the base scene's directory.
-                let path_file = self.absolute_path_file();
+                let path_file =
+                    self.absolute_path_file().filter(|_| !values.iter().any(|(k, _)| k == "scan.path_file"));
                 if let Some(p) = &path_file {
                     sets.push(("scan.path_file", SetValue::Str(p.clone())));
                 }
@@ -755,6 +756,25 @@ mod tests {
             cases.iter().map(Case::label).collect::<Vec<_>>(),
             ["laser.power = 4e1, scan.speed = 5e-1", "laser.power = 6e1, scan.speed = 1e0"]
         );
+    }
+
+    #[test]
+    fn a_relative_scan_path_file_still_resolves_from_the_case_scene() {
+        // The case scenes live in the sweep directory, not beside the base.
+        let tmp = tempfile::tempdir().unwrap();
+        let base = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/scan-path-file.toml");
+        let f = write(
+            tmp.path(),
+            "s.toml",
+            &format!("scene = \"{}\"\n[parameters]\n\"laser.radius\" = [30.0e-6, 40.0e-6]\n", base.display()),
+        );
+        let s = Sweep::load(&f).unwrap();
+        for c in s.cases().unwrap() {
+            let elsewhere = tmp.path().join("cases").join(format!("{}.toml", c.name));
+            let scene = Scene::from_str_at(&c.source, &elsewhere).unwrap();
+            let p = scene.spec.scan.path_file.clone().expect("path file");
+            assert!(Path::new(&p).is_absolute() && Path::new(&p).is_file(), "{p}");
+        }
     }
 
     #[test]
