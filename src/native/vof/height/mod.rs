@@ -149,49 +149,34 @@ pub struct HeightWork {
     field: Ghosted,
     method: Vec<CurvatureMethod>,
     normal: Vec<[f64; 3]>,
-    /// Cells whose heights a masked call evaluates (the wanted cells and
-    /// their 26 neighbours).
-    evaluated: Vec<bool>,
-    scratch: Vec<bool>,
 }
 
-/// `out` = `wanted` dilated by one cell in every direction (the 3 x 3 x 3
-/// block; 3 x 3 in 2-D), as three one-axis passes; periodic sides wrap,
-/// closed sides end.
-fn dilate_block(grid: &Grid, boundary: Boundary, wanted: &[bool], out: &mut Vec<bool>, scratch: &mut Vec<bool>) {
+/// Whether a cell of the 3 x 3 x 3 block around `(i, j, k)` (3 x 3 in 2-D)
+/// is wanted; periodic sides wrap, closed sides end (their mirrored ghosts
+/// are cells of the block already).
+#[inline]
+fn block_wanted(grid: &Grid, boundary: Boundary, wanted: &[bool], i: usize, j: usize, k: usize) -> bool {
     let n = [grid.nx, grid.ny, grid.nz];
-    out.clear();
-    out.extend_from_slice(wanted);
-    scratch.resize(wanted.len(), false);
-    for (d, &m) in n.iter().enumerate() {
-        if m == 1 {
-            continue;
-        }
-        let stride = [1, n[0], n[0] * n[1]][d];
-        scratch.copy_from_slice(out);
-        let src: &[bool] = scratch;
-        out.par_chunks_mut(n[0]).enumerate().for_each(|(row, o)| {
-            let (j, k) = (row % n[1], row / n[1]);
-            for (i, v) in o.iter_mut().enumerate() {
-                if *v {
-                    continue;
-                }
-                let c = [i, j, k];
-                let at = c[d] as isize;
-                let base = row * n[0] + i - c[d] * stride;
-                *v = [at - 1, at + 1].iter().any(|&q| {
-                    let q = if (0..m as isize).contains(&q) {
-                        q as usize
-                    } else if boundary == Boundary::Periodic {
-                        map_index(q, m, boundary)
-                    } else {
-                        return false;
-                    };
-                    src[base + q * stride]
-                });
+    let range = |c: usize, m: usize| -> [Option<usize>; 3] {
+        let at = |q: isize| {
+            if (0..m as isize).contains(&q) {
+                Some(q as usize)
+            } else if boundary == Boundary::Periodic && m > 1 {
+                Some(map_index(q, m, boundary))
+            } else {
+                None
             }
-        });
-    }
+        };
+        if m == 1 {
+            [Some(0), None, None]
+        } else {
+            [at(c as isize - 1), Some(c), at(c as isize + 1)]
+        }
+    };
+    let (ri, rj, rk) = (range(i, n[0]), range(j, n[1]), range(k, n[2]));
+    rk.iter()
+        .flatten()
+        .any(|&kk| rj.iter().flatten().any(|&jj| ri.iter().flatten().any(|&ii| wanted[ii + n[0] * (jj + n[1] * kk)])))
 }
 
 fn check(grid: &Grid, alpha: &[f64], out: usize) -> Result<(), VofError> {
@@ -287,9 +272,7 @@ impl HeightWork {
             if w.len() != grid.cells() {
                 return Err(VofError::SizeMismatch { what: "wanted cells", expected: grid.cells(), got: w.len() });
             }
-            dilate_block(grid, boundary, w, &mut self.evaluated, &mut self.scratch);
         }
-        let evaluated: Option<&[bool]> = wanted.map(|_| &self.evaluated[..]);
         let n = grid.cells();
         let inv_h = 1.0 / grid.cell_size;
         let reach = settings.reach.clamp(1, MAX_REACH);
@@ -310,11 +293,14 @@ impl HeightWork {
                 let (j, k) = (row % grid.ny, row / grid.ny);
                 let mut ext = 0;
                 for i in 0..nx {
-                    if evaluated.is_some_and(|e| !e[row * nx + i]) {
+                    let p = f.pos(i, j, k);
+                    // Heights only where a wanted cell's average may read them.
+                    if wanted.is_some_and(|w| {
+                        is_interface(f, p, settings.surface_tol) && !block_wanted(grid, boundary, w, i, j, k)
+                    }) {
                         kr[i] = f64::NAN;
                         continue;
                     }
-                    let p = f.pos(i, j, k);
                     let (kh, nv, m, e) = first_pass(f, p, settings, reach);
                     kr[i] = if m.from_heights() { kh * inv_h } else { f64::NAN };
                     mr[i] = m;
