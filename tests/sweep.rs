@@ -17,7 +17,7 @@ fn sweep_file(dir: &Path) -> PathBuf {
     let base = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/tiny.toml");
     let text = format!(
         "scene = \"{}\"\ntitle = \"tiny track against power\"\n[parameters]\n\"laser.power\" = [100.0, 150.0, 200.0]\n\
-         \"time.cool_down\" = [80.0e-6]\n",
+         \"time.cool_down\" = [80.0e-6]\n[slurm]\ncpus_per_task = 1\n",
         base.display()
     );
     let path = dir.join("power.toml");
