@@ -34,7 +34,14 @@ pub fn surface_tension_force(
 /// solid powder and the solidified track need no curvature; the force is
 /// the same bits with the curvature taken in these cells only (a
 /// zero-weight face adds zero either way).
-pub fn surface_tension_cells(l: &Layout, law: &FlowLaw, alpha: &[f64], temperature: &[f64], wanted: &mut [bool]) {
+pub fn surface_tension_cells(
+    l: &Layout,
+    law: &FlowLaw,
+    alpha: &[f64],
+    temperature: &[f64],
+    tol: f64,
+    wanted: &mut [bool],
+) {
     let n = l.n;
     let st = [1, n[0], n[0] * n[1]];
     let dims = l.dims;
@@ -46,7 +53,17 @@ pub fn surface_tension_cells(l: &Layout, law: &FlowLaw, alpha: &[f64], temperatu
         for (i, v) in w.iter_mut().enumerate() {
             let c = [i, j, k];
             let a = row * n[0] + i;
-            *v = (0..dims).any(|d| (c[d] > 0 && loaded(a - st[d], a)) || (c[d] + 1 < n[d] && loaded(a, a + st[d])));
+            // Only a cell that may be an interface cell of the heights has a
+            // curvature to read (traces of metal in the gas have none).
+            let x = alpha[a];
+            let opposite = |p: usize, q: usize| {
+                let (y, z) = (alpha[p], alpha[q]);
+                (y >= 1.0 - tol && z <= tol) || (y <= tol && z >= 1.0 - tol)
+            };
+            let any_face = |f: &dyn Fn(usize, usize) -> bool| {
+                (0..dims).any(|d| (c[d] > 0 && f(a - st[d], a)) || (c[d] + 1 < n[d] && f(a, a + st[d])))
+            };
+            *v = ((x > tol && x < 1.0 - tol) || any_face(&opposite)) && any_face(&loaded);
         }
     });
 }
@@ -292,10 +309,10 @@ mod tests {
         let mid = 0.5 * (law.solidus + law.liquidus);
         let temperature: Vec<f64> = (0..grid.cells()).map(|c| mid + 150.0 * ((c % grid.nx) as f64 - 14.0)).collect();
         let mut wanted = vec![false; grid.cells()];
-        surface_tension_cells(&l, &law, &alpha, &temperature, &mut wanted);
+        surface_tension_cells(&l, &law, &alpha, &temperature, 1e-8, &mut wanted);
         // All molten, every cell beside a jump of alpha is wanted.
         let mut molten = vec![false; grid.cells()];
-        surface_tension_cells(&l, &law, &alpha, &vec![law.liquidus + 100.0; grid.cells()], &mut molten);
+        surface_tension_cells(&l, &law, &alpha, &vec![law.liquidus + 100.0; grid.cells()], 1e-8, &mut molten);
         let count = |w: &[bool]| w.iter().filter(|&&w| w).count();
         let (chosen, all) = (count(&wanted), count(&molten));
         assert!(chosen > all / 4 && chosen < 3 * all / 4, "{chosen} of {all} cells wanted");

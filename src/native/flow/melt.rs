@@ -540,7 +540,8 @@ impl MeltFlow {
         // not zero (the solid powder and track carry none).
         r.cells.gather(&whole, self.thermal.temperature(), &mut r.temperature);
         if self.terms.surface_tension {
-            surface_tension_cells(r.flow.layout(), &self.law, &r.alpha, &r.temperature, &mut r.wanted);
+            let tol = r.interface.heights.surface_tol;
+            surface_tension_cells(r.flow.layout(), &self.law, &r.alpha, &r.temperature, tol, &mut r.wanted);
             r.interface.update_curvature(&grid, &r.alpha, Some(&r.wanted))?;
         }
         phases.curvature_s = clock.lap();
