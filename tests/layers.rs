@@ -40,6 +40,49 @@ fn stage<'a>(m: &'a serde_json::Value, layer: u64, name: &str) -> &'a serde_json
         .unwrap_or_else(|| panic!("no record of layer {layer} {name}"))
 }
 
+/// Layer `layer`'s alpha stage holds the previous layer's end metal as its
+/// floor (1e-12) and that floor plus its particles, less what was capped
+/// at alpha = 1 or clipped at the box (1e-9).
+fn assert_metal_carried(reference: &Path, m: &serde_json::Value, layer: u64) {
+    let a = &stage(m, layer, "alpha")["summary"];
+    let floor = a["floor_metal_volume_m3"].as_f64().expect("floor metal");
+    let total = a["metal_volume_m3"].as_f64().expect("metal");
+    let p = &a["particles"];
+    let spheres = p["particle_volume_m3"].as_f64().expect("sphere volume");
+    let lost = p["capped_volume_m3"].as_f64().expect("capped") + p["clipped_volume_m3"].as_f64().expect("clipped");
+    let state = reference.join(format!("layer-{:02}/surface/state.bin", layer - 1));
+    let (header, prev) = read_fields(&state).expect("state");
+    let prev_alpha = &prev.iter().find(|(n, _)| n == "alpha").expect("alpha").1;
+    let h = header["grid"]["cell_size"].as_f64().expect("cell size");
+    let prev_metal: f64 = prev_alpha.iter().sum::<f64>() * h.powi(3);
+    assert!((floor - prev_metal).abs() < 1e-12 * prev_metal, "layer {layer}: floor {floor} vs carried {prev_metal}");
+    let want = floor + spheres - lost;
+    assert!((total - want).abs() < 1e-9 * total, "layer {layer}: metal {total} vs {want}");
+}
+
+/// Start `name` into `killed` (resuming once it holds a manifest) and
+/// SIGKILL it at each fraction of the uninterrupted run's `wall` time;
+/// at least one start must still be running when its kill comes.
+fn kill_at(killed: &Path, name: &str, wall: f64, fractions: &[f64]) {
+    let mut kills = 0;
+    for fraction in fractions {
+        let mut cmd = bin();
+        cmd.args(["run", "--out"]).arg(killed);
+        if killed.join("manifest.json").exists() {
+            cmd.arg("--resume");
+        }
+        let mut child = cmd.arg(scene(name)).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("spawns");
+        std::thread::sleep(Duration::from_secs_f64(fraction * wall));
+        if child.try_wait().expect("wait").is_none() {
+            let pid = child.id().to_string();
+            assert!(Command::new("kill").args(["-KILL", &pid]).status().expect("kill").success());
+            kills += 1;
+        }
+        let _ = child.wait();
+    }
+    assert!(kills >= 1, "the run finished before the kills; the test needs a longer scene");
+}
+
 #[test]
 fn three_layers_run_end_to_end_and_resume_after_sigkill_bit_for_bit() {
     let tmp = tempfile::tempdir().expect("tmp");
@@ -94,47 +137,14 @@ fn three_layers_run_end_to_end_and_resume_after_sigkill_bit_for_bit() {
     // layer's solid plus its particles (less what was capped at alpha = 1).
     let m = manifest(&reference);
     for layer in 2..=3u64 {
-        let a = &stage(&m, layer, "alpha")["summary"];
-        let floor = a["floor_metal_volume_m3"].as_f64().expect("floor metal");
-        let total = a["metal_volume_m3"].as_f64().expect("metal");
-        let p = &a["particles"];
-        let spheres = p["particle_volume_m3"].as_f64().expect("sphere volume");
-        let lost = p["capped_volume_m3"].as_f64().expect("capped") + p["clipped_volume_m3"].as_f64().expect("clipped");
-        let state = reference.join(format!("layer-{:02}/surface/state.bin", layer - 1));
-        let (header, prev) = read_fields(&state).expect("state");
-        let prev_alpha = &prev.iter().find(|(n, _)| n == "alpha").expect("alpha").1;
-        let h = header["grid"]["cell_size"].as_f64().expect("cell size");
-        let prev_metal: f64 = prev_alpha.iter().sum::<f64>() * h.powi(3);
-        assert!(
-            (floor - prev_metal).abs() < 1e-12 * prev_metal,
-            "layer {layer}: floor {floor} vs carried {prev_metal}"
-        );
-        let want = floor + spheres - lost;
-        assert!((total - want).abs() < 1e-9 * total, "layer {layer}: metal {total} vs {want}");
+        assert_metal_carried(&reference, &m, layer);
     }
 
     // Kill the run with SIGKILL at several points, resume each time, and
     // compare the final state bit for bit.
     let killed = tmp.path().join("killed");
     let final_state = |out: &Path| std::fs::read(out.join("layer-03/surface/state.bin")).expect("final state");
-    let mut kills = 0;
-    for fraction in [0.25, 0.6] {
-        let mut cmd = bin();
-        cmd.args(["run", "--out"]).arg(&killed);
-        if killed.join("manifest.json").exists() {
-            cmd.arg("--resume");
-        }
-        let mut child =
-            cmd.arg(scene("three-layers.toml")).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("spawns");
-        std::thread::sleep(Duration::from_secs_f64(fraction * wall));
-        if child.try_wait().expect("wait").is_none() {
-            let pid = child.id().to_string();
-            assert!(Command::new("kill").args(["-KILL", &pid]).status().expect("kill").success());
-            kills += 1;
-        }
-        let _ = child.wait();
-    }
-    assert!(kills >= 1, "the run finished before the kills; the test needs a longer scene");
+    kill_at(&killed, "three-layers.toml", wall, &[0.25, 0.6]);
     let resumed = run(&killed, &["--resume"]);
     assert!(!resumed["stages_skipped"].as_array().expect("list").is_empty(), "nothing was kept across the kills");
     assert_eq!(
@@ -221,14 +231,7 @@ fn two_layers_with_flow_run_end_to_end_and_resume_after_sigkill_bit_for_bit() {
     assert!(liquid < 1e-3 * cell.powi(3), "layer 1 handed over {liquid:e} m3 of liquid metal");
     // The second layer's floor is the first layer's end state, exactly,
     // and its metal that floor plus the new particles.
-    let a = &stage(&m, 2, "alpha")["summary"];
-    let carried: f64 = field(&reference.join("layer-01/surface/state.bin"), "alpha").iter().sum::<f64>() * cell.powi(3);
-    let floor = num(&a["floor_metal_volume_m3"]);
-    assert!((floor - carried).abs() < 1e-12 * carried, "floor {floor} vs carried {carried}");
-    let p = &a["particles"];
-    let want = floor + num(&p["particle_volume_m3"]) - num(&p["capped_volume_m3"]) - num(&p["clipped_volume_m3"]);
-    let total = num(&a["metal_volume_m3"]);
-    assert!((total - want).abs() < 1e-9 * total, "layer 2: metal {total} vs {want}");
+    assert_metal_carried(&reference, &m, 2);
     // The second track is turned by 90 degrees and melts back into the first
     // layer (its pool reaches more than a cell below the surface it was
     // deposited on): the layers bond.
@@ -240,24 +243,7 @@ fn two_layers_with_flow_run_end_to_end_and_resume_after_sigkill_bit_for_bit() {
     // SIGKILL inside the first and inside the second melt stage, resume.
     let killed = tmp.path().join("killed");
     let final_state = |out: &Path| std::fs::read(out.join("layer-02/surface/state.bin")).expect("final state");
-    let mut kills = 0;
-    for fraction in [0.2, 0.7] {
-        let mut cmd = bin();
-        cmd.args(["run", "--out"]).arg(&killed);
-        if killed.join("manifest.json").exists() {
-            cmd.arg("--resume");
-        }
-        let mut child =
-            cmd.arg(scene("two-layers-flow.toml")).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("spawns");
-        std::thread::sleep(Duration::from_secs_f64(fraction * wall));
-        if child.try_wait().expect("wait").is_none() {
-            let pid = child.id().to_string();
-            assert!(Command::new("kill").args(["-KILL", &pid]).status().expect("kill").success());
-            kills += 1;
-        }
-        let _ = child.wait();
-    }
-    assert!(kills >= 1, "the run finished before the kills; the test needs a longer scene");
+    kill_at(&killed, "two-layers-flow.toml", wall, &[0.2, 0.7]);
     let resumed = run_scene("two-layers-flow.toml", &killed, &["--resume"]);
     assert!(!resumed["stages_skipped"].as_array().expect("list").is_empty(), "nothing was kept across the kills");
     assert_eq!(final_state(&killed), final_state(&reference), "resumed after SIGKILL differs");
