@@ -235,6 +235,21 @@ enum Bench {
         #[arg(long)]
         json: bool,
     },
+    /// Native DEM on a triangle floor against the plate: the scene's layer-1
+    /// powder settled on the substrate plate and on a bumpy STL floor of the
+    /// same mean height, particle-steps per second and their ratio.
+    Deposit {
+        /// A scene with a [powder] section.
+        scene: PathBuf,
+        /// Bump amplitude of the STL floor, m.
+        #[arg(long, default_value_t = 4.0e-6)]
+        bump: f64,
+        /// Settles of each floor, alternating (the fastest is kept).
+        #[arg(long, default_value_t = 1)]
+        repeats: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Native conduction cell-updates per second against laplacianFoam.
     Conduction {
         /// Cells per edge of the cube grid.
@@ -314,6 +329,10 @@ fn main() -> ExitCode {
             } else {
                 bench_advect(case, grid, scheme, np, courant, &out, json)
             }
+        }
+        Command::Bench { which: Bench::Deposit { scene, bump, repeats, json } } => {
+            init_stderr_logging();
+            bench_deposit(&scene, bump, repeats, json)
         }
         Command::Bench { which: Bench::Melt { n, cell_size, steps, warmup, active_region, json } } => {
             init_stderr_logging();
@@ -659,6 +678,50 @@ fn print_estimate(e: &estimate::Estimate) {
     let bound = if e.complete { "" } else { " at least (an engine is not measured here)" };
     println!("  total              {:>12}{bound}", estimate::human_duration(e.estimated_wall_time_s));
     println!("  (from {}; `check --calibrate` measures again)", e.throughput_file.display());
+}
+
+fn bench_deposit(path: &Path, bump: f64, repeats: usize, json: bool) -> ExitCode {
+    use slmsim::studies::deposit_bench::{deposit_bench, DepositBenchSetup};
+    let scene = match load(path) {
+        Ok(s) => s,
+        Err(c) => return c,
+    };
+    if scene.spec.powder.is_none() {
+        eprintln!("error: {}: powder: (missing): a [powder] section is needed to bench deposition", path.display());
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let r = match deposit_bench(&scene, DepositBenchSetup { bump_m: bump, repeats }) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {}: {e}", path.display());
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    if json {
+        println!("{}", serde_json::to_string(&r).unwrap_or_default());
+        return ExitCode::SUCCESS;
+    }
+    println!(
+        "native DEM, {} particles, {} threads; STL floor {} triangles ({:.1} um cells, bumps {:.1} um)",
+        r.plate.particles,
+        r.threads,
+        r.stl.triangles,
+        r.stl_cell_m * 1e6,
+        r.bump_m * 1e6
+    );
+    for f in [&r.plate, &r.stl] {
+        println!(
+            "  {:<6} {:>8} steps  {:>8.2} s  {:.3e} particle-steps/s  packing {:.3}  top {:.2} um",
+            f.floor,
+            f.steps,
+            f.wall_time_s,
+            f.particle_steps_per_s,
+            f.packing_fraction,
+            f.mean_top_height_m * 1e6
+        );
+    }
+    println!("  cost per particle-step, STL / plate: {:.2}", r.stl_over_plate_cost);
+    ExitCode::SUCCESS
 }
 
 fn compare_deposit(path: &Path, out: Option<PathBuf>, json: bool) -> ExitCode {

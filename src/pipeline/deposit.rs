@@ -4,6 +4,7 @@
 //! DEM start from the same particles, time step and settling rule.
 
 use super::artifacts::ParticleBed;
+use super::recoat::{plan_recoat, RecoatPlan};
 use crate::engines::liggghts::{self, Floor, LiggghtsCase, LiggghtsError};
 use crate::engines::runner::RunControl;
 use crate::formats::stl::StlMesh;
@@ -12,7 +13,7 @@ use crate::geometry::heightfield;
 use crate::geometry::powder::{self, CloudBox, Spheres};
 use crate::mesh::triangle::Tri;
 use crate::mesh::Grid;
-use crate::scene::deposit::{rayleigh_time, FloorSpec, LogNormalParams};
+use crate::scene::deposit::{rayleigh_time, FloorSpec, LogNormalParams, RecoaterSpec};
 use crate::scene::schema::TimeStep;
 use crate::scene::{Scene, SceneError};
 use serde::{Deserialize, Serialize};
@@ -74,6 +75,9 @@ pub struct DepositPlan {
     pub min_time_s: f64,
     pub check_steps: u64,
     pub seed: u64,
+    /// With `deposit.recoater`: the pile (the cloud above) is spread by the
+    /// recoater in its own frame (super::recoat).
+    pub recoat: Option<RecoatPlan>,
 }
 
 /// The scene's floor: the substrate plate, or the STL of `deposit.floor`
@@ -134,7 +138,8 @@ pub fn plan_deposit_on(
         .params()
         .map_err(|(field, message)| scene.invalid(field, "(missing or conflicting)", message, message))?;
     let seed = powder.seed.wrapping_add(u64::from(layer - 1).wrapping_mul(7919));
-    let target = powder.fill_fraction * gap_volume;
+    let dose = d.recoater.as_ref().map_or(1.0, |r| r.dose);
+    let target = dose * powder.fill_fraction * gap_volume;
     let diameters = powder::sample_to_volume(&size_params, target, seed);
     if diameters.is_empty() {
         return Err(scene.invalid(
@@ -146,6 +151,9 @@ pub fn plan_deposit_on(
     }
     let d_min = diameters.iter().cloned().fold(f64::INFINITY, f64::min);
     let floor_top = floor.top();
+    if let Some(spec) = &d.recoater {
+        return plan_recoated(scene, grid, layer, floor, &diameters, spec, seed);
+    }
     let cloud_box = CloudBox {
         lx,
         ly,
@@ -157,24 +165,9 @@ pub fn plan_deposit_on(
         scene.invalid("powder.cloud_fraction", powder.cloud_fraction, "room for the cloud", e.to_string())
     })?;
     let cloud_top = cloud.centres.iter().zip(&cloud.radii).map(|(c, r)| c[2] + r).fold(floor_top, f64::max);
-    let t_r = rayleigh_time(0.5 * d_min, powder.density, d.young_modulus, d.poisson_ratio);
-    let dt = match d.dt {
-        TimeStep::Fixed(dt) => {
-            if dt > t_r {
-                return Err(scene.invalid(
-                    "deposit.dt",
-                    dt,
-                    format!("at most the Rayleigh time {t_r:e} s of the smallest particle"),
-                    "the DEM step would let contacts blow up",
-                ));
-            }
-            dt
-        }
-        TimeStep::Keyword(_) => d.rayleigh_fraction * t_r,
-    };
+    let (dt, t_r) = dem_step(scene, d_min)?;
     let fall = cloud_top - floor_top;
-    let v0 = d.drop_speed;
-    let t_fall = (-v0 + (v0 * v0 + 2.0 * GRAVITY * fall).sqrt()) / GRAVITY;
+    let t_fall = fall_time(fall, d.drop_speed);
     let min_time = (1.2 * t_fall).min(d.max_time);
     let check_steps = (d.check_interval / dt).ceil().max(1.0) as u64;
     Ok(DepositPlan {
@@ -191,7 +184,102 @@ pub fn plan_deposit_on(
         min_time_s: min_time,
         check_steps,
         seed,
+        recoat: None,
     })
+}
+
+/// Time to fall `height` (m) from `v0` (m/s, downwards) under gravity, s.
+fn fall_time(height: f64, v0: f64) -> f64 {
+    (-v0 + (v0 * v0 + 2.0 * GRAVITY * height.max(0.0)).sqrt()) / GRAVITY
+}
+
+/// The plan of a recoated layer: the pile of `diameters` in front of the
+/// recoater, which starts once the pile has landed.
+fn plan_recoated(
+    scene: &Scene,
+    grid: &Grid,
+    layer: u32,
+    floor: FloorGeometry,
+    diameters: &[f64],
+    spec: &RecoaterSpec,
+    seed: u64,
+) -> Result<DepositPlan, SceneError> {
+    let s = &scene.spec;
+    let d = &s.deposit;
+    let Some(powder) = &s.powder else {
+        return Err(scene.invalid("powder", "(missing)", "a [powder] section", "the deposit stage needs a powder"));
+    };
+    let ext = grid.extent();
+    let base = super::layer_state::base_height(scene, &floor_geometry(scene)?, grid);
+    let z_edge = super::layer_state::recoat_height(scene, base, layer);
+    let z_base = match &floor {
+        FloorGeometry::Plate { z } => *z,
+        FloorGeometry::Mesh { .. } => base,
+    };
+    let floor_top = floor.top().max(z_base);
+    if z_edge <= floor_top {
+        return Err(scene.invalid(
+            "powder.layer_thickness",
+            powder.layer_thickness,
+            format!("a recoat plane above the floor's highest point ({floor_top:e} m)"),
+            format!("the recoater's edge at {z_edge:e} m would cut into the floor"),
+        ));
+    }
+    let size_params = powder
+        .size_distribution
+        .params()
+        .map_err(|(field, message)| scene.invalid(field, "(missing or conflicting)", message, message))?;
+    let (recoat, cloud) =
+        plan_recoat(spec, diameters, ext[0], ext[1], z_base, floor_top, z_edge, powder.cloud_fraction, seed, |h| {
+            1.2 * fall_time(h, d.drop_speed)
+        })
+        .map_err(|e| {
+            scene.invalid("powder.cloud_fraction", powder.cloud_fraction, "room for the pile", e.to_string())
+        })?;
+    let d_min = diameters.iter().cloned().fold(f64::INFINITY, f64::min);
+    let (dt, t_r) = dem_step(scene, d_min)?;
+    let cloud_top = cloud.centres.iter().zip(&cloud.radii).map(|(c, r)| c[2] + r).fold(floor_top, f64::max);
+    // Settled no earlier than a tenth of the travel after the recoater stops.
+    let min_time = (recoat.path.start + 1.1 * recoat.travel_time_s).min(d.max_time);
+    Ok(DepositPlan {
+        layer,
+        density: powder.density,
+        lx: ext[0],
+        ly: ext[1],
+        floor,
+        size_params,
+        cloud_range: [floor_top + 0.05 * d_min, cloud_top],
+        cloud,
+        dt_s: dt,
+        rayleigh_time_s: t_r,
+        min_time_s: min_time,
+        check_steps: (d.check_interval / dt).ceil().max(1.0) as u64,
+        seed,
+        recoat: Some(recoat),
+    })
+}
+
+/// The DEM time step and the Rayleigh time of the smallest particle
+/// (diameter `d_min`, m), s.
+fn dem_step(scene: &Scene, d_min: f64) -> Result<(f64, f64), SceneError> {
+    let d = &scene.spec.deposit;
+    let density = scene.spec.powder.as_ref().map_or(0.0, |p| p.density);
+    let t_r = rayleigh_time(0.5 * d_min, density, d.young_modulus, d.poisson_ratio);
+    let dt = match d.dt {
+        TimeStep::Fixed(dt) => {
+            if dt > t_r {
+                return Err(scene.invalid(
+                    "deposit.dt",
+                    dt,
+                    format!("at most the Rayleigh time {t_r:e} s of the smallest particle"),
+                    "the DEM step would let contacts blow up",
+                ));
+            }
+            dt
+        }
+        TimeStep::Keyword(_) => d.rayleigh_fraction * t_r,
+    };
+    Ok((dt, t_r))
 }
 
 /// What `slmsim check` shows of the deposit stage of layer 1.
@@ -351,6 +439,9 @@ pub struct DepositSummary {
     pub segregation_index: f64,
     pub below_floor: usize,
     pub size_ks_distance: f64,
+    /// Where the dosed powder went, for a recoated layer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recoat: Option<super::recoat::RecoatSummary>,
     pub metrics: BedMetrics,
 }
 

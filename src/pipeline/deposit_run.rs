@@ -3,6 +3,7 @@
 
 use super::artifacts::ParticleBed;
 use super::deposit::{self, BedMetrics, DepositPlan, DepositSummary, FloorGeometry};
+use super::recoat::RecoatSummary;
 use crate::engines::liggghts::{DepositProgress, LiggghtsError, SettleStats};
 use crate::geometry::bed::PackingBin;
 use crate::mesh::triangle::Tri;
@@ -19,6 +20,8 @@ pub struct DepositRun {
     pub backend: DepositBackend,
     pub bed: ParticleBed,
     pub stats: SettleStats,
+    /// Where the dosed particles went, for a recoated layer.
+    pub recoat: Option<RecoatSummary>,
 }
 
 /// Why a native deposition stopped.
@@ -129,25 +132,44 @@ pub fn run_native(
 ) -> Result<DepositRun, NativeDepositError> {
     let stage = format!("layer {}, deposit (native)", plan.layer);
     let d = &scene.spec.deposit;
-    let walls = match &plan.floor {
-        FloorGeometry::Plate { z } => vec![Wall::PlaneZ { z: *z }],
-        FloorGeometry::Mesh { triangles, .. } => {
-            let margin = 2.0 * plan.cloud.radii.iter().cloned().fold(0.0, f64::max);
+    let margin = 2.0 * plan.cloud.radii.iter().cloned().fold(0.0, f64::max);
+    let mut walls = match (&plan.floor, &plan.recoat) {
+        (FloorGeometry::Plate { z }, _) => vec![Wall::PlaneZ { z: *z }],
+        (FloorGeometry::Mesh { triangles, .. }, None) => {
             vec![Wall::Mesh { triangles: periodic_images(triangles, plan.lx, plan.ly, margin) }]
         }
+        (FloorGeometry::Mesh { triangles, .. }, Some(rc)) => {
+            vec![Wall::Mesh { triangles: rc.floor_triangles(triangles, plan.lx, plan.ly, margin) }]
+        }
+    };
+    let dem_lx = match &plan.recoat {
+        Some(rc) => {
+            walls.push(Wall::Recoater { shape: rc.shape, path: rc.path });
+            rc.dem_lx
+        }
+        None => plan.lx,
     };
     let v0 = vec![[0.0, 0.0, -d.drop_speed]; plan.cloud.radii.len()];
     let t0 = Instant::now();
     let mut sys =
-        DemSystem::new(dem_params(scene, plan), plan.lx, plan.ly, &plan.cloud.centres, &plan.cloud.radii, &v0, walls)
+        DemSystem::new(dem_params(scene, plan), dem_lx, plan.ly, &plan.cloud.centres, &plan.cloud.radii, &v0, walls)
             .map_err(|source| NativeDepositError::Dem { stage: stage.clone(), source })?;
     let bed_of = |sys: &DemSystem| ParticleBed {
         centres: sys.positions().to_vec(),
         radii: sys.radii().to_vec(),
         velocities: sys.velocities().to_vec(),
     };
+    let vol = |r: &f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    let dosed = (plan.cloud.radii.len(), plan.cloud.radii.iter().map(vol).sum::<f64>());
+    let mut excess = (0usize, 0.0f64);
     loop {
         sys.run(plan.check_steps);
+        if let Some(rc) = &plan.recoat {
+            // Over the far end of the floor: gone (the overflow).
+            let keep: Vec<bool> = sys.positions().iter().map(|c| c[0] <= rc.x_far).collect();
+            excess.1 += sys.radii().iter().zip(&keep).filter(|(_, &k)| !k).map(|(r, _)| vol(r)).sum::<f64>();
+            excess.0 += sys.retain(&keep);
+        }
         let (t, vmax) = (sys.time(), sys.max_speed());
         progress(DepositProgress {
             step: sys.steps(),
@@ -175,9 +197,17 @@ pub fn run_native(
             break;
         }
     }
+    let (bed, recoat) = match &plan.recoat {
+        Some(rc) => {
+            let (bed, summary) = rc.split(plan.lx, sys.positions(), sys.radii(), sys.velocities(), dosed, excess);
+            (bed, Some(summary))
+        }
+        None => (bed_of(&sys), None),
+    };
     Ok(DepositRun {
         backend: DepositBackend::Native,
-        bed: bed_of(&sys),
+        bed,
+        recoat,
         stats: SettleStats {
             steps: sys.steps(),
             time_s: sys.time(),
@@ -203,7 +233,7 @@ pub fn run_backend(
         DepositBackend::Native => Ok(run_native(scene, plan, cancel, progress)?),
         DepositBackend::Liggghts => {
             let (bed, run) = deposit::run_liggghts(scene, plan, case_dir, cancel, progress)?;
-            Ok(DepositRun { backend, bed, stats: run.stats })
+            Ok(DepositRun { backend, bed, stats: run.stats, recoat: None })
         }
     }
 }
@@ -238,6 +268,7 @@ pub fn summarize(scene: &Scene, plan: &DepositPlan, run: &DepositRun) -> (Deposi
         segregation_index: metrics.segregation_index,
         below_floor: metrics.below_floor,
         size_ks_distance: metrics.size_ks_distance,
+        recoat: run.recoat.clone(),
         metrics,
     };
     (summary, profile, tops)

@@ -17,6 +17,7 @@ pub mod melt_flow;
 pub mod melt_openfoam;
 pub mod outputs;
 pub mod plan;
+pub mod recoat;
 pub mod rundir;
 pub mod series;
 pub mod status;
@@ -164,11 +165,11 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
         what: what.to_string(),
         needs: needs.to_string(),
     };
-    if s.deposit.blade.is_some() {
+    if s.deposit.recoater.is_some() && s.backend.deposit == crate::scene::schema::DepositBackend::Liggghts {
         return Err(unsupported(
-            "deposit.blade",
-            "blade recoating",
-            "not built yet; leave deposit.blade out (particles settle from a loose cloud)",
+            "deposit.recoater",
+            "recoating on the LIGGGHTS deposit backend",
+            "not built for the LIGGGHTS case yet; use deposit = \"native\" or leave deposit.recoater out",
         ));
     }
     if s.backend.melt == MeltBackend::Openfoam && s.laser.absorption == AbsorptionModel::Fresnel {

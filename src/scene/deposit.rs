@@ -219,14 +219,55 @@ pub struct DragSpec {
     pub gas_velocity: [f64; 3],
 }
 
-/// `blade = { speed = 0.05, gap = 40.0e-6 }`: a recoater blade moving along +x
-/// at `speed` (m/s) with its lower edge `gap` (m) above the floor top. It
-/// starts upstream of the box's x = 0 end and sweeps the whole bed once.
+/// Kind of recoater.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RecoaterKind {
+    /// A vertical blade: a slab `thickness` thick, its lower edge at the
+    /// layer's recoat plane.
+    Blade,
+    /// A cylinder of `radius` along y, its lowest line at the recoat plane,
+    /// turning at `rotation` rad/s about +y.
+    Roller,
+}
+
+/// `recoater = { kind = "blade", speed = 0.1 }`: powder dosed in front of a
+/// recoater that spreads it along +x over the floor, its lower edge (or the
+/// roller's lowest line) at the layer's recoat plane (one layer thickness
+/// above the base), so `powder.layer_thickness` is the gap. Excess powder
+/// leaves over the far side and is counted.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct BladeSpec {
+pub struct RecoaterSpec {
+    pub kind: RecoaterKind,
+    /// Travel speed along +x, m/s. `speed = 0.1`
     pub speed: f64,
-    pub gap: f64,
+    /// Dosed powder over what the layer's gap holds at
+    /// `powder.fill_fraction`. `dose = 2.0`
+    #[serde(default = "default_dose")]
+    pub dose: f64,
+    /// Blade thickness along x, m. `thickness = 50.0e-6`
+    #[serde(default = "default_blade_thickness")]
+    pub thickness: f64,
+    /// Roller radius, m. `radius = 100.0e-6`
+    #[serde(default = "default_roller_radius")]
+    pub radius: f64,
+    /// Roller angular velocity about +y, rad/s. Positive is the sense of a
+    /// wheel rolling forward (its lowest line moves along -x, at the travel
+    /// speed when rotation = speed / radius); spreading rollers
+    /// counter-rotate: negative. `rotation = 0.0`
+    #[serde(default)]
+    pub rotation: f64,
+}
+
+fn default_dose() -> f64 {
+    2.0
+}
+fn default_blade_thickness() -> f64 {
+    50.0e-6
+}
+fn default_roller_radius() -> f64 {
+    100.0e-6
 }
 
 /// `[deposit]`: contact model and settling of the DEM (both backends).
@@ -292,9 +333,10 @@ pub struct DepositSpec {
     /// Optional one-way gas drag.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drag: Option<DragSpec>,
-    /// Optional recoater blade.
+    /// Optional recoater; without it the powder rains onto the floor from
+    /// a loose cloud.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub blade: Option<BladeSpec>,
+    pub recoater: Option<RecoaterSpec>,
 }
 
 fn default_young() -> f64 {
@@ -358,7 +400,7 @@ impl Default for DepositSpec {
             drop_speed: 0.0,
             processes: default_processes(),
             drag: None,
-            blade: None,
+            recoater: None,
         }
     }
 }

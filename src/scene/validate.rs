@@ -356,9 +356,12 @@ fn deposit(p: &DepositSpec) -> Check {
             closed(&format!("deposit.drag.gas_velocity[{i}]"), *v, -100.0, 100.0, "m/s")?;
         }
     }
-    if let Some(b) = &p.blade {
-        open_closed("deposit.blade.speed", b.speed, 0.0, 10.0, "m/s")?;
-        open_closed("deposit.blade.gap", b.gap, 0.0, MAX_DOMAIN, "m")?;
+    if let Some(r) = &p.recoater {
+        open_closed("deposit.recoater.speed", r.speed, 0.0, 10.0, "m/s")?;
+        closed("deposit.recoater.dose", r.dose, 1.0, 20.0, "(dosed over the gap's powder)")?;
+        open_closed("deposit.recoater.thickness", r.thickness, 0.0, MAX_DOMAIN, "m")?;
+        open_closed("deposit.recoater.radius", r.radius, 0.0, MAX_DOMAIN, "m")?;
+        closed("deposit.recoater.rotation", r.rotation, -1.0e5, 1.0e5, "rad/s")?;
     }
     Ok(())
 }

@@ -8,6 +8,7 @@ pub mod compare_deposit;
 pub mod compare_melt;
 pub mod convergence;
 pub mod convergence_curves;
+pub mod deposit_bench;
 pub mod extremes;
 pub mod gci;
 pub mod melt_bench;

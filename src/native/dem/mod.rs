@@ -19,7 +19,7 @@ mod neighbours;
 mod tests;
 mod walls;
 
-use crate::mesh::vector::{add, dot, scale, sub};
+use crate::mesh::vector::{add, dot, norm, scale, sub};
 pub use crate::scene::deposit::rayleigh_time;
 pub use crate::scene::deposit::{DragLaw, RollingModel};
 use contact::{contact_force, Contact, History, Model};
@@ -76,6 +76,47 @@ pub enum Wall {
         /// Triangles, vertices in m.
         triangles: Vec<[[f64; 3]; 3]>,
     },
+    /// A recoater (blade or roller) moving along +x: a moving wall with the
+    /// same contact law, its surface velocity (travel, and the roller's
+    /// turn) entering the relative velocity of the contact. Not periodic:
+    /// it is seen where it is.
+    Recoater { shape: RecoaterShape, path: RecoaterPath },
+}
+
+/// The shape of a [`Wall::Recoater`], in the x-z plane (it spans all y).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RecoaterShape {
+    /// A vertical slab `thickness` (m) thick behind its front face, its
+    /// lower edge at `z_edge` (m), reaching up without end.
+    Blade { thickness: f64, z_edge: f64 },
+    /// A cylinder of `radius` (m) along y, its axis at height `z_axis` (m),
+    /// turning at `omega` (rad/s) about +y.
+    Roller { radius: f64, z_axis: f64, omega: f64 },
+}
+
+/// A recoater's motion: its front face (blade) or axis (roller) is at `x0`
+/// (m) until `start` (s), then moves along +x at `speed` (m/s) until it
+/// reaches `stop_x` (m), where it stays.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecoaterPath {
+    pub x0: f64,
+    pub speed: f64,
+    pub start: f64,
+    pub stop_x: f64,
+}
+
+impl RecoaterPath {
+    /// Position (m) and velocity (m/s) along x at time `t` (s).
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        let x = self.x0 + self.speed * (t - self.start).max(0.0);
+        if x >= self.stop_x {
+            (self.stop_x, 0.0)
+        } else if t > self.start {
+            (x, self.speed)
+        } else {
+            (self.x0, 0.0)
+        }
+    }
 }
 
 /// Errors of [`DemSystem::new`].
@@ -102,6 +143,39 @@ pub enum DemError {
 enum WallData {
     Plane(f64),
     Mesh(BinnedMesh),
+    Recoater(RecoaterShape, RecoaterPath),
+}
+
+/// Closest point of the recoater at time `t` to the centre `x`, its
+/// distance, and the recoater's surface velocity there; None when the
+/// centre is inside it or at least `r` away.
+fn recoater_contact(
+    shape: &RecoaterShape,
+    path: &RecoaterPath,
+    t: f64,
+    x: [f64; 3],
+    r: f64,
+) -> Option<([f64; 3], f64, [f64; 3])> {
+    let (xf, vx) = path.at(t);
+    match *shape {
+        RecoaterShape::Blade { thickness, z_edge } => {
+            let q = [x[0].clamp(xf - thickness, xf), x[1], x[2].max(z_edge)];
+            let d = norm(sub(x, q));
+            (d > 0.0 && d < r).then_some((q, d, [vx, 0.0, 0.0]))
+        }
+        RecoaterShape::Roller { radius, z_axis, omega } => {
+            let (dx, dz) = (x[0] - xf, x[2] - z_axis);
+            let rho = (dx * dx + dz * dz).sqrt();
+            let d = rho - radius;
+            if !(d > 0.0 && d < r) {
+                return None;
+            }
+            let (ux, uz) = (dx / rho, dz / rho);
+            let q = [xf + radius * ux, x[1], z_axis + radius * uz];
+            // v = travel + omega y x (q - c)
+            Some((q, d, [vx + omega * radius * uz, 0.0, -omega * radius * ux]))
+        }
+    }
 }
 
 /// The DEM state (structure of arrays) and its stepping.
@@ -222,6 +296,21 @@ impl DemSystem {
                     }
                     wd.push(WallData::Mesh(BinnedMesh::new(triangles, 2.0 * rmax + p.skin)));
                 }
+                Wall::Recoater { shape, path } => {
+                    let numbers = match shape {
+                        RecoaterShape::Blade { thickness, z_edge } => [thickness, z_edge, 1.0],
+                        RecoaterShape::Roller { radius, z_axis, omega } => [radius, z_axis, omega],
+                    };
+                    let ok =
+                        numbers.iter().chain(&[path.x0, path.speed, path.start, path.stop_x]).all(|v| v.is_finite())
+                            && numbers[0] > 0.0
+                            && path.speed >= 0.0
+                            && path.stop_x >= path.x0;
+                    if !ok {
+                        return Err(DemError::BadWall { index: k });
+                    }
+                    wd.push(WallData::Recoater(shape, path));
+                }
             }
         }
         let model = Model::new(p);
@@ -254,7 +343,7 @@ impl DemSystem {
             params,
         };
         s.rebuild();
-        s.forces(None);
+        s.forces(None, 0.0);
         Ok(s)
     }
 
@@ -274,7 +363,13 @@ impl DemSystem {
             self.cand_start = vec![0; self.x.len() + 1];
             self.cand.clear();
         } else {
-            (self.cand_start, self.cand) = walls::candidates(&meshes, &self.x, &self.r, skin);
+            // Meshes stand still and the list is rebuilt before any particle
+            // has moved more than skin/2 (`step`), so a triangle farther than
+            // r + skin/2 now cannot touch the particle before the next
+            // rebuild; the margin covers the rounding of the summed
+            // displacement. (Pairs need the whole skin: both ends move.)
+            let extra = 0.5 * skin * (1.0 + 1e-6);
+            (self.cand_start, self.cand) = walls::candidates(&meshes, &self.x, &self.r, extra);
         }
         self.disp.par_iter_mut().for_each(|d| *d = [0.0; 3]);
         self.rebuilds += 1;
@@ -282,7 +377,7 @@ impl DemSystem {
 
     /// Forces and torques of the current state; with `kick = Some(h)`, also
     /// the closing half kick `v += h f/m`, `w += h T/I` (fused, one pass).
-    fn forces(&mut self, kick: Option<f64>) {
+    fn forces(&mut self, kick: Option<f64>, time: f64) {
         let (lx, ly) = (self.lx, self.ly);
         let model = self.model;
         let (x, r, m, inertia) = (&self.x, &self.r, &self.m, &self.inertia);
@@ -361,11 +456,8 @@ impl DemSystem {
                         walls,
                         &cand[cand_start[i] as usize..cand_start[i + 1] as usize],
                         ws,
-                        x[i],
-                        *vi,
-                        *wi,
-                        r[i],
-                        m[i],
+                        WallBody { x: x[i], v: *vi, w: *wi, r: r[i], m: m[i] },
+                        time,
                     );
                     f = add(f, wf);
                     t = add(t, wt);
@@ -422,9 +514,71 @@ impl DemSystem {
         if maxd2 > half_skin * half_skin || (has_mesh && wrapped > 0.0) {
             self.rebuild();
         }
-        self.forces(Some(h));
+        // Positions are now those of the end of the step.
+        self.forces(Some(h), (self.steps + 1) as f64 * dt);
         self.steps += 1;
         self.time = self.steps as f64 * dt;
+    }
+
+    /// Keep only the particles whose `keep` entry is true (in their order),
+    /// with their velocities, spins and contact histories; the neighbour
+    /// list is rebuilt. Returns how many were removed. `keep` shorter than
+    /// the particle count keeps the rest.
+    pub fn retain(&mut self, keep: &[bool]) -> usize {
+        let n = self.x.len();
+        let kept = |i: usize| keep.get(i).copied().unwrap_or(true);
+        let mut map = vec![u32::MAX; n];
+        let mut next = 0u32;
+        for (i, m) in map.iter_mut().enumerate() {
+            if kept(i) {
+                *m = next;
+                next += 1;
+            }
+        }
+        let removed = n - next as usize;
+        if removed == 0 {
+            return 0;
+        }
+        fn compact<T: Copy>(v: &mut Vec<T>, map: &[u32]) {
+            let mut w = 0;
+            for i in 0..v.len() {
+                if map[i] != u32::MAX {
+                    v[w] = v[i];
+                    w += 1;
+                }
+            }
+            v.truncate(w);
+        }
+        compact(&mut self.x, &map);
+        compact(&mut self.v, &map);
+        compact(&mut self.w, &map);
+        compact(&mut self.f, &map);
+        compact(&mut self.t, &map);
+        compact(&mut self.r, &map);
+        compact(&mut self.m, &map);
+        compact(&mut self.inertia, &map);
+        compact(&mut self.disp, &map);
+        compact(&mut self.wall_state, &map);
+        // The old pairs of kept particles, renumbered: the map is
+        // increasing, so i < j and each row's order by j survive, and the
+        // rebuild carries their histories over.
+        let mut row = vec![0u32];
+        let mut slots = Vec::with_capacity(self.pairs.slots.len());
+        for i in 0..n {
+            if map[i] == u32::MAX {
+                continue;
+            }
+            for sl in &self.pairs.slots[self.pairs.row[i] as usize..self.pairs.row[i + 1] as usize] {
+                let j = map[sl.j as usize];
+                if j != u32::MAX {
+                    slots.push(neighbours::PairSlot { i: map[i], j, ..*sl });
+                }
+            }
+            row.push(slots.len() as u32);
+        }
+        self.pairs = PairList { slots, row, ..Default::default() };
+        self.rebuild();
+        removed
     }
 
     /// `steps` steps.
@@ -532,24 +686,41 @@ fn wrap(p: [f64; 3], lx: f64, ly: f64) -> [f64; 3] {
     [w(p[0], lx), w(p[1], ly), p[2]]
 }
 
-/// Forces (N) and torques (N m) of all walls on one particle, updating its
-/// wall-contact histories.
-#[allow(clippy::too_many_arguments)]
-fn wall_forces(
-    model: &Model,
-    walls: &[WallData],
-    cand: &[[u32; 2]],
-    ws: &mut WallState,
+/// The particle a wall acts on.
+struct WallBody {
     x: [f64; 3],
     v: [f64; 3],
     w: [f64; 3],
     r: f64,
     m: f64,
+}
+
+/// Whether no wall can touch the particle and it has no wall contact to
+/// forget (the common case of a particle in the bulk).
+fn no_wall_near(walls: &[WallData], cand: &[[u32; 2]], ws: &WallState, p: &WallBody, time: f64) -> bool {
+    cand.is_empty()
+        && ws.n == 0
+        && !walls.iter().any(|w| match w {
+            WallData::Plane(z0) => p.x[2] - z0 < p.r,
+            WallData::Mesh(_) => false,
+            WallData::Recoater(shape, path) => recoater_contact(shape, path, time, p.x, p.r).is_some(),
+        })
+}
+
+/// Forces (N) and torques (N m) of all walls at `time` (s) on one
+/// particle, updating its wall-contact histories.
+fn wall_forces(
+    model: &Model,
+    walls: &[WallData],
+    cand: &[[u32; 2]],
+    ws: &mut WallState,
+    p: WallBody,
+    time: f64,
 ) -> ([f64; 3], [f64; 3]) {
-    // fast path: nothing near and nothing to forget
-    if cand.is_empty() && ws.n == 0 && !walls.iter().any(|w| matches!(w, WallData::Plane(z0) if x[2] - z0 < r)) {
+    if no_wall_near(walls, cand, ws, &p, time) {
         return ([0.0; 3], [0.0; 3]);
     }
+    let WallBody { x, v, w, r, m } = p;
     const CAP: usize = 12;
     let mut buf = [Found::default(); CAP];
     let mut nf = 0;
@@ -559,8 +730,16 @@ fn wall_forces(
             WallData::Plane(z0) => {
                 let d = x[2] - z0;
                 if d > 0.0 && d < r && nf < CAP {
-                    buf[nf] = Found { wall: k as u32, tri: 0, point: [x[0], x[1], *z0], dist: d };
+                    buf[nf] = Found { wall: k as u32, tri: 0, point: [x[0], x[1], *z0], dist: d, vel: [0.0; 3] };
                     nf += 1;
+                }
+            }
+            WallData::Recoater(shape, path) => {
+                if let Some((q, d, vel)) = recoater_contact(shape, path, time, x, r) {
+                    if nf < CAP {
+                        buf[nf] = Found { wall: k as u32, tri: 0, point: q, dist: d, vel };
+                        nf += 1;
+                    }
                 }
             }
             WallData::Mesh(mesh) => {
@@ -568,9 +747,11 @@ fn wall_forces(
                 while ci < cand.len() && cand[ci][0] == k as u32 {
                     let tri = cand[ci][1];
                     ci += 1;
-                    let (q, d) = walls::tri_contact(x, &mesh.tris[tri as usize]);
+                    let Some((q, d)) = walls::tri_contact(mesh, tri, x, r) else {
+                        continue;
+                    };
                     if d < r && d > 0.0 && nf < CAP {
-                        buf[nf] = Found { wall: k as u32, tri, point: q, dist: d };
+                        buf[nf] = Found { wall: k as u32, tri, point: q, dist: d, vel: [0.0; 3] };
                         nf += 1;
                     }
                 }
@@ -599,7 +780,7 @@ fn wall_forces(
             deltan: r - dist,
             reff: r,
             meff: m,
-            vr: v,
+            vr: sub(v, c.vel),
             wi: w,
             wj: [0.0; 3],
             radi: r,

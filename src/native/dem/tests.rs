@@ -539,3 +539,111 @@ fn a_loaded_sphere_crossing_the_periodic_side_stays_on_a_mesh_floor() {
     assert!(crossed, "the sphere never crossed x = lx");
     assert!(z_min > 0.95 * r && z_max < 1.05 * r, "height left [{z_min:e}, {z_max:e}] around r = {r:e}");
 }
+
+/// The cheap distance bound of the mesh contacts never calls a triangle far
+/// that is within reach: random triangles (some slivers, some degenerate)
+/// and points near them, against the exact closest point. It must also
+/// reject most of the far ones, or it saves nothing.
+#[test]
+fn the_triangle_distance_bound_never_drops_a_triangle_within_reach() {
+    use crate::mesh::triangle::closest_point_on_triangle;
+    use crate::mesh::vector::{norm, sub};
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let (mut far, mut rejected) = (0usize, 0usize);
+    for k in 0..200_000 {
+        let mut p3 = || [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+        let mut t = [p3(), p3(), p3()];
+        match k % 10 {
+            // a sliver and a triangle collapsed to a segment
+            0 => t[2] = [t[0][0] + 1e-9, t[0][1], t[0][2]],
+            1 => t[2] = t[1],
+            _ => {}
+        }
+        let t = t.map(|v| v.map(|c| 4.0e-6 * c));
+        let p = [0, 1, 2].map(|_| 2.0e-5 * rng.random_range(-1.0..1.0));
+        let reach = rng.random_range(1.0e-6..2.0e-5);
+        let d = norm(sub(p, closest_point_on_triangle(p, &t)));
+        let beyond = walls::TriBound::new(&t).surely_beyond(p, reach);
+        assert!(!beyond || d >= reach, "case {k}: distance {d:e} < reach {reach:e} called far");
+        if d > 1.5 * reach {
+            far += 1;
+            rejected += usize::from(beyond);
+        }
+    }
+    eprintln!("rejected {rejected} of {far} triangles farther than 1.5 reach");
+    assert!(rejected as f64 > 0.9 * far as f64, "{rejected} of {far}");
+}
+
+/// A pile settling on a bumpy mesh floor with a thin and a thick skin:
+/// mesh candidates are gathered within r + skin/2, which holds every
+/// triangle a particle can touch before the next rebuild, so both runs
+/// find the same wall contacts and are bit-identical. A reach too short for
+/// the thick skin would lose contacts there and the runs would differ.
+#[test]
+fn mesh_floor_contacts_are_the_same_for_a_thin_and_a_thick_skin() {
+    let (rmin, rmax) = (8.0e-6, 15.0e-6);
+    let lx = 20.0 * rmax;
+    let (c, r) = cloud(200, 9, lx, rmin, rmax);
+    let young = 1.0e7;
+    let tau = std::f64::consts::TAU;
+    let tris = crate::mesh::triangle::triangulate_height_field(lx, lx, 60, 60, |x, y| {
+        -5.0e-6 + 3.0e-6 * (2.0 * tau * x / lx).sin() * (tau * y / lx).cos()
+    });
+    let run = |skin: f64| {
+        let mut p = params(0.3, 0.5, young, 0.1 * rayleigh_time(rmin, RHO, young, 0.3));
+        p.gravity = [0.0, 0.0, -9.81];
+        p.skin = skin;
+        let v = vec![[0.0, 0.0, -0.1]; c.len()];
+        let mut s = DemSystem::new(p, lx, lx, &c, &r, &v, vec![Wall::Mesh { triangles: tris.clone() }]).expect("valid");
+        s.run(8000);
+        let low = s.positions().iter().zip(&r).filter(|(x, &ri)| x[2] < ri + 3.0e-6).count();
+        (s.positions().to_vec(), s.neighbour_rebuilds(), low)
+    };
+    let (a, na, low) = run(0.02 * rmin);
+    let (b, nb, _) = run(0.6 * rmin);
+    eprintln!("rebuilds: thin skin {na}, thick skin {nb}; {low} particles on the floor");
+    assert!(na > 2 * nb, "{na} {nb}");
+    assert!(low > 20, "only {low} particles reached the floor: the test checks no floor contacts");
+    assert!(a.iter().zip(&b).all(|(p, q)| p.iter().zip(q).all(|(x, y)| x.to_bits() == y.to_bits())));
+}
+
+/// A blade passing over a resting sphere: with the edge above the sphere's
+/// top it passes without touching it; with the edge below the sphere's
+/// centre the sphere is pushed along at the blade's speed and ends in front
+/// of the blade's face.
+#[test]
+fn a_blade_passes_over_a_small_sphere_and_pushes_a_large_one() {
+    let (r, lx, young) = (10.0e-6, 400.0e-6, 1.0e7);
+    let mut p = params(0.3, 0.5, young, 0.1 * rayleigh_time(r, RHO, young, 0.3));
+    p.gravity = [0.0, 0.0, -9.81];
+    p.skin = 0.5 * r;
+    let speed = 0.05;
+    let run = |z_edge: f64| {
+        let path = RecoaterPath { x0: 20.0e-6, speed, start: 0.0, stop_x: 300.0e-6 };
+        let blade = Wall::Recoater { shape: RecoaterShape::Blade { thickness: 10.0e-6, z_edge }, path };
+        let mut s = DemSystem::new(
+            p.clone(),
+            lx,
+            lx,
+            &[[100.0e-6, 100.0e-6, 0.999 * r]],
+            &[r],
+            &[[0.0; 3]],
+            vec![Wall::PlaneZ { z: 0.0 }, blade],
+        )
+        .expect("valid");
+        let steps = (4.0e-3 / p.dt) as u64;
+        s.run(steps);
+        (s.positions()[0], path.at(s.time()).0)
+    };
+    // Edge 5 % of r above the top: never touched.
+    let (x, _) = run(2.1 * r);
+    assert!((x[0] - 100.0e-6).abs() < 1e-3 * r, "the blade moved the sphere under it to x = {:e}", x[0]);
+    // Edge below the centre: pushed ahead of the face (at 220 um after
+    // 4 ms at 0.05 m/s from 20 um). Each hit sends the sphere off faster
+    // than the blade (restitution), so it rolls ahead until the face
+    // catches it again: it is in front of the face, not under it, and has
+    // travelled most of the blade's 200 um.
+    let (x, face) = run(0.5 * r);
+    assert!(x[0] > face + 0.99 * r, "sphere at {:e} behind or under the face at {face:e}", x[0]);
+    assert!(x[0] - 100.0e-6 > 100.0e-6, "sphere at {:e} was not carried", x[0]);
+}

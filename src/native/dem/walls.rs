@@ -5,7 +5,7 @@
 
 use super::contact::History;
 use crate::mesh::triangle::closest_point_on_triangle;
-use crate::mesh::vector::{dot, norm, sub};
+use crate::mesh::vector::{add, cross, dot, norm, scale, sub};
 use rayon::prelude::*;
 
 /// Most contacts one particle keeps with one mesh after merging (a sphere in
@@ -13,10 +13,55 @@ use rayon::prelude::*;
 /// are dropped.
 pub(crate) const MAX_WALL_CONTACTS: usize = 4;
 
+/// What a cheap lower bound of a point's distance to a triangle needs: the
+/// centroid `c`, the unit normal `n` (zero for a degenerate triangle) and
+/// the radius `rho` of the disc about `c`, in the triangle's plane, that
+/// holds the triangle.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TriBound {
+    c: [f64; 3],
+    n: [f64; 3],
+    rho: f64,
+}
+
+impl TriBound {
+    pub(crate) fn new(t: &[[f64; 3]; 3]) -> Self {
+        let c = scale(add(add(t[0], t[1]), t[2]), 1.0 / 3.0);
+        let rho = t.iter().map(|&v| norm(sub(v, c))).fold(0.0, f64::max);
+        let nn = cross(sub(t[1], t[0]), sub(t[2], t[0]));
+        let len = norm(nn);
+        // A sliver whose normal rounding could tilt is bounded by its
+        // enclosing sphere alone (n = 0).
+        let n = if len > 1e-12 * rho * rho { scale(nn, 1.0 / len) } else { [0.0; 3] };
+        TriBound { c, n, rho }
+    }
+
+    /// Whether the triangle is surely at least `reach` from `p`: the
+    /// distance is at least sqrt(d_n^2 + max(0, d_t - rho)^2), with d_n the
+    /// distance from the triangle's plane and d_t the in-plane distance of
+    /// p's projection from the centroid. The margin (1e-9 relative) keeps
+    /// the answer "far" only where the exact distance computed by
+    /// [`closest_point_on_triangle`] would also be at least `reach`, so the
+    /// contacts found are the same with or without the test.
+    #[inline]
+    pub(crate) fn surely_beyond(&self, p: [f64; 3], reach: f64) -> bool {
+        let d = sub(p, self.c);
+        let dn = dot(d, self.n);
+        let dt2 = (dot(d, d) - dn * dn).max(0.0);
+        let lim = reach * (1.0 + 1e-9);
+        if dn.abs() > lim {
+            return true;
+        }
+        let gap = dt2.sqrt() - self.rho;
+        gap > 0.0 && dn * dn + gap * gap > lim * lim
+    }
+}
+
 /// A mesh with its triangles binned on a uniform grid.
 #[derive(Debug)]
 pub(crate) struct BinnedMesh {
     pub tris: Vec<[[f64; 3]; 3]>,
+    bounds: Vec<TriBound>,
     lo: [f64; 3],
     h: f64,
     dims: [usize; 3],
@@ -72,7 +117,8 @@ impl BinnedMesh {
             items.extend_from_slice(l);
             start.push(items.len() as u32);
         }
-        BinnedMesh { tris, lo, h, dims, start, items }
+        let bounds = tris.iter().map(TriBound::new).collect();
+        BinnedMesh { tris, bounds, lo, h, dims, start, items }
     }
 
     /// Triangles within `reach` (m) of point `p`, ascending, into `out`.
@@ -104,6 +150,9 @@ impl BinnedMesh {
             if w > first && out[w - 1] == t || k > first && out[k - 1] == t {
                 continue;
             }
+            if self.bounds[t as usize].surely_beyond(p, reach) {
+                continue;
+            }
             let q = closest_point_on_triangle(p, &self.tris[t as usize]);
             let d = sub(p, q);
             if dot(d, d) < reach * reach {
@@ -124,6 +173,8 @@ pub(crate) struct WallContact {
     pub tri: u32,
     /// Closest wall point, m.
     pub point: [f64; 3],
+    /// Wall surface velocity there, m/s (zero but for a recoater).
+    pub vel: [f64; 3],
     pub hist: History,
 }
 
@@ -142,6 +193,8 @@ pub(crate) struct Found {
     pub tri: u32,
     pub point: [f64; 3],
     pub dist: f64,
+    /// Wall surface velocity at `point`, m/s.
+    pub vel: [f64; 3],
 }
 
 /// Merge the contacts of one particle with one mesh, in place; returns how
@@ -208,18 +261,19 @@ pub(crate) fn match_histories(old: &WallState, found: &[Found], reach: f64) -> W
     }
     for (k, f) in found.iter().enumerate() {
         let hist = if pick[k] != usize::MAX { olds[pick[k]].hist } else { History::default() };
-        st.c[k] = WallContact { wall: f.wall, tri: f.tri, point: f.point, hist };
+        st.c[k] = WallContact { wall: f.wall, tri: f.tri, point: f.point, vel: f.vel, hist };
         st.n += 1;
     }
     st
 }
 
-/// Per-particle candidate (wall, triangle) lists in CSR form.
+/// Per-particle candidate (wall, triangle) lists in CSR form: the
+/// triangles within `r + extra` (m) of each particle.
 pub(crate) fn candidates(
     meshes: &[(u32, &BinnedMesh)],
     x: &[[f64; 3]],
     r: &[f64],
-    skin: f64,
+    extra: f64,
 ) -> (Vec<u32>, Vec<[u32; 2]>) {
     let rows: Vec<Vec<[u32; 2]>> = x
         .par_iter()
@@ -230,7 +284,7 @@ pub(crate) fn candidates(
             let mut buf = Vec::new();
             for &(w, m) in meshes {
                 buf.clear();
-                m.near(p, ri + skin, &mut buf);
+                m.near(p, ri + extra, &mut buf);
                 out.extend(buf.iter().map(|&t| [w, t]));
             }
             out
@@ -246,9 +300,14 @@ pub(crate) fn candidates(
     (start, items)
 }
 
-/// Closest point of a triangle and its distance from `p`.
+/// Closest point of triangle `tri` of `mesh` and its distance from `p`,
+/// or None where the triangle is surely at least `r` away (then it is no
+/// contact: a contact needs a distance below `r`).
 #[inline]
-pub(crate) fn tri_contact(p: [f64; 3], t: &[[f64; 3]; 3]) -> ([f64; 3], f64) {
-    let q = closest_point_on_triangle(p, t);
-    (q, norm(sub(p, q)))
+pub(crate) fn tri_contact(mesh: &BinnedMesh, tri: u32, p: [f64; 3], r: f64) -> Option<([f64; 3], f64)> {
+    if mesh.bounds[tri as usize].surely_beyond(p, r) {
+        return None;
+    }
+    let q = closest_point_on_triangle(p, &mesh.tris[tri as usize]);
+    Some((q, norm(sub(p, q))))
 }
