@@ -335,6 +335,7 @@ fn falling_particle(law: slmsim::scene::deposit::DragLaw) -> (f64, f64) {
         skin: 5e-6,
         seed: 1,
         processes: 1,
+        blade: None,
     };
     let dir = tmp.path().join("case");
     slmsim::engines::liggghts::write_case(&dir, &case).expect("case");

@@ -4,7 +4,8 @@
 //! accounted for (the bed, the overflow past the far end, the floor outside
 //! the build area); nothing in the bed stands above the blade's edge; the
 //! layer covers the whole build area; the bed has settled on the floor.
-//! The LIGGGHTS backend refuses the recoater, naming the field.
+//! LIGGGHTS spreads the same pile with the same blade within 3 % in packing
+//! and mean top height; it refuses a roller, naming the field.
 
 mod common;
 
@@ -72,10 +73,60 @@ fn a_blade_spreads_a_dosed_pile_into_a_layer_under_its_edge() {
     assert!(num(&s, "max_floor_overlap_rel") < 0.01);
 }
 
+/// Native DEM and LIGGGHTS spread the same dosed pile with the same blade
+/// (`slmsim compare deposit`): the bounds, packing and mean top
+/// height within 3 %, and on both sides every dosed particle accounted for.
+/// Real LIGGGHTS runs; skipped with a reason outside CI when it is missing.
 #[test]
-fn the_liggghts_backend_refuses_the_recoater_naming_the_field() {
+fn native_and_liggghts_spread_the_same_pile_alike() {
+    if !slmsim::engines::liggghts::liggghts_installed() {
+        assert!(
+            !std::env::var("CI").is_ok_and(|v| v == "true"),
+            "LIGGGHTS is required in CI (scripts/test.sh installs it)"
+        );
+        eprintln!("skipped: LIGGGHTS is not installed");
+        return;
+    }
     let tmp = tempfile::tempdir().expect("tmp");
-    let text = std::fs::read_to_string("tests/scenes/recoat-blade.toml").expect("scene")
+    let out = tmp.path().join("compare");
+    let o = common::slmsim()
+        .args(["compare", "deposit", "--json", "--out"])
+        .arg(&out)
+        .arg("tests/scenes/recoat-blade.toml")
+        .output()
+        .expect("slmsim runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows: Value = serde_json::from_slice(&o.stdout).expect("json rows");
+    let (n, l) = (&rows[0], &rows[1]);
+    assert_eq!((n["backend"].as_str(), l["backend"].as_str()), (Some("native"), Some("liggghts")));
+    let rel = |k: &str| num(n, k) / num(l, k) - 1.0;
+    eprintln!("packing {:+.2e}, top {:+.2e}", rel("packing_fraction"), rel("mean_top_height_m"));
+    assert!(
+        rel("packing_fraction").abs() < 0.03,
+        "packing {} against {}",
+        n["packing_fraction"],
+        l["packing_fraction"]
+    );
+    assert!(rel("mean_top_height_m").abs() < 0.03, "top {} against {}", n["mean_top_height_m"], l["mean_top_height_m"]);
+    for side in ["native", "liggghts"] {
+        let s = json(&out.join(side).join("deposit.json"));
+        let rc = &s["recoat"];
+        let count = |k: &str| rc[k].as_u64().unwrap_or_else(|| panic!("{side}: no {k}"));
+        assert_eq!(
+            count("dosed_particles"),
+            count("bed_particles") + count("excess_particles") + count("outside_particles"),
+            "{side}: {rc}"
+        );
+        assert!(count("excess_particles") > 0, "{side}: nothing went over the far end: {rc}");
+    }
+}
+
+#[test]
+fn the_liggghts_backend_refuses_a_roller_naming_the_field() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let text = std::fs::read_to_string("tests/scenes/recoat-blade.toml")
+        .expect("scene")
+        .replace("kind = \"blade\"", "kind = \"roller\"")
         + "\n[backend]\ndeposit = \"liggghts\"\n";
     let scene = tmp.path().join("recoat-liggghts.toml");
     std::fs::write(&scene, text).expect("write");

@@ -282,6 +282,25 @@ fn dem_step(scene: &Scene, d_min: f64) -> Result<(f64, f64), SceneError> {
     Ok((dt, t_r))
 }
 
+/// The LIGGGHTS blade of a recoated plan (its top at `z_top`, m); None for
+/// a roller, which the LIGGGHTS case does not write
+/// (`pipeline::check_supported` refuses it first).
+fn liggghts_blade(rc: &RecoatPlan, z_top: f64) -> Option<liggghts::LiggghtsBlade> {
+    match rc.shape {
+        crate::native::dem::RecoaterShape::Blade { thickness, z_edge } => Some(liggghts::LiggghtsBlade {
+            x_front: rc.path.x0,
+            thickness,
+            z_edge,
+            z_top,
+            speed: rc.path.speed,
+            start: rc.path.start,
+            stop: rc.path.start + rc.travel_time_s,
+            x_far: rc.x_far,
+        }),
+        crate::native::dem::RecoaterShape::Roller { .. } => None,
+    }
+}
+
 /// What `slmsim check` shows of the deposit stage of layer 1.
 #[derive(Debug, Clone, Serialize)]
 pub struct DepositCheck {
@@ -468,7 +487,7 @@ pub fn run_liggghts(
         density: plan.density,
         gas_density: material.gas.density,
         gas_viscosity: material.gas.viscosity,
-        lx: plan.lx,
+        lx: plan.recoat.as_ref().map_or(plan.lx, |rc| rc.dem_lx),
         ly: plan.ly,
         zlo: plan.floor.bottom() - d_max,
         zhi: plan.cloud_range[1] + d_max,
@@ -484,6 +503,7 @@ pub fn run_liggghts(
         skin: 0.5 * d_min,
         seed: plan.seed,
         processes: s.deposit.processes,
+        blade: plan.recoat.as_ref().and_then(|rc| liggghts_blade(rc, plan.cloud_range[1] + 0.5 * d_max)),
     };
     liggghts::write_case(case_dir, &case)?;
     let run = liggghts::run_case(case_dir, &case, RunControl::new().cancel_flag(cancel), None, progress)?;

@@ -199,7 +199,8 @@ pub fn run_native(
     }
     let (bed, recoat) = match &plan.recoat {
         Some(rc) => {
-            let (bed, summary) = rc.split(plan.lx, sys.positions(), sys.radii(), sys.velocities(), dosed, excess);
+            let (bed, summary) =
+                rc.split(plan.lx, plan.ly, sys.positions(), sys.radii(), sys.velocities(), dosed, excess);
             (bed, Some(summary))
         }
         None => (bed_of(&sys), None),
@@ -233,7 +234,27 @@ pub fn run_backend(
         DepositBackend::Native => Ok(run_native(scene, plan, cancel, progress)?),
         DepositBackend::Liggghts => {
             let (bed, run) = deposit::run_liggghts(scene, plan, case_dir, cancel, progress)?;
-            Ok(DepositRun { backend, bed, stats: run.stats, recoat: None })
+            let Some(rc) = &plan.recoat else {
+                return Ok(DepositRun { backend, bed, stats: run.stats, recoat: None });
+            };
+            // Dump ids are 1-based data-file order; the missing ones were
+            // deleted past the far end.
+            let vol = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+            let radii = &plan.cloud.radii;
+            let mut present = vec![false; radii.len()];
+            for p in &run.particles {
+                if let Some(slot) = (p.id as usize).checked_sub(1).and_then(|i| present.get_mut(i)) {
+                    *slot = true;
+                }
+            }
+            let excess = present
+                .iter()
+                .zip(radii)
+                .filter(|(p, _)| !**p)
+                .fold((0usize, 0.0f64), |(n, v), (_, &r)| (n + 1, v + vol(r)));
+            let dosed = (radii.len(), radii.iter().map(|&r| vol(r)).sum());
+            let (bed, summary) = rc.split(plan.lx, plan.ly, &bed.centres, &bed.radii, &bed.velocities, dosed, excess);
+            Ok(DepositRun { backend, bed, stats: run.stats, recoat: Some(summary) })
         }
     }
 }

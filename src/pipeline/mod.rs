@@ -165,12 +165,15 @@ pub fn check_supported(scene: &Scene) -> Result<(), PipelineError> {
         what: what.to_string(),
         needs: needs.to_string(),
     };
-    if s.deposit.recoater.is_some() && s.backend.deposit == crate::scene::schema::DepositBackend::Liggghts {
-        return Err(unsupported(
-            "deposit.recoater",
-            "recoating on the LIGGGHTS deposit backend",
-            "not built for the LIGGGHTS case yet; use deposit = \"native\" or leave deposit.recoater out",
-        ));
+    if let (Some(r), crate::scene::schema::DepositBackend::Liggghts) = (&s.deposit.recoater, s.backend.deposit) {
+        let stl_floor = matches!(s.deposit.floor, crate::scene::deposit::FloorSpec::Stl { .. }) || s.layers.count > 1;
+        if r.kind == crate::scene::deposit::RecoaterKind::Roller || stl_floor {
+            return Err(unsupported(
+                "deposit.recoater",
+                "a roller, or recoating over an STL floor (any layer after the first), on the LIGGGHTS backend",
+                "the LIGGGHTS case writes a blade over the plate only; use deposit = \"native\"",
+            ));
+        }
     }
     if s.backend.melt == MeltBackend::Openfoam && s.laser.absorption == AbsorptionModel::Fresnel {
         return Err(unsupported(

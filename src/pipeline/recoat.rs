@@ -54,8 +54,69 @@ pub struct RecoatSummary {
     pub excess_particles: usize,
     pub excess_volume_m3: f64,
     /// Left on the floor outside the build area (dose area and lip).
+    /// Left on the floor outside the build area (dose area and lip), and
+    /// those cut at the build area's x ends (see [`drop_seam_overlaps`]).
     pub outside_particles: usize,
     pub outside_volume_m3: f64,
+}
+
+/// The melt grid (and the bed metrics) treat x as periodic, but a spread
+/// layer is not: a particle near x = 0 can overlap the periodic image of one
+/// near x = lx. Drop, largest overlap first, the particle of such a pair
+/// whose centre lies nearer its end (the one further out of the build
+/// area), until no pair across the x ends overlaps by more than 1e-3 of the
+/// smaller radius (contacts inside a settled bed overlap far less).
+/// Returns how many were dropped and their volume (m3).
+pub fn drop_seam_overlaps(bed: &mut crate::pipeline::artifacts::ParticleBed, lx: f64, ly: f64) -> (usize, f64) {
+    let rmax = bed.radii.iter().cloned().fold(0.0, f64::max);
+    let near_start: Vec<usize> = (0..bed.radii.len()).filter(|&i| bed.centres[i][0] < 2.0 * rmax).collect();
+    let near_end: Vec<usize> = (0..bed.radii.len()).filter(|&i| bed.centres[i][0] > lx - 2.0 * rmax).collect();
+    let mut pairs = Vec::new();
+    for &i in &near_start {
+        for &j in &near_end {
+            let (a, b) = (bed.centres[i], bed.centres[j]);
+            let d = [a[0] + lx - b[0], a[1] - b[1], a[2] - b[2]];
+            // y stays periodic: minimum image there.
+            let ly_free = d[1] - ly * (d[1] / ly).round();
+            let dist = (d[0] * d[0] + ly_free * ly_free + d[2] * d[2]).sqrt();
+            let overlap = bed.radii[i] + bed.radii[j] - dist;
+            if overlap > 1e-3 * bed.radii[i].min(bed.radii[j]) {
+                pairs.push((overlap, i, j));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut dropped = vec![false; bed.radii.len()];
+    for (_, i, j) in pairs {
+        if dropped[i] || dropped[j] {
+            continue;
+        }
+        // i's distance out of the area's start against j's from its end
+        let drop = if bed.centres[i][0] < lx - bed.centres[j][0] { i } else { j };
+        dropped[drop] = true;
+    }
+    let vol = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    let (mut n, mut v) = (0, 0.0);
+    let mut k = 0;
+    bed.centres.retain(|_| {
+        k += 1;
+        !dropped[k - 1]
+    });
+    k = 0;
+    bed.velocities.retain(|_| {
+        k += 1;
+        !dropped[k - 1]
+    });
+    k = 0;
+    bed.radii.retain(|&r| {
+        k += 1;
+        if dropped[k - 1] {
+            n += 1;
+            v += vol(r);
+        }
+        !dropped[k - 1]
+    });
+    (n, v)
 }
 
 /// The recoater's shape and its start position (front face or axis), m.
@@ -157,10 +218,13 @@ impl RecoatPlan {
 
     /// Sort the final particles (DEM frame) into the bed (centres in the
     /// build area, shifted to the melt frame) and the rest; `excess` are
-    /// those removed past the far end during the run.
+    /// those removed past the far end during the run. `lx` x `ly` is the
+    /// build area.
+    #[allow(clippy::too_many_arguments)]
     pub fn split(
         &self,
         lx: f64,
+        ly: f64,
         centres: &[[f64; 3]],
         radii: &[f64],
         velocities: &[[f64; 3]],
@@ -181,6 +245,9 @@ impl RecoatPlan {
                 outside_v += vol(r);
             }
         }
+        let (cut, cut_v) = drop_seam_overlaps(&mut bed, lx, ly);
+        outside += cut;
+        outside_v += cut_v;
         let summary = RecoatSummary {
             kind: match self.spec.kind {
                 RecoaterKind::Blade => "blade".into(),
@@ -199,5 +266,38 @@ impl RecoatPlan {
             outside_volume_m3: outside_v,
         };
         (bed, summary)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::artifacts::ParticleBed;
+
+    /// Two particles that overlap only through the periodic x ends: the one
+    /// further out of the build area goes; a third, clear of both, and a
+    /// pair overlapping across the y sides only (y stays periodic) stay.
+    #[test]
+    fn seam_overlaps_drop_the_particle_further_out() {
+        let (lx, ly, r) = (100.0e-6, 50.0e-6, 10.0e-6);
+        let mut bed = ParticleBed {
+            // 8 um in from x = 0, and 1 um short of x = lx: 9 um apart
+            // through the ends, overlapping by 11 um.
+            centres: vec![[8.0e-6, 20.0e-6, r], [99.0e-6, 20.0e-6, r], [50.0e-6, 25.0e-6, r]],
+            radii: vec![r; 3],
+            velocities: vec![[0.0; 3]; 3],
+        };
+        let (n, v) = drop_seam_overlaps(&mut bed, lx, ly);
+        assert_eq!(n, 1);
+        assert!((v - 4.0 / 3.0 * std::f64::consts::PI * r * r * r).abs() < 1e-30);
+        assert_eq!(bed.centres, vec![[8.0e-6, 20.0e-6, r], [50.0e-6, 25.0e-6, r]]);
+        // Across the ends in x and the y sides at once: min image in y.
+        let mut bed = ParticleBed {
+            centres: vec![[5.0e-6, 1.0e-6, r], [97.0e-6, 49.0e-6, r]],
+            radii: vec![r; 2],
+            velocities: vec![[0.0; 3]; 2],
+        };
+        assert_eq!(drop_seam_overlaps(&mut bed, lx, ly).0, 1);
+        assert_eq!(bed.centres, vec![[5.0e-6, 1.0e-6, r]]);
     }
 }

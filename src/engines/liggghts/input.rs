@@ -18,6 +18,7 @@ const FLOOR_PLATE: &str = include_str!("../../../liggghts-templates/floor-plate.
 const FLOOR_MESH: &str = include_str!("../../../liggghts-templates/floor-mesh.in");
 const DRAG_STOKES: &str = include_str!("../../../liggghts-templates/drag-stokes.in");
 const DRAG_SN: &str = include_str!("../../../liggghts-templates/drag-schiller-naumann.in");
+const RECOAT_BLADE: &str = include_str!("../../../liggghts-templates/recoat-blade.in");
 
 /// A template and its values did not match.
 #[derive(Debug, thiserror::Error)]
@@ -100,6 +101,40 @@ pub struct LiggghtsCase {
     /// Seed for LIGGGHTS' own random numbers (pack insertion).
     pub seed: u64,
     pub processes: u32,
+    /// A recoating blade, or None (the cloud rains onto the floor).
+    pub blade: Option<LiggghtsBlade>,
+}
+
+/// A recoating blade: the slab `x_front - thickness <= x <= x_front`,
+/// `z_edge <= z <= z_top` across the box in y, its front starting at
+/// `x_front` (m) and moving along +x at `speed` (m/s) from `start` to
+/// `stop` (s). Particles whose centre passes `x_far` (m) are deleted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LiggghtsBlade {
+    pub x_front: f64,
+    pub thickness: f64,
+    pub z_edge: f64,
+    pub z_top: f64,
+    pub speed: f64,
+    pub start: f64,
+    pub stop: f64,
+    pub x_far: f64,
+}
+
+impl LiggghtsBlade {
+    /// The blade as a closed box of 12 triangles (m), inset by a
+    /// thousandth of the box width from the periodic sides in y.
+    pub fn triangles(&self, ly: f64) -> Vec<[[f64; 3]; 3]> {
+        let (x0, x1) = (self.x_front - self.thickness, self.x_front);
+        let (y0, y1) = (1e-3 * ly, (1.0 - 1e-3) * ly);
+        let (z0, z1) = (self.z_edge, self.z_top);
+        let p = |i: usize| {
+            [if i & 1 == 0 { x0 } else { x1 }, if i & 2 == 0 { y0 } else { y1 }, if i & 4 == 0 { z0 } else { z1 }]
+        };
+        // Two triangles per face, corners numbered by their (x, y, z) bits.
+        let faces = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        faces.iter().flat_map(|f| [[p(f[0]), p(f[1]), p(f[2])], [p(f[0]), p(f[2]), p(f[3])]]).collect()
+    }
 }
 
 /// Distinct primes above 10000 from a seed (LIGGGHTS wants prime seeds).
@@ -165,6 +200,24 @@ impl LiggghtsCase {
         };
         let floor = self.render_floor(&rolling_pair)?;
         let drag = self.render_drag()?;
+        let (recoater, per_check) = match &self.blade {
+            None => (String::new(), String::new()),
+            Some(b) => (
+                render(
+                    "recoat-blade.in",
+                    RECOAT_BLADE,
+                    &BTreeMap::from([
+                        ("blade_stl", super::BLADE_FILE.to_string()),
+                        ("rolling_pair", rolling_pair.clone()),
+                        ("speed", e(b.speed)),
+                        ("start", e(b.start)),
+                        ("stop", e(b.stop)),
+                        ("x_far", e(b.x_far)),
+                    ]),
+                )?,
+                "delete_atoms    region overflow compress no".to_string(),
+            ),
+        };
         let hard = if c.young_modulus > 1.0e9 { "hard_particles   yes" } else { "" };
         let values = BTreeMap::from([
             ("title", self.title.replace('\n', " ")),
@@ -182,6 +235,8 @@ impl LiggghtsCase {
             ("rolling_damping", rolling_damping(c)),
             ("dt", e(self.dt)),
             ("floor", floor),
+            ("recoater", recoater),
+            ("per_check", per_check),
             ("drag", drag),
             ("insert", insert),
             ("thermo_every", self.check_steps.max(1).to_string()),

@@ -12,7 +12,7 @@ use crate::formats::liggghts::{self, DumpParticle};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-pub use input::{Floor, LiggghtsCase, TemplateError};
+pub use input::{Floor, LiggghtsBlade, LiggghtsCase, TemplateError};
 
 /// File names inside a deposition case directory.
 pub const INPUT_FILE: &str = "in.deposit";
@@ -20,6 +20,7 @@ pub const DATA_FILE: &str = "particles.data";
 pub const DUMP_FILE: &str = "final.dump";
 pub const LOG_FILE: &str = "log.liggghts";
 pub const FLOOR_FILE: &str = "floor.stl";
+pub const BLADE_FILE: &str = "blade.stl";
 
 /// Whether `liggghts` is on PATH.
 pub fn liggghts_installed() -> bool {
@@ -148,6 +149,12 @@ pub fn write_case(dir: &Path, case: &LiggghtsCase) -> Result<PathBuf, LiggghtsEr
     if let Floor::Mesh { stl, .. } = &case.floor {
         std::fs::copy(stl, dir.join(FLOOR_FILE)).map_err(io)?;
     }
+    if let Some(b) = &case.blade {
+        let mesh = crate::formats::stl::StlMesh { name: "blade".into(), triangles: b.triangles(case.ly) };
+        let mut buf = Vec::new();
+        mesh.write_ascii(1.0, &mut buf).map_err(|e| io(std::io::Error::other(e.to_string())))?;
+        std::fs::write(dir.join(BLADE_FILE), buf).map_err(io)?;
+    }
     if case.insertion == crate::scene::deposit::Insertion::Exact {
         case.data_file()
             .write_file(dir.join(DATA_FILE))
@@ -231,7 +238,8 @@ pub fn run_case<'a>(
         liggghts::dump::last_snapshot(&dump).map_err(|source| LiggghtsError::Dump { stage: stage.clone(), source })?;
     let particles = snapshot.particles().map_err(|source| LiggghtsError::Dump { stage: stage.clone(), source })?;
     let written = case.particle_count();
-    if particles.len() < written {
+    // With a blade, missing ids went over the far end (deleted on purpose).
+    if particles.len() < written && case.blade.is_none() {
         let mut present: Vec<u64> = particles.iter().map(|p| p.id).collect();
         present.sort_unstable();
         let missing: Vec<String> = (1..=written as u64)

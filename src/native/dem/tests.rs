@@ -647,3 +647,41 @@ fn a_blade_passes_over_a_small_sphere_and_pushes_a_large_one() {
     assert!(x[0] > face + 0.99 * r, "sphere at {:e} behind or under the face at {face:e}", x[0]);
     assert!(x[0] - 100.0e-6 > 100.0e-6, "sphere at {:e} was not carried", x[0]);
 }
+
+/// The recoater's contact geometry and surface velocity against hand
+/// values: the blade's face, lower edge and corner; the roller's surface
+/// point and `v + omega e_y x (q - c)` (at the lowest line `v - omega R`).
+#[test]
+fn recoater_contact_points_and_surface_velocities_are_the_hand_values() {
+    let path = RecoaterPath { x0: 0.0, speed: 0.1, start: 1.0e-3, stop_x: 1.0e-3 };
+    // At t = 2 ms the front is at 0.1 m/s x 1 ms = 100 um, moving.
+    assert_eq!(path.at(2.0e-3), (1.0e-4, 0.1));
+    assert_eq!(path.at(0.5e-3), (0.0, 0.0));
+    assert_eq!(path.at(1.0), (1.0e-3, 0.0));
+    let t = 2.0e-3;
+    let blade = RecoaterShape::Blade { thickness: 20.0e-6, z_edge: 50.0e-6 };
+    let r = 10.0e-6;
+    // In front of the face, above the edge: the face point.
+    let (q, d, v) = recoater_contact(&blade, &path, t, [105.0e-6, 3.0e-6, 80.0e-6], r).expect("touch");
+    assert_eq!((q, v), ([100.0e-6, 3.0e-6, 80.0e-6], [0.1, 0.0, 0.0]));
+    assert!((d - 5.0e-6).abs() < 1e-18);
+    // Under the lower edge, between face and back: straight up.
+    let (q, d, _) = recoater_contact(&blade, &path, t, [90.0e-6, 0.0, 42.0e-6], r).expect("touch");
+    assert_eq!(q, [90.0e-6, 0.0, 50.0e-6]);
+    assert!((d - 8.0e-6).abs() < 1e-18);
+    // Beyond the lower front corner: the corner, at the diagonal distance.
+    let (q, d, _) = recoater_contact(&blade, &path, t, [105.0e-6, 0.0, 43.0e-6], r).expect("touch");
+    assert_eq!(q, [100.0e-6, 0.0, 50.0e-6]);
+    assert!((d - 74.0f64.sqrt() * 1.0e-6).abs() < 1e-17, "{d:e}");
+    assert!(recoater_contact(&blade, &path, t, [111.0e-6, 0.0, 80.0e-6], r).is_none(), "11 um off the face");
+    let (radius, omega) = (50.0e-6, -2000.0);
+    let roller = RecoaterShape::Roller { radius, z_axis: 100.0e-6, omega };
+    // Straight below the axis: the lowest line, moving at v - omega R.
+    let (q, d, v) = recoater_contact(&roller, &path, t, [100.0e-6, 0.0, 45.0e-6], r).expect("touch");
+    assert!((q[0] - 100.0e-6).abs() < 1e-18 && (q[2] - 50.0e-6).abs() < 1e-18, "{q:?}");
+    assert!((d - 5.0e-6).abs() < 1e-17);
+    assert!((v[0] - (0.1 - omega * radius)).abs() < 1e-15 && v[2].abs() < 1e-15, "{v:?}");
+    // In front, at axis height: the surface moves vertically at -omega R.
+    let (_, _, v) = recoater_contact(&roller, &path, t, [155.0e-6, 0.0, 100.0e-6], r).expect("touch");
+    assert!((v[0] - 0.1).abs() < 1e-15 && (v[2] + omega * radius).abs() < 1e-15, "{v:?}");
+}
