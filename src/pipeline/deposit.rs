@@ -212,9 +212,11 @@ fn plan_recoated(
     let ext = grid.extent();
     let base = super::layer_state::base_height(scene, &floor_geometry(scene)?, grid);
     let z_edge = super::layer_state::recoat_height(scene, base, layer);
+    // The dose area and the lip stand at the base, below the solidified
+    // surface's edges, so no particle can slip under the STL there.
     let z_base = match &floor {
         FloorGeometry::Plate { z } => *z,
-        FloorGeometry::Mesh { .. } => base,
+        FloorGeometry::Mesh { .. } => base.min(floor.bottom()),
     };
     let floor_top = floor.top().max(z_base);
     if z_edge <= floor_top {

@@ -162,11 +162,20 @@ pub fn run_native(
     let vol = |r: &f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
     let dosed = (plan.cloud.radii.len(), plan.cloud.radii.iter().map(vol).sum::<f64>());
     let mut excess = (0usize, 0.0f64);
+    // A particle this far below the lowest floor has fallen through it.
+    let z_lost = plan.floor.bottom().min(plan.recoat.as_ref().map_or(f64::INFINITY, |rc| rc.z_base)) - 2.0 * margin;
+    let mut lost = 0usize;
     loop {
         sys.run(plan.check_steps);
         if let Some(rc) = &plan.recoat {
-            // Over the far end of the floor: gone (the overflow).
-            let keep: Vec<bool> = sys.positions().iter().map(|c| c[0] <= rc.x_far).collect();
+            // Over the far end of the floor: gone (the overflow). Fallen
+            // through the floor: gone too, counted apart.
+            let fell = sys.positions().iter().filter(|c| c[2] < z_lost).count();
+            if fell > 0 {
+                tracing::warn!(layer = plan.layer, fell, "particles fell through the floor and were removed");
+                lost += fell;
+            }
+            let keep: Vec<bool> = sys.positions().iter().map(|c| c[0] <= rc.x_far && c[2] >= z_lost).collect();
             excess.1 += sys.radii().iter().zip(&keep).filter(|(_, &k)| !k).map(|(r, _)| vol(r)).sum::<f64>();
             excess.0 += sys.retain(&keep);
         }
@@ -199,8 +208,9 @@ pub fn run_native(
     }
     let (bed, recoat) = match &plan.recoat {
         Some(rc) => {
-            let (bed, summary) =
+            let (bed, mut summary) =
                 rc.split(plan.lx, plan.ly, sys.positions(), sys.radii(), sys.velocities(), dosed, excess);
+            summary.fell_through_particles = lost;
             (bed, Some(summary))
         }
         None => (bed_of(&sys), None),

@@ -29,7 +29,7 @@ pub struct RecoatPlan {
     /// The recoat plane: the blade's lower edge, the roller's lowest line, m.
     pub z_edge: f64,
     /// Floor height of the dose area and the lip (an STL floor covers only
-    /// the build area), m.
+    /// the build area): the base, or the STL's lowest point if lower, m.
     pub z_base: f64,
     pub shape: RecoaterShape,
     pub path: RecoaterPath,
@@ -50,9 +50,12 @@ pub struct RecoatSummary {
     /// Centres in the build area at the end: the bed handed on.
     pub bed_particles: usize,
     pub bed_volume_m3: f64,
-    /// Pushed past the far end of the floor.
+    /// Pushed past the far end of the floor, and (counted among them, should
+    /// any) fallen through the floor.
     pub excess_particles: usize,
     pub excess_volume_m3: f64,
+    #[serde(default)]
+    pub fell_through_particles: usize,
     /// Left on the floor outside the build area (dose area and lip).
     /// Left on the floor outside the build area (dose area and lip), and
     /// those cut at the build area's x ends (see [`drop_seam_overlaps`]).
@@ -262,6 +265,7 @@ impl RecoatPlan {
             bed_volume_m3: bed.radii.iter().map(|&r| vol(r)).sum(),
             excess_particles: excess.0,
             excess_volume_m3: excess.1,
+            fell_through_particles: 0,
             outside_particles: outside,
             outside_volume_m3: outside_v,
         };
