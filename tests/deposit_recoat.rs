@@ -140,3 +140,50 @@ fn the_liggghts_backend_refuses_a_roller_naming_the_field() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("deposit.recoater") && err.contains("recoat-liggghts.toml"), "{err}");
 }
+
+/// Two recoated layers through the layer loop (tests/scenes/recoat-two-layers.toml):
+/// the second is spread over the first layer's STL. On each layer the dosed
+/// particles are accounted for, none fell through the floor, none lies
+/// below it, every top is under that layer's edge, and the layer table has
+/// both layers' metrics.
+#[test]
+fn two_recoated_layers_run_through_the_layer_loop() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let out = tmp.path().join("run");
+    let o = common::slmsim()
+        .args(["run", "--json", "--out"])
+        .arg(&out)
+        .arg("tests/scenes/recoat-two-layers.toml")
+        .output()
+        .expect("slmsim runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut edges = Vec::new();
+    for layer in ["layer-01", "layer-02"] {
+        let dir = out.join(layer).join("deposit");
+        let s = json(&dir.join("deposit.json"));
+        let rc = &s["recoat"];
+        eprintln!("{layer}: {rc}");
+        let count = |k: &str| rc[k].as_u64().unwrap_or_else(|| panic!("{layer}: no {k}"));
+        assert_eq!(
+            count("dosed_particles"),
+            count("bed_particles") + count("excess_particles") + count("outside_particles"),
+            "{layer}"
+        );
+        assert_eq!(count("fell_through_particles"), 0, "{layer}");
+        assert_eq!(s["below_floor"].as_u64(), Some(0), "{layer}");
+        assert!(count("bed_particles") > 0, "{layer}: empty layer");
+        let edge = num(rc, "edge_height_m");
+        let bed = json(&dir.join("bed.json"));
+        let radii = bed["radii"].as_array().expect("radii");
+        let r_min = radii.iter().map(|r| r.as_f64().expect("r")).fold(f64::INFINITY, f64::min);
+        for (c, r) in bed["centres"].as_array().expect("centres").iter().zip(radii) {
+            let top = c[2].as_f64().expect("z") + r.as_f64().expect("r");
+            assert!(top <= edge + 0.01 * r_min, "{layer}: a top at {top:e} m above the edge {edge:e} m");
+        }
+        edges.push(edge);
+    }
+    // The fixed frame: the second edge one layer thickness (60 um) higher.
+    assert!((edges[1] - edges[0] - 60.0e-6).abs() < 1e-12, "{edges:?}");
+    let table = std::fs::read_to_string(out.join("layers.csv")).expect("layers.csv");
+    assert_eq!(table.lines().count(), 3, "{table}");
+}
