@@ -165,7 +165,9 @@ pub fn run_native(
     // A particle this far below the lowest floor has fallen through it.
     let z_lost = plan.floor.bottom().min(plan.recoat.as_ref().map_or(f64::INFINITY, |rc| rc.z_base)) - 2.0 * margin;
     let mut lost = 0usize;
+    let mut particle_steps = 0u64;
     loop {
+        particle_steps += sys.radii().len() as u64 * plan.check_steps;
         sys.run(plan.check_steps);
         if let Some(rc) = &plan.recoat {
             // Over the far end of the floor: gone (the overflow). Fallen
@@ -221,6 +223,7 @@ pub fn run_native(
         recoat,
         stats: SettleStats {
             steps: sys.steps(),
+            particle_steps,
             time_s: sys.time(),
             max_speed: sys.max_speed(),
             kinetic_energy_j: sys.kinetic_energy(),
@@ -289,7 +292,7 @@ pub fn summarize(scene: &Scene, plan: &DepositPlan, run: &DepositRun) -> (Deposi
         kinetic_energy_j: st.kinetic_energy_j,
         rotational_energy_j: st.rotational_energy_j,
         wall_time_s: st.wall_time_s,
-        particle_steps_per_s: metrics.particles as f64 * st.steps as f64 / st.wall_time_s.max(1e-9),
+        particle_steps_per_s: st.particle_steps as f64 / st.wall_time_s.max(1e-9),
         processes: st.processes,
         packing_fraction: metrics.packing_fraction,
         mean_top_height_m: metrics.mean_top_height_m,

@@ -96,6 +96,9 @@ pub struct DepositProgress {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SettleStats {
     pub steps: u64,
+    /// Particles times steps, summed over the run (particles leave a
+    /// recoated layer over its far end as it runs).
+    pub particle_steps: u64,
     /// Simulated time, s.
     pub time_s: f64,
     /// Fastest particle at the end, m/s.
@@ -138,6 +141,18 @@ pub fn parse_check_line(line: &str) -> Option<DepositProgress> {
         }),
         _ => None,
     }
+}
+
+/// Particles times steps over the `SLMSIM CHECK` lines of a log: each
+/// check's atom count times the steps since the previous check.
+fn particle_steps(text: &str) -> u64 {
+    let mut last = 0u64;
+    let mut sum = 0u64;
+    for p in text.lines().filter_map(parse_check_line) {
+        sum += p.atoms * p.step.saturating_sub(last);
+        last = p.step;
+    }
+    sum
 }
 
 /// Write the case into `dir` (created if needed): `in.deposit`, the
@@ -270,6 +285,7 @@ pub fn run_case<'a>(
         particles,
         stats: SettleStats {
             steps: last_check.step,
+            particle_steps: particle_steps(&text),
             time_s: last_check.time_s,
             max_speed: last_check.max_speed,
             kinetic_energy_j: log.last_value("KinEng").unwrap_or(f64::NAN),
@@ -297,5 +313,12 @@ mod tests {
         assert_eq!(q.kinetic_energy_j, 1.5e-12);
         assert!(parse_check_line("print \"SLMSIM CHECK step ${stp} time\"").is_none());
         assert!(parse_check_line("SLMSIM CHECK step x time 1 atoms 2 vmax 3").is_none());
+    }
+
+    #[test]
+    fn particle_steps_sum_each_checks_atoms_over_its_steps() {
+        let log = "SLMSIM CHECK step 100 time 1e-6 atoms 50 vmax 0.5\nother line\n\
+                   SLMSIM CHECK step 300 time 3e-6 atoms 40 vmax 0.1 ke 1e-12\n";
+        assert_eq!(particle_steps(log), 100 * 50 + 200 * 40);
     }
 }
