@@ -473,7 +473,16 @@ fn print_check(path: &Path, scene: &Scene, plan: &Plan, deposit: Option<&pipelin
             "  DEM dt            {:e} s (Rayleigh time of the smallest particle {:e} s)",
             d.dt_s, d.rayleigh_time_s
         );
-        println!("  settled no sooner {:e} s ({} steps: the cloud's fall)", d.min_time_s, d.min_steps);
+        match &d.recoater {
+            Some(r) => {
+                println!("  recoater          {r}");
+                println!(
+                    "  settled no sooner {:e} s ({} steps: the pile's fall and the travel)",
+                    d.min_time_s, d.min_steps
+                );
+            }
+            None => println!("  settled no sooner {:e} s ({} steps: the cloud's fall)", d.min_time_s, d.min_steps),
+        }
     }
 }
 

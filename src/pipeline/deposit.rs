@@ -318,6 +318,9 @@ pub struct DepositCheck {
     /// DEM steps before the bed can count as settled.
     pub min_steps: u64,
     pub floor: String,
+    /// The recoater, in words, for a recoated layer.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recoater: Option<String>,
 }
 
 /// Columns of the top-height raster along x.
@@ -342,6 +345,17 @@ impl DepositPlan {
             dt_s: self.dt_s,
             min_time_s: self.min_time_s,
             min_steps: (self.min_time_s / self.dt_s).ceil() as u64,
+            recoater: self.recoat.as_ref().map(|rc| {
+                let kind = match rc.spec.kind {
+                    crate::scene::deposit::RecoaterKind::Blade => "blade",
+                    crate::scene::deposit::RecoaterKind::Roller => "roller",
+                };
+                format!(
+                    "{kind} at {} m/s, edge at {:e} m, dose {}: starts at {:e} s (the pile has landed), travels {:e} s; \
+                     powder past x = {:e} m (DEM frame) leaves",
+                    rc.spec.speed, rc.z_edge, rc.spec.dose, rc.path.start, rc.travel_time_s, rc.x_far
+                )
+            }),
             floor: match &self.floor {
                 FloorGeometry::Plate { z } => format!("plate at z = {z:e} m"),
                 FloorGeometry::Mesh { path, triangles, .. } => {
