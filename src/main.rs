@@ -689,16 +689,23 @@ fn print_estimate(e: &estimate::Estimate) {
     println!("  (from {}; `check --calibrate` measures again)", e.throughput_file.display());
 }
 
+/// The scene at `path`, refused (exit 2) without a `[powder]` section,
+/// which `purpose` ("to compare deposition") needs.
+fn load_with_powder(path: &Path, purpose: &str) -> Result<Scene, ExitCode> {
+    let scene = load(path)?;
+    if scene.spec.powder.is_none() {
+        eprintln!("error: {}: powder: (missing): a [powder] section is needed {purpose}", path.display());
+        return Err(ExitCode::from(EXIT_BAD_INPUT));
+    }
+    Ok(scene)
+}
+
 fn bench_deposit(path: &Path, bump: f64, repeats: usize, json: bool) -> ExitCode {
     use slmsim::studies::deposit_bench::{deposit_bench, DepositBenchSetup};
-    let scene = match load(path) {
+    let scene = match load_with_powder(path, "to bench deposition") {
         Ok(s) => s,
         Err(c) => return c,
     };
-    if scene.spec.powder.is_none() {
-        eprintln!("error: {}: powder: (missing): a [powder] section is needed to bench deposition", path.display());
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
     let r = match deposit_bench(&scene, DepositBenchSetup { bump_m: bump, repeats }) {
         Ok(r) => r,
         Err(e) => {
@@ -734,14 +741,10 @@ fn bench_deposit(path: &Path, bump: f64, repeats: usize, json: bool) -> ExitCode
 }
 
 fn compare_deposit(path: &Path, out: Option<PathBuf>, json: bool) -> ExitCode {
-    let scene = match load(path) {
+    let scene = match load_with_powder(path, "to compare deposition") {
         Ok(s) => s,
         Err(c) => return c,
     };
-    if scene.spec.powder.is_none() {
-        eprintln!("error: {}: powder: (missing): a [powder] section is needed to compare deposition", path.display());
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
     let stem = path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().to_string());
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("compare-deposit-{stem}")));
     let cancel = Arc::new(AtomicBool::new(false));

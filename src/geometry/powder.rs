@@ -70,6 +70,12 @@ pub fn sample_diameters(p: &LogNormalParams, count: usize, seed: u64) -> Vec<f64
     (0..count).map(|_| draw(p, &mut rng)).collect()
 }
 
+/// Volume of a sphere of radius `r` (m), m3.
+#[inline]
+pub fn sphere_volume(r: f64) -> f64 {
+    4.0 / 3.0 * std::f64::consts::PI * r * r * r
+}
+
 /// Diameters (m) until their total sphere volume reaches `target_volume` (m3);
 /// the last particle is kept when it brings the total closer to the target.
 pub fn sample_to_volume(p: &LogNormalParams, target_volume: f64, seed: u64) -> Vec<f64> {

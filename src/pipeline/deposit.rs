@@ -13,7 +13,7 @@ use crate::geometry::heightfield;
 use crate::geometry::powder::{self, CloudBox, Spheres};
 use crate::mesh::triangle::Tri;
 use crate::mesh::Grid;
-use crate::scene::deposit::{rayleigh_time, FloorSpec, LogNormalParams, RecoaterSpec};
+use crate::scene::deposit::{rayleigh_time, FloorSpec, LogNormalParams, PowderSpec, RecoaterSpec};
 use crate::scene::schema::TimeStep;
 use crate::scene::{Scene, SceneError};
 use serde::{Deserialize, Serialize};
@@ -152,7 +152,8 @@ pub fn plan_deposit_on(
     let d_min = diameters.iter().cloned().fold(f64::INFINITY, f64::min);
     let floor_top = floor.top();
     if let Some(spec) = &d.recoater {
-        return plan_recoated(scene, grid, layer, floor, &diameters, spec, seed);
+        let sizes = Sizes { params: size_params, diameters: &diameters, d_min, seed };
+        return plan_recoated(scene, powder, grid, layer, floor, sizes, spec);
     }
     let cloud_box = CloudBox {
         lx,
@@ -193,22 +194,27 @@ fn fall_time(height: f64, v0: f64) -> f64 {
     (-v0 + (v0 * v0 + 2.0 * GRAVITY * height.max(0.0)).sqrt()) / GRAVITY
 }
 
-/// The plan of a recoated layer: the pile of `diameters` in front of the
-/// recoater, which starts once the pile has landed.
+/// The layer's sampled powder, as `plan_deposit_on` drew it.
+struct Sizes<'a> {
+    params: LogNormalParams,
+    diameters: &'a [f64],
+    d_min: f64,
+    seed: u64,
+}
+
+/// The plan of a recoated layer: the pile of the sampled diameters in
+/// front of the recoater, which starts once the pile has landed.
 fn plan_recoated(
     scene: &Scene,
+    powder: &PowderSpec,
     grid: &Grid,
     layer: u32,
     floor: FloorGeometry,
-    diameters: &[f64],
+    sizes: Sizes,
     spec: &RecoaterSpec,
-    seed: u64,
 ) -> Result<DepositPlan, SceneError> {
-    let s = &scene.spec;
-    let d = &s.deposit;
-    let Some(powder) = &s.powder else {
-        return Err(scene.invalid("powder", "(missing)", "a [powder] section", "the deposit stage needs a powder"));
-    };
+    let d = &scene.spec.deposit;
+    let Sizes { params: size_params, diameters, d_min, seed } = sizes;
     let ext = grid.extent();
     let base = super::layer_state::base_height(scene, &floor_geometry(scene)?, grid);
     let z_edge = super::layer_state::recoat_height(scene, base, layer);
@@ -227,10 +233,6 @@ fn plan_recoated(
             format!("the recoater's edge at {z_edge:e} m would cut into the floor"),
         ));
     }
-    let size_params = powder
-        .size_distribution
-        .params()
-        .map_err(|(field, message)| scene.invalid(field, "(missing or conflicting)", message, message))?;
     let (recoat, cloud) =
         plan_recoat(spec, diameters, ext[0], ext[1], z_base, floor_top, z_edge, powder.cloud_fraction, seed, |h| {
             1.2 * fall_time(h, d.drop_speed)
@@ -238,7 +240,6 @@ fn plan_recoated(
         .map_err(|e| {
             scene.invalid("powder.cloud_fraction", powder.cloud_fraction, "room for the pile", e.to_string())
         })?;
-    let d_min = diameters.iter().cloned().fold(f64::INFINITY, f64::min);
     let (dt, t_r) = dem_step(scene, d_min)?;
     let cloud_top = cloud.centres.iter().zip(&cloud.radii).map(|(c, r)| c[2] + r).fold(floor_top, f64::max);
     // Settled no earlier than a tenth of the travel after the recoater stops.
@@ -346,10 +347,7 @@ impl DepositPlan {
             min_time_s: self.min_time_s,
             min_steps: (self.min_time_s / self.dt_s).ceil() as u64,
             recoater: self.recoat.as_ref().map(|rc| {
-                let kind = match rc.spec.kind {
-                    crate::scene::deposit::RecoaterKind::Blade => "blade",
-                    crate::scene::deposit::RecoaterKind::Roller => "roller",
-                };
+                let kind = rc.spec.kind.name();
                 format!(
                     "{kind} at {} m/s, edge at {:e} m, dose {}: starts at {:e} s (the pile has landed), travels {:e} s; \
                      powder past x = {:e} m (DEM frame) leaves",

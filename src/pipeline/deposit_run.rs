@@ -6,6 +6,7 @@ use super::deposit::{self, BedMetrics, DepositPlan, DepositSummary, FloorGeometr
 use super::recoat::RecoatSummary;
 use crate::engines::liggghts::{DepositProgress, LiggghtsError, SettleStats};
 use crate::geometry::bed::PackingBin;
+use crate::geometry::powder::sphere_volume;
 use crate::mesh::triangle::Tri;
 use crate::native::dem::{DemError, DemParams, DemSystem, Wall};
 use crate::scene::schema::DepositBackend;
@@ -159,8 +160,6 @@ pub fn run_native(
         radii: sys.radii().to_vec(),
         velocities: sys.velocities().to_vec(),
     };
-    let vol = |r: &f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
-    let dosed = (plan.cloud.radii.len(), plan.cloud.radii.iter().map(vol).sum::<f64>());
     let mut excess = (0usize, 0.0f64);
     // A particle this far below the lowest floor has fallen through it.
     let z_lost = plan.floor.bottom().min(plan.recoat.as_ref().map_or(f64::INFINITY, |rc| rc.z_base)) - 2.0 * margin;
@@ -178,7 +177,7 @@ pub fn run_native(
                 lost += fell;
             }
             let keep: Vec<bool> = sys.positions().iter().map(|c| c[0] <= rc.x_far && c[2] >= z_lost).collect();
-            excess.1 += sys.radii().iter().zip(&keep).filter(|(_, &k)| !k).map(|(r, _)| vol(r)).sum::<f64>();
+            excess.1 += sys.radii().iter().zip(&keep).filter(|(_, &k)| !k).map(|(&r, _)| sphere_volume(r)).sum::<f64>();
             excess.0 += sys.retain(&keep);
         }
         let (t, vmax) = (sys.time(), sys.max_speed());
@@ -211,7 +210,7 @@ pub fn run_native(
     let (bed, recoat) = match &plan.recoat {
         Some(rc) => {
             let (bed, mut summary) =
-                rc.split(plan.lx, plan.ly, sys.positions(), sys.radii(), sys.velocities(), dosed, excess);
+                rc.split(plan.lx, plan.ly, sys.positions(), sys.radii(), sys.velocities(), &plan.cloud.radii, excess);
             summary.fell_through_particles = lost;
             (bed, Some(summary))
         }
@@ -252,7 +251,6 @@ pub fn run_backend(
             };
             // Dump ids are 1-based data-file order; the missing ones were
             // deleted past the far end.
-            let vol = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
             let radii = &plan.cloud.radii;
             let mut present = vec![false; radii.len()];
             for p in &run.particles {
@@ -264,9 +262,8 @@ pub fn run_backend(
                 .iter()
                 .zip(radii)
                 .filter(|(p, _)| !**p)
-                .fold((0usize, 0.0f64), |(n, v), (_, &r)| (n + 1, v + vol(r)));
-            let dosed = (radii.len(), radii.iter().map(|&r| vol(r)).sum());
-            let (bed, summary) = rc.split(plan.lx, plan.ly, &bed.centres, &bed.radii, &bed.velocities, dosed, excess);
+                .fold((0usize, 0.0f64), |(n, v), (_, &r)| (n + 1, v + sphere_volume(r)));
+            let (bed, summary) = rc.split(plan.lx, plan.ly, &bed.centres, &bed.radii, &bed.velocities, radii, excess);
             Ok(DepositRun { backend, bed, stats: run.stats, recoat: Some(summary) })
         }
     }

@@ -9,7 +9,7 @@
 //! then a lip of floor up to [`RecoatPlan::x_far`]. The DEM box is periodic
 //! in x with a period past the recoater's stop, so nothing comes round.
 
-use crate::geometry::powder::{self, CloudBox, PowderError, Spheres};
+use crate::geometry::powder::{self, sphere_volume, CloudBox, PowderError, Spheres};
 use crate::mesh::triangle::Tri;
 use crate::native::dem::{RecoaterPath, RecoaterShape};
 use crate::scene::deposit::{RecoaterKind, RecoaterSpec};
@@ -98,27 +98,18 @@ pub fn drop_seam_overlaps(bed: &mut crate::pipeline::artifacts::ParticleBed, lx:
         let drop = if bed.centres[i][0] < lx - bed.centres[j][0] { i } else { j };
         dropped[drop] = true;
     }
-    let vol = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    let old = std::mem::take(bed);
     let (mut n, mut v) = (0, 0.0);
-    let mut k = 0;
-    bed.centres.retain(|_| {
-        k += 1;
-        !dropped[k - 1]
-    });
-    k = 0;
-    bed.velocities.retain(|_| {
-        k += 1;
-        !dropped[k - 1]
-    });
-    k = 0;
-    bed.radii.retain(|&r| {
-        k += 1;
-        if dropped[k - 1] {
+    for (((c, r), u), drop) in old.centres.into_iter().zip(old.radii).zip(old.velocities).zip(dropped) {
+        if drop {
             n += 1;
-            v += vol(r);
+            v += sphere_volume(r);
+        } else {
+            bed.centres.push(c);
+            bed.radii.push(r);
+            bed.velocities.push(u);
         }
-        !dropped[k - 1]
-    });
+    }
     (n, v)
 }
 
@@ -220,9 +211,9 @@ impl RecoatPlan {
     }
 
     /// Sort the final particles (DEM frame) into the bed (centres in the
-    /// build area, shifted to the melt frame) and the rest; `excess` are
-    /// those removed past the far end during the run. `lx` x `ly` is the
-    /// build area.
+    /// build area, shifted to the melt frame) and the rest; `dosed` are the
+    /// radii of the pile, `excess` (count, m3) those removed past the far
+    /// end during the run. `lx` x `ly` is the build area.
     #[allow(clippy::too_many_arguments)]
     pub fn split(
         &self,
@@ -231,11 +222,10 @@ impl RecoatPlan {
         centres: &[[f64; 3]],
         radii: &[f64],
         velocities: &[[f64; 3]],
-        dosed: (usize, f64),
+        dosed: &[f64],
         excess: (usize, f64),
     ) -> (crate::pipeline::artifacts::ParticleBed, RecoatSummary) {
         let mut bed = crate::pipeline::artifacts::ParticleBed::default();
-        let vol = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
         let (mut outside, mut outside_v) = (0usize, 0.0);
         for ((c, &r), v) in centres.iter().zip(radii).zip(velocities) {
             let x = c[0] - self.x_build;
@@ -245,24 +235,21 @@ impl RecoatPlan {
                 bed.velocities.push(*v);
             } else {
                 outside += 1;
-                outside_v += vol(r);
+                outside_v += sphere_volume(r);
             }
         }
         let (cut, cut_v) = drop_seam_overlaps(&mut bed, lx, ly);
         outside += cut;
         outside_v += cut_v;
         let summary = RecoatSummary {
-            kind: match self.spec.kind {
-                RecoaterKind::Blade => "blade".into(),
-                RecoaterKind::Roller => "roller".into(),
-            },
+            kind: self.spec.kind.name().into(),
             speed_m_per_s: self.spec.speed,
             dose: self.spec.dose,
             edge_height_m: self.z_edge,
-            dosed_particles: dosed.0,
-            dosed_volume_m3: dosed.1,
+            dosed_particles: dosed.len(),
+            dosed_volume_m3: dosed.iter().map(|&r| sphere_volume(r)).sum(),
             bed_particles: bed.radii.len(),
-            bed_volume_m3: bed.radii.iter().map(|&r| vol(r)).sum(),
+            bed_volume_m3: bed.radii.iter().map(|&r| sphere_volume(r)).sum(),
             excess_particles: excess.0,
             excess_volume_m3: excess.1,
             fell_through_particles: 0,
@@ -293,7 +280,7 @@ mod tests {
         };
         let (n, v) = drop_seam_overlaps(&mut bed, lx, ly);
         assert_eq!(n, 1);
-        assert!((v - 4.0 / 3.0 * std::f64::consts::PI * r * r * r).abs() < 1e-30);
+        assert!((v - sphere_volume(r)).abs() < 1e-30);
         assert_eq!(bed.centres, vec![[8.0e-6, 20.0e-6, r], [50.0e-6, 25.0e-6, r]]);
         // Across the ends in x and the y sides at once: min image in y.
         let mut bed = ParticleBed {

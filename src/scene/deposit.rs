@@ -260,6 +260,16 @@ pub struct RecoaterSpec {
     pub rotation: f64,
 }
 
+impl RecoaterKind {
+    /// The scene's word for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            RecoaterKind::Blade => "blade",
+            RecoaterKind::Roller => "roller",
+        }
+    }
+}
+
 fn default_dose() -> f64 {
     2.0
 }
