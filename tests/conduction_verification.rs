@@ -101,9 +101,11 @@ fn energy_balance_closes_to_round_off() {
         let err = s.balance_error();
         println!(
             "{} {:?}: {steps} steps, absorbed {:.4e} J, radiated {:.3e} J, convected {:.3e} J, boundary in {:.3e} J, relative balance error {err:.2e}",
-            material.preset, deposition, s.ledger.absorbed_j, s.ledger.radiated_j, s.ledger.convected_j, s.ledger.boundary_in_j
+            material.preset, deposition, s.state.ledger.absorbed_j, s.state.ledger.radiated_j, s.state.ledger.convected_j, s.state.ledger.boundary_in_j
         );
-        assert!(s.ledger.radiated_j > 0.0 && s.ledger.convected_j > 0.0 && s.ledger.boundary_in_j < 0.0);
+        assert!(
+            s.state.ledger.radiated_j > 0.0 && s.state.ledger.convected_j > 0.0 && s.state.ledger.boundary_in_j < 0.0
+        );
         assert!(err < 1e-8, "energy balance error {err:e}");
     }
 }

@@ -116,7 +116,7 @@ fn evaporation_caps_a_spot_below_the_flux_balance_temperature_and_the_ledger_clo
         surface_wet = surface_wet.max(surface_temperature(&wet));
     }
     let (peak_dry, peak_wet) = (peak(&dry), peak(&wet));
-    let l = wet.ledger;
+    let l = wet.state.ledger;
     println!(
         "stationary spot {power} W, {steps} steps of {dt:.3e} s: T_e {t_e:.0} K (q_e = {peak_flux:.3e} W/m2), peak \
          without evaporation {peak_dry:.0} K, with {peak_wet:.0} K (surface {surface_wet:.0} K); evaporated {:.4e} J of {:.4e} J absorbed, \
@@ -128,7 +128,7 @@ fn evaporation_caps_a_spot_below_the_flux_balance_temperature_and_the_ledger_clo
     assert!(surface_wet < t_e, "surface {surface_wet} K at or above the flux-balance temperature {t_e} K");
     assert!(surface_wet > vapour.boiling_temperature, "the spot should pass boiling ({surface_wet} K)");
     assert!(peak_dry > t_e + 1000.0, "without evaporation the spot should run far past T_e ({peak_dry} K)");
-    assert!(l.evaporated_j > 0.0 && dry.ledger.evaporated_j == 0.0);
+    assert!(l.evaporated_j > 0.0 && dry.state.ledger.evaporated_j == 0.0);
     assert!(wet.balance_error() < 1e-9, "energy balance error {:e}", wet.balance_error());
     // The evaporated metal left: the metal now and the evaporated mass add
     // up to the metal at the start, and all but round-off of the mass the
@@ -166,7 +166,7 @@ fn evaporation_caps_a_spot_below_the_flux_balance_temperature_and_the_ledger_clo
     let surface_imp = surface_temperature(&imp);
     println!(
         "implicit, dt {dt_imp:.3e} s: peak {peak_imp:.0} K, surface at the end {surface_imp:.0} K, evaporated {:.4e} J, balance error {:.2e}",
-        imp.ledger.evaporated_j,
+        imp.state.ledger.evaporated_j,
         imp.balance_error()
     );
     assert!(surface_imp < t_e && surface_imp > vapour.boiling_temperature);
@@ -329,7 +329,7 @@ fn a_flat_liquid_surface_held_above_boiling_recedes_at_the_hkl_rate() {
     let receded = start - column_height(&s);
     let measured = receded / time;
     let err = measured / rate - 1.0;
-    let l = s.ledger;
+    let l = s.state.ledger;
     let alpha = s.alpha();
     println!(
         "flat surface at {held} K: m {:.1} kg/(m2 s), HKL rate m/rho {rate:.4e} m/s, measured {measured:.4e} m/s \

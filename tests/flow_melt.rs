@@ -8,10 +8,10 @@ use slmsim::material::flow::FlowLaw;
 use slmsim::material::thermal::ThermalLaw;
 use slmsim::material::TI64_LITERATURE;
 use slmsim::mesh::Grid;
-use slmsim::native::flow::melt::MeltFlow;
 use slmsim::native::flow::step::FlowTerms;
 use slmsim::native::flow::Side;
 use slmsim::native::laser::Beam;
+use slmsim::native::melt::Stepper;
 use slmsim::native::thermal::{Boundary, SurfaceLosses, ThermalSetup, ThermalSolver};
 use slmsim::native::vof::shapes::Shape;
 use slmsim::native::vof::{Scheme, Settings};
@@ -70,8 +70,8 @@ fn particle_melts_flows_and_freezes_with_energy_and_metal_conserved() {
     let law = FlowLaw::new(&m);
     let mut sides = [Side::Wall; 6];
     sides[5] = Side::Open;
-    let mut sim =
-        MeltFlow::new(thermal, law, FlowTerms::all(), sides, Scheme::IsoAdvector, Settings::default()).expect("flow");
+    let mut sim = Stepper::with_flow(thermal, law, FlowTerms::all(), sides, Scheme::IsoAdvector, Settings::default())
+        .expect("flow");
     // 20 W absorbed at 50 % for 15 us melts the particle and the substrate
     // under it (about 58 cells) without boiling it (peak ~4000 K).
     let power = 20.0;
@@ -79,7 +79,7 @@ fn particle_melts_flows_and_freezes_with_energy_and_metal_conserved() {
     // sets it, halved; the viscosity cap keeps the explicit viscous step
     // stable at that dt, the Darcy term holds what it caps.
     let dt = 2.5e-8;
-    sim.law_mut().viscosity_cap = 0.5 * m.density * h * h / (6.0 * dt);
+    sim.flow_mut().expect("flow").law_mut().viscosity_cap = 0.5 * m.density * h * h / (6.0 * dt);
     let beam_on = BeamState { position: [50e-6, 40e-6], power, direction: [1.0, 0.0], speed: 0.0 };
     let beam_off = BeamState { power: 0.0, ..beam_on };
     let (mut peak_melt, mut max_speed, mut max_t) = (0.0f64, 0.0f64, 0.0f64);
@@ -87,19 +87,19 @@ fn particle_melts_flows_and_freezes_with_energy_and_metal_conserved() {
     let (heat, cool) = (600, 600);
     for s in 0..heat + cool {
         let beam = if s < heat { beam_on } else { beam_off };
-        let st = sim.step(dt, &beam).unwrap_or_else(|e| panic!("step {s}: {e}"));
+        let st = sim.coupled_step(dt, &beam).unwrap_or_else(|e| panic!("step {s}: {e}"));
         iterations += st.flow.pressure_iterations;
         max_speed = max_speed.max(st.flow.max_speed_m_s);
         if s % 50 == 0 || s == heat - 1 {
-            let melt: f64 = sim.thermal.melt_fraction().iter().sum();
+            let melt: f64 = sim.melt_fraction().iter().sum();
             peak_melt = peak_melt.max(melt);
-            max_t = max_t.max(sim.thermal.temperature().iter().cloned().fold(0.0, f64::max));
+            max_t = max_t.max(sim.state.temperature.iter().cloned().fold(0.0, f64::max));
         }
     }
-    let metal_1: f64 = sim.thermal.alpha().iter().sum();
-    let final_melt: f64 = sim.thermal.melt_fraction().iter().sum();
-    let balance = sim.thermal.balance_error();
-    let l = sim.thermal.ledger;
+    let metal_1: f64 = sim.state.alpha().iter().sum();
+    let final_melt: f64 = sim.melt_fraction().iter().sum();
+    let balance = sim.balance_error();
+    let l = sim.state.ledger;
     println!(
         "melt cycle: {} steps, peak molten {:.1} cells, final molten {:.2} cells, peak T {:.0} K, max |U| {:.3} m/s, \
          {:.1} pressure iterations/step; absorbed {:.3e} J, advected in {:.2e} J, balance error {:.2e}, metal volume \
@@ -157,35 +157,42 @@ fn unresolved_debris_is_removed_and_booked() {
     let thermal = thermal(grid, alpha, temperature, 4.0 * h);
     let mut sides = [Side::Wall; 6];
     sides[5] = Side::Open;
-    let mut sim =
-        MeltFlow::new(thermal, FlowLaw::new(&m), FlowTerms::all(), sides, Scheme::IsoAdvector, Settings::default())
-            .expect("flow");
-    sim.debris_cells = 1.0;
-    let removed = sim.remove_debris();
+    let mut sim = Stepper::with_flow(
+        thermal,
+        FlowLaw::new(&m),
+        FlowTerms::all(),
+        sides,
+        Scheme::IsoAdvector,
+        Settings::default(),
+    )
+    .expect("flow");
+    sim.flow_mut().expect("flow").debris_cells = 1.0;
+    let removed =
+        sim.flow.as_deref_mut().expect("flow").remove_debris(&mut sim.energy, &mut sim.state).expect("debris");
     assert!((removed - 0.3).abs() < 1e-15, "removed {removed} cell volumes");
     for &(c, _) in &fragment {
-        assert_eq!(sim.thermal.alpha()[c], 0.0);
+        assert_eq!(sim.state.alpha()[c], 0.0);
     }
     for &(c, a) in &droplet {
-        assert_eq!(sim.thermal.alpha()[c], a);
+        assert_eq!(sim.state.alpha()[c], a);
     }
-    assert!(sim.thermal.ledger.debris_j > 0.0);
+    assert!(sim.state.ledger.debris_j > 0.0);
     let dt = 2.5e-8;
-    sim.law_mut().viscosity_cap = 0.5 * m.density * h * h / (6.0 * dt);
+    sim.flow_mut().expect("flow").law_mut().viscosity_cap = 0.5 * m.density * h * h / (6.0 * dt);
     let off = BeamState { position: [40e-6, 30e-6], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
     for s in 0..20 {
         sim.update_region().expect("region");
-        sim.step(dt, &off).unwrap_or_else(|e| panic!("step {s}: {e}"));
+        sim.coupled_step(dt, &off).unwrap_or_else(|e| panic!("step {s}: {e}"));
     }
-    let metal_1: f64 = sim.thermal.alpha().iter().sum();
-    let booked = metal_1 + sim.metal_left;
+    let metal_1: f64 = sim.state.alpha().iter().sum();
+    let booked = metal_1 + sim.metal_left();
     println!(
         "debris: removed {removed} cell volumes ({:.3e} J), metal + booked {booked:.15} of {metal_0:.15}, balance \
          error {:.2e}",
-        sim.thermal.ledger.debris_j,
-        sim.thermal.balance_error()
+        sim.state.ledger.debris_j,
+        sim.balance_error()
     );
     assert!(((booked - metal_0) / metal_0).abs() < 1e-12);
-    assert_eq!(sim.debris_removed, removed);
-    assert!(sim.thermal.balance_error() < 1e-9, "balance error {:e}", sim.thermal.balance_error());
+    assert_eq!(sim.state.flow.as_ref().expect("flow").debris_removed, removed);
+    assert!(sim.balance_error() < 1e-9, "balance error {:e}", sim.balance_error());
 }

@@ -9,9 +9,15 @@
 //! bounds below stops the run with the limit that was broken named. The
 //! pipeline and `bench melt` both advance through it.
 
+use super::flow::active::ActiveRegion;
 use super::flow::melt::{MeltFlow, MeltFlowError, MeltFlowStats};
-use super::flow::{MeltPhases, MomentumPhases};
-use super::thermal::{ImplicitSettings, ImplicitStats, ThermalError, ThermalSolver};
+use super::flow::step::FlowTerms;
+use super::flow::{FlowError, MeltPhases, MomentumPhases};
+use super::state::State;
+use super::thermal::{Energy, ImplicitSettings, ImplicitStats, ThermalError, ThermalSolver};
+use super::vof::{Scheme, Settings};
+use crate::material::flow::FlowLaw;
+use crate::mesh::Side;
 use crate::scene::scan::BeamState;
 use crate::scene::schema::TimeScheme;
 
@@ -69,12 +75,15 @@ pub enum StepperError {
     BlowUp { time_s: f64, what: String },
 }
 
-/// The stage's solver (one per stage, so the size difference of the
-/// variants costs nothing).
-#[allow(clippy::large_enum_variant)]
-pub enum Stepper {
-    Conduction(ThermalSolver),
-    Flow(Box<MeltFlow>),
+/// The stage's solver: the whole-domain state, the energy operator and,
+/// when the scene names `flow`, the flow operators.
+pub struct Stepper {
+    /// Everything that evolves ([`State`]).
+    pub state: State,
+    /// The energy equation.
+    pub energy: Energy,
+    /// The flow, when on.
+    pub flow: Option<Box<MeltFlow>>,
 }
 
 /// What one stage step did (solver statistics for the summary).
@@ -94,35 +103,110 @@ pub struct StepInfo {
 }
 
 impl Stepper {
-    /// The energy equation's solver.
-    pub fn solver(&self) -> &ThermalSolver {
-        match self {
-            Stepper::Conduction(s) => s,
-            Stepper::Flow(f) => &f.thermal,
-        }
+    /// Conduction only.
+    pub fn conduction(thermal: ThermalSolver) -> Stepper {
+        Stepper { state: thermal.state, energy: thermal.energy, flow: None }
     }
 
-    /// Mutable access (resume).
-    pub fn solver_mut(&mut self) -> &mut ThermalSolver {
-        match self {
-            Stepper::Conduction(s) => s,
-            Stepper::Flow(f) => &mut f.thermal,
+    /// The coupled flow on `thermal`'s state, a fluid at rest solved on the
+    /// whole domain ([`MeltFlow::new`]).
+    pub fn with_flow(
+        thermal: ThermalSolver,
+        law: FlowLaw,
+        terms: FlowTerms,
+        sides: [Side; 6],
+        scheme: Scheme,
+        vof: Settings,
+    ) -> Result<Stepper, FlowError> {
+        let ThermalSolver { mut state, energy } = thermal;
+        let flow = MeltFlow::new(&mut state, law, terms, sides, scheme, vof)?;
+        Ok(Stepper { state, energy, flow: Some(Box::new(flow)) })
+    }
+
+    /// Solve the flow only in the active region ([`MeltFlow::set_active_region`]).
+    pub fn set_active_region(&mut self, active: ActiveRegion) -> Result<(), FlowError> {
+        match self.flow.as_deref_mut() {
+            Some(f) => f.set_active_region(active, &mut self.energy, &mut self.state),
+            None => Ok(()),
         }
     }
 
     /// The flow, when on.
     pub fn flow(&self) -> Option<&MeltFlow> {
-        match self {
-            Stepper::Conduction(_) => None,
-            Stepper::Flow(f) => Some(f),
+        self.flow.as_deref()
+    }
+
+    /// The flow, mutable (its settings).
+    pub fn flow_mut(&mut self) -> Option<&mut MeltFlow> {
+        self.flow.as_deref_mut()
+    }
+
+    /// Take up a state restored from a checkpoint: the energy operator
+    /// derives its interface geometry from it, the flow its region.
+    pub fn resume(&mut self, state: State) -> Result<(), FlowError> {
+        self.state = state;
+        self.energy.refresh_if_stale(&self.state);
+        match self.flow.as_deref_mut() {
+            Some(f) => f.resume(&self.state),
+            None => Ok(()),
         }
     }
 
-    /// The flow, mutable (resume).
-    pub fn flow_mut(&mut self) -> Option<&mut MeltFlow> {
-        match self {
-            Stepper::Conduction(_) => None,
-            Stepper::Flow(f) => Some(f),
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.state.time()
+    }
+
+    /// Stage steps taken.
+    pub fn steps(&self) -> u64 {
+        self.state.steps()
+    }
+
+    /// Total stored enthalpy, J ([`Energy::stored_enthalpy_j`]).
+    pub fn stored_enthalpy_j(&self) -> f64 {
+        self.energy.stored_enthalpy_j(&self.state)
+    }
+
+    /// Relative energy-balance error ([`Energy::balance_error`]).
+    pub fn balance_error(&self) -> f64 {
+        self.energy.balance_error(&self.state)
+    }
+
+    /// Melt fraction per cell ([`Energy::melt_fraction`]).
+    pub fn melt_fraction(&self) -> Vec<f64> {
+        self.energy.melt_fraction(&self.state)
+    }
+
+    /// Kinetic energy of the flow, J (0 without flow).
+    pub fn kinetic_energy(&self) -> f64 {
+        self.flow().map_or(0.0, |f| f.kinetic_energy(&self.state))
+    }
+
+    /// Metal that left the box (spatter, debris), cell volumes (0 without
+    /// flow).
+    pub fn metal_left(&self) -> f64 {
+        self.state.flow.as_ref().map_or(0.0, |f| f.metal_left)
+    }
+
+    /// Once per stage step with flow: debris and the active region
+    /// ([`MeltFlow::update_region`]); false without flow.
+    pub fn update_region(&mut self) -> Result<bool, FlowError> {
+        match self.flow.as_deref_mut() {
+            Some(f) => f.update_region(&mut self.energy, &mut self.state),
+            None => Ok(false),
+        }
+    }
+
+    /// One coupled step of `dt` with the beam `beam` (mid-step), no
+    /// sub-steps and no bound checks (the stage step, [`Stepper::advance`],
+    /// is made of these); a conduction step without flow.
+    pub fn coupled_step(&mut self, dt: f64, beam: &BeamState) -> Result<MeltFlowStats, MeltFlowError> {
+        match self.flow.as_deref_mut() {
+            Some(f) => f.step(&mut self.energy, &mut self.state, dt, beam),
+            None => {
+                let ledger = self.energy.step(&mut self.state, dt, beam)?;
+                Ok(MeltFlowStats { ledger, ..MeltFlowStats::default() })
+            }
         }
     }
 
@@ -134,19 +218,20 @@ impl Stepper {
         beam_at: &dyn Fn(f64) -> BeamState,
         implicit: &ImplicitSettings,
     ) -> Result<StepInfo, StepperError> {
-        match self {
-            Stepper::Conduction(s) => {
-                let beam = beam_at(s.time() + 0.5 * dt);
+        let (state, energy) = (&mut self.state, &mut self.energy);
+        match self.flow.as_deref_mut() {
+            None => {
+                let beam = beam_at(state.time() + 0.5 * dt);
                 let implicit = match scheme {
                     TimeScheme::Explicit => {
-                        s.step(dt, &beam)?;
+                        energy.step(state, dt, &beam)?;
                         None
                     }
-                    TimeScheme::Implicit => Some(s.step_implicit(dt, &beam, implicit)?.1),
+                    TimeScheme::Implicit => Some(energy.step_implicit(state, dt, &beam, implicit)?.1),
                 };
                 Ok(StepInfo { implicit, substeps: 1, ..StepInfo::default() })
             }
-            Stepper::Flow(f) => flow_stage_step(f, dt, beam_at),
+            Some(f) => flow_stage_step(f, energy, state, dt, beam_at),
         }
     }
 }
@@ -154,43 +239,50 @@ impl Stepper {
 /// One stage step of the coupled flow: the region follows the melt pool,
 /// then equal sub-steps within the interface Courant limit, each after the
 /// speed check; the speed and the temperature are checked at the end.
-fn flow_stage_step(f: &mut MeltFlow, dt: f64, beam_at: &dyn Fn(f64) -> BeamState) -> Result<StepInfo, StepperError> {
-    let start = f.thermal.clock();
+fn flow_stage_step(
+    f: &mut MeltFlow,
+    energy: &mut Energy,
+    state: &mut State,
+    dt: f64,
+    beam_at: &dyn Fn(f64) -> BeamState,
+) -> Result<StepInfo, StepperError> {
+    let start = state.clock;
     // The active region follows the melt pool and unresolved debris goes,
     // once per stage step.
-    f.update_region().map_err(MeltFlowError::Flow)?;
+    f.update_region(energy, state).map_err(MeltFlowError::Flow)?;
     let mut info = StepInfo::default();
     let mut remaining = dt;
     while remaining > 1e-12 * dt {
-        let speed = checked_speed(f)?;
-        let sub = sub_step(f, speed, remaining, dt, info.substeps)?;
-        let beam = beam_at(f.thermal.time() + 0.5 * sub);
-        let st = f.step(sub, &beam)?;
+        let speed = checked_speed(f, state)?;
+        let sub = sub_step(f, state, speed, remaining, dt, info.substeps)?;
+        let beam = beam_at(state.time() + 0.5 * sub);
+        let st = f.step(energy, state, sub, &beam)?;
         info.add(&st);
         remaining -= sub;
     }
     // One stage step, however many sub-steps it took.
-    f.thermal.end_stage_step(start.after(dt));
+    state.clock = start.after(dt);
     // The velocity the last sub-step left is checked here, so a stage step
     // that ends within the bounds hands on a state that is within them.
-    checked_speed(f)?;
-    if let Some(what) = temperature_out_of_bounds(f.thermal.temperature()) {
-        return Err(StepperError::BlowUp { time_s: f.thermal.time(), what });
+    checked_speed(f, state)?;
+    if let Some(what) = temperature_out_of_bounds(&state.temperature) {
+        return Err(StepperError::BlowUp { time_s: state.time(), what });
     }
     Ok(info)
 }
 
 /// The flow's largest face speed, or the blow-up that names where it broke
 /// the ceiling.
-fn checked_speed(f: &MeltFlow) -> Result<f64, StepperError> {
+fn checked_speed(f: &MeltFlow, state: &State) -> Result<f64, StepperError> {
     let (speed, ceiling) = (f.max_speed(), f.speed_ceiling);
     if speed.is_finite() && speed <= ceiling {
         return Ok(speed);
     }
-    let at = f.fastest_face(0.0).map_or_else(String::new, |face| format!(" ({face})"));
-    let metal = f.fastest_face(0.5).map_or_else(String::new, |face| format!("; fastest in the metal: {face}"));
+    let at = MeltFlow::fastest_face(state, 0.0).map_or_else(String::new, |face| format!(" ({face})"));
+    let metal =
+        MeltFlow::fastest_face(state, 0.5).map_or_else(String::new, |face| format!("; fastest in the metal: {face}"));
     Err(StepperError::BlowUp {
-        time_s: f.thermal.time(),
+        time_s: state.time(),
         what: format!("|U| = {speed:e} m/s exceeds the sane bound {ceiling} m/s{at}{metal}"),
     })
 }
@@ -200,14 +292,14 @@ fn checked_speed(f: &MeltFlow) -> Result<f64, StepperError> {
 /// (re-checked at every sub-step: the flow can speed up within a stage
 /// step); a blow-up when the stage step of `dt` would need more than
 /// [`MAX_SUBSTEPS`] (`done` taken so far).
-fn sub_step(f: &MeltFlow, speed: f64, remaining: f64, dt: f64, done: u32) -> Result<f64, StepperError> {
-    let h = f.thermal.grid().cell_size;
+fn sub_step(f: &MeltFlow, state: &State, speed: f64, remaining: f64, dt: f64, done: u32) -> Result<f64, StepperError> {
+    let h = state.grid().cell_size;
     let limit = f.vof.max_courant;
     let allowed = if speed > 0.0 { 0.8 * limit * h / speed } else { f64::INFINITY };
     let left = (remaining / allowed).ceil().max(1.0);
     if done as f64 + left > MAX_SUBSTEPS as f64 {
         return Err(StepperError::BlowUp {
-            time_s: f.thermal.time(),
+            time_s: state.time(),
             what: format!(
                 "the advection limit (vof.max_courant {limit}) at |U| = {speed:.3e} m/s needs more than \
                  {MAX_SUBSTEPS} sub-steps of the stage step {dt:e} s"

@@ -12,5 +12,6 @@ pub mod melt;
 pub mod optics;
 pub mod reduce;
 pub mod stability;
+pub mod state;
 pub mod thermal;
 pub mod vof;

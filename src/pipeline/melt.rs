@@ -3,9 +3,7 @@
 
 use super::artifacts::{AlphaField, ArtifactError, FlowFields, FlowSummary, MeltResult, MeltSummary, PhaseWall};
 use super::history::HistoryRow;
-use super::melt_checkpoint::{
-    read_checkpoint, resume_point, write_checkpoint, Checkpoint, ResumePoint, SavedState, Totals,
-};
+use super::melt_checkpoint::{read_checkpoint, resume_point, write_checkpoint, Checkpoint, ResumePoint, Totals};
 use super::melt_flow::stepper;
 use super::plan::Plan;
 use crate::geometry::layer_metrics::height_map;
@@ -15,6 +13,7 @@ use crate::mesh::Grid;
 use crate::native::laser::Beam;
 use crate::native::melt::{Stepper, StepperError};
 use crate::native::optics::{Absorption, RefractiveIndex, TraceSettings};
+use crate::native::state::State;
 use crate::native::thermal::{Boundary, SurfaceLosses, ThermalError, ThermalSetup, ThermalSolver};
 use crate::scene::scan::{BeamState, ScanPath};
 use crate::scene::schema::{AbsorptionModel, PhysicsModel, ThermalBoundarySpec, TimeScheme};
@@ -138,11 +137,11 @@ pub fn build_solver(
 
 /// Melt-pool metrics of the current state: (liquid, mushy), each the hot
 /// metal connected to the metal under the beam's spot (radius R0).
-pub fn pool_now(solver: &ThermalSolver, scene: &Scene, beam: &BeamState, surface: f64) -> (PoolSize, PoolSize) {
-    let g = solver.grid();
+pub fn pool_now(state: &State, scene: &Scene, beam: &BeamState, surface: f64) -> (PoolSize, PoolSize) {
+    let g = state.grid();
     let m = &scene.material;
     let r0 = scene.spec.laser.radius;
-    let (t, a) = (solver.temperature(), solver.alpha());
+    let (t, a) = (&state.temperature, state.alpha());
     let liquid = pool_under_beam(g, t, a, m.liquidus, beam.position, r0);
     let mushy = pool_under_beam(g, t, a, m.solidus, beam.position, r0);
     (pool_size(liquid, beam.direction, surface), pool_size(mushy, beam.direction, surface))
@@ -153,17 +152,18 @@ pub fn lit_segments(path: &ScanPath) -> Vec<([f64; 2], [f64; 2])> {
     path.segments.iter().filter(|s| s.power > 0.0 && s.duration > 0.0).map(|s| (s.from, s.to)).collect()
 }
 
-fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: f64, wall: f64) -> HistoryRow {
-    let beam = path.beam_at(solver.time());
-    let (liq, mushy) = pool_now(solver, scene, &beam, surface);
-    let l = solver.ledger;
-    let stored = solver.stored_enthalpy_j();
+fn history_row(stepper: &Stepper, scene: &Scene, path: &ScanPath, surface: f64, wall: f64) -> HistoryRow {
+    let (s, e) = (&stepper.state, &stepper.energy);
+    let beam = path.beam_at(s.time());
+    let (liq, mushy) = pool_now(s, scene, &beam, surface);
+    let l = s.ledger;
+    let stored = e.stored_enthalpy_j(s);
     HistoryRow {
-        time_s: solver.time(),
+        time_s: s.time(),
         laser_x_m: beam.position[0],
         laser_y_m: beam.position[1],
         laser_power_w: beam.power,
-        peak_temperature_k: solver.temperature().iter().cloned().fold(0.0, f64::max),
+        peak_temperature_k: s.temperature.iter().cloned().fold(0.0, f64::max),
         melt_length_m: liq.length_m,
         melt_width_m: liq.width_m,
         melt_depth_m: liq.depth_m,
@@ -171,22 +171,16 @@ fn history_row(solver: &ThermalSolver, scene: &Scene, path: &ScanPath, surface: 
         mushy_width_m: mushy.width_m,
         mushy_depth_m: mushy.depth_m,
         absorbed_energy_j: l.absorbed_j,
-        stored_enthalpy_change_j: stored - solver.initial_enthalpy_j(),
-        latent_enthalpy_j: solver.latent_enthalpy_j(),
+        stored_enthalpy_change_j: stored - s.initial_enthalpy_j,
+        latent_enthalpy_j: e.latent_enthalpy_j(s),
         radiated_j: l.radiated_j,
         convected_j: l.convected_j,
         boundary_in_j: l.boundary_in_j,
         evaporated_j: l.evaporated_j,
         evaporated_kg: l.evaporated_kg,
-        depression_depth_m: depression_depth(
-            solver.grid(),
-            solver.alpha(),
-            scene.spec.laser.radius,
-            beam.position,
-            surface,
-        ),
-        energy_balance_error: solver.balance_error_at(stored),
-        step: solver.steps() as f64,
+        depression_depth_m: depression_depth(s.grid(), s.alpha(), scene.spec.laser.radius, beam.position, surface),
+        energy_balance_error: e.balance_error_at(s, stored),
+        step: s.steps() as f64,
         wall_time_s: wall,
     }
 }
@@ -318,19 +312,19 @@ pub fn run_melt(
     let out = &scene.spec.output;
     let eps_t = 1e-9 * dt;
     let next_at = |t: f64, every: f64| next_multiple(t, every, eps_t);
-    let mut next_history = next_at(lp.stepper.solver().time(), out.history_interval);
-    let mut next_checkpoint = next_at(lp.stepper.solver().time(), out.checkpoint_interval);
+    let mut next_history = next_at(lp.stepper.time(), out.history_interval);
+    let mut next_checkpoint = next_at(lp.stepper.time(), out.checkpoint_interval);
     let implicit = crate::native::thermal::ImplicitSettings::default();
     let mut series = (out.vtk_interval > 0.0).then(|| {
         let dir = checkpoint.parent().unwrap_or(Path::new("."));
-        super::series::Series::open(dir, out.vtk_interval, lp.stepper.solver().time())
+        super::series::Series::open(dir, out.vtk_interval, lp.stepper.time())
     });
     if let Some(s) = series.as_mut() {
-        s.maybe_write(&lp.stepper, lp.stepper.solver().time(), false)?;
+        s.maybe_write(&lp.stepper, lp.stepper.time(), false)?;
     }
-    while lp.stepper.solver().steps() < steps.steps {
-        let beam = path.beam_at(lp.stepper.solver().time() + 0.5 * dt);
-        let step_no = lp.stepper.solver().steps() + 1;
+    while lp.stepper.steps() < steps.steps {
+        let beam = path.beam_at(lp.stepper.time() + 0.5 * dt);
+        let step_no = lp.stepper.steps() + 1;
         match lp.stepper.advance(scene.spec.time.scheme, dt, &|t| path.beam_at(t), &implicit) {
             Ok(info) => {
                 lp.totals.add(&info);
@@ -341,13 +335,12 @@ pub fn run_melt(
             }
             Err(source) => return Err(lp.stop(step_no, Failure::Step(source))),
         }
-        let solver = lp.stepper.solver();
-        let t = solver.time();
+        let t = lp.stepper.time();
         if lp.scan_end.is_none() && t + eps_t >= plan.scan_end_s.min(plan.end_time_s) {
-            lp.scan_end =
-                Some(Snapshot { time_s: t, temperature: solver.temperature().to_vec(), laser: beam.position });
+            let temperature = lp.stepper.state.temperature.clone();
+            lp.scan_end = Some(Snapshot { time_s: t, temperature, laser: beam.position });
         }
-        let last = solver.steps() == steps.steps;
+        let last = lp.stepper.steps() == steps.steps;
         let row_due = t + eps_t >= next_history || last;
         let cancelled = cancel.load(Ordering::Relaxed);
         let checkpoint_due = (t + eps_t >= next_checkpoint && !last) || cancelled;
@@ -358,7 +351,7 @@ pub fn run_melt(
                 return Err(lp.stop(step_no, Failure::Bound { time_s: t, what }));
             }
             if row_due {
-                let row = history_row(lp.stepper.solver(), scene, path, alpha.surface_height, lp.wall());
+                let row = history_row(&lp.stepper, scene, path, alpha.surface_height, lp.wall());
                 lp.history.push(row);
                 next_history = next_at(t, out.history_interval);
             }
@@ -375,14 +368,14 @@ pub fn run_melt(
         if checkpoint_due || last {
             lp.write(&lp.good, lp.good_totals)?;
             next_checkpoint = next_at(t, out.checkpoint_interval);
-            tracing::info!("checkpoint at step {} (t = {:e} s)", lp.good.steps, lp.good.time_s);
+            tracing::info!("checkpoint at step {} (t = {:e} s)", lp.good.steps(), lp.good.time());
         }
         if cancelled {
-            return Err(MeltError::Interrupted { step: lp.stepper.solver().steps(), time_s: t });
+            return Err(MeltError::Interrupted { step: lp.stepper.steps(), time_s: t });
         }
-        let solver = lp.stepper.solver();
-        if solver.steps() % 25 == 0 || last {
-            progress(StepProgress { step: solver.steps(), steps: steps.steps, time_s: t });
+        let step = lp.stepper.steps();
+        if step % 25 == 0 || last {
+            progress(StepProgress { step, steps: steps.steps, time_s: t });
         }
     }
     let ends = StageEnd {
@@ -426,7 +419,7 @@ struct StageLoop<'a> {
     /// Wall time per phase since this process started the stage.
     phases: PhaseWall,
     /// The last state that passed every check, and the totals up to it.
-    good: SavedState,
+    good: State,
     good_totals: Totals,
     wall_before: f64,
     start: Instant,
@@ -439,14 +432,13 @@ impl<'a> StageLoop<'a> {
     fn new(job: &'a MeltJob<'a>, mut stepper: Stepper, steps: StepPlan) -> Result<StageLoop<'a>, MeltError> {
         let (mut history, mut scan_end, mut wall_before, mut totals) = (Vec::new(), None, 0.0, Totals::default());
         if let Some(r) = read_checkpoint(job.checkpoint, &mut stepper, job.inputs_hash)? {
-            let solver = stepper.solver();
-            tracing::info!("resuming melt stage from step {} (t = {:e} s)", solver.steps(), solver.time());
+            tracing::info!("resuming melt stage from step {} (t = {:e} s)", stepper.steps(), stepper.time());
             (history, scan_end, wall_before, totals) = (r.history, r.scan_end, r.wall, r.totals);
         }
         if history.is_empty() {
-            history.push(history_row(stepper.solver(), job.scene, job.path, job.alpha.surface_height, 0.0));
+            history.push(history_row(&stepper, job.scene, job.path, job.alpha.surface_height, 0.0));
         }
-        let good = SavedState::of(&stepper);
+        let good = stepper.state.clone();
         Ok(StageLoop {
             job,
             stepper,
@@ -470,16 +462,17 @@ impl<'a> StageLoop<'a> {
 
     /// The current state passed every check: keep it.
     fn keep_good(&mut self) {
-        self.good.capture(&self.stepper);
+        self.good.clone_from(&self.stepper.state);
         self.good_totals = self.totals;
     }
 
     /// Write `state` as the checkpoint.
-    fn write(&self, state: &SavedState, totals: Totals) -> Result<(), ArtifactError> {
+    fn write(&self, state: &State, totals: Totals) -> Result<(), ArtifactError> {
         write_checkpoint(
             self.job.checkpoint,
             &Checkpoint {
                 state,
+                alpha_moves: self.stepper.flow().is_some() || self.stepper.energy.evaporates(),
                 history: &self.history,
                 inputs_hash: self.job.inputs_hash,
                 scan_end: self.scan_end.as_ref(),
@@ -492,7 +485,7 @@ impl<'a> StageLoop<'a> {
 
     /// Write the last good state as the checkpoint, saying what became of it.
     fn write_good(&self) -> String {
-        let (n, t) = (self.good.steps, self.good.time_s);
+        let (n, t) = (self.good.steps(), self.good.time());
         match self.write(&self.good, self.good_totals) {
             Ok(()) => format!("the checkpoint holds the last state that passed every check (step {n}, t = {t:e} s)"),
             Err(e) => {
@@ -553,20 +546,20 @@ impl<'a> StageLoop<'a> {
 /// metal volume of the flow (`metal_0`: the stage's start, cell volumes).
 /// Returns what is out of bounds.
 fn check_bounds(stepper: &Stepper, metal_0: f64) -> Result<(), String> {
-    let solver = stepper.solver();
+    let s = &stepper.state;
     // The conduction path has no per-step bound (its dt is within the
     // stability limit); a NaN or a runaway temperature still stops the run
     // here, never silently.
     if stepper.flow().is_none() {
-        if let Some(what) = crate::native::melt::temperature_out_of_bounds(solver.temperature()) {
+        if let Some(what) = crate::native::melt::temperature_out_of_bounds(&s.temperature) {
             return Err(what);
         }
     } else {
         // The flow moves metal: it may not vanish unnoticed. Metal that
         // left through the open top (spatter) or evaporated is booked, not
         // lost.
-        let left = stepper.flow().map_or(0.0, |f| f.metal_left) + evaporated_volume(solver);
-        let v: f64 = solver.alpha().iter().sum();
+        let left = stepper.metal_left() + evaporated_volume(stepper);
+        let v: f64 = s.alpha().iter().sum();
         let change = (v + left - metal_0) / metal_0.max(f64::MIN_POSITIVE);
         if change.is_nan() || change.abs() > crate::native::melt::METAL_VOLUME_TOLERANCE {
             return Err(format!(
@@ -580,8 +573,9 @@ fn check_bounds(stepper: &Stepper, metal_0: f64) -> Result<(), String> {
 }
 
 /// The metal that evaporated so far, cell volumes.
-fn evaporated_volume(solver: &ThermalSolver) -> f64 {
-    solver.ledger.evaporated_kg / (solver.law().metal_density * solver.grid().cell_volume())
+fn evaporated_volume(stepper: &Stepper) -> f64 {
+    let s = &stepper.state;
+    s.ledger.evaporated_kg / (stepper.energy.law().metal_density * s.grid().cell_volume())
 }
 
 /// What the end of the time loop hands to [`finish`].
@@ -605,38 +599,38 @@ fn finish(
     ends: &StageEnd,
 ) -> MeltRun {
     let flow_on = stepper.flow().is_some();
-    let solver = stepper.solver();
+    let (s, e) = (&stepper.state, &stepper.energy);
     let wall_time_s = ends.wall_time_s;
     let t = &ends.totals;
     let m = &scene.material;
-    let g = *solver.grid();
+    let g = *s.grid();
     let lit = lit_segments(path);
-    let track = track_extents(&g, solver.peak_temperature(), solver.alpha(), m.liquidus, &lit, scene.spec.laser.radius);
+    let track = track_extents(&g, &s.peak, s.alpha(), m.liquidus, &lit, scene.spec.laser.radius);
     let track_size = pool_size(track, path.beam_at(0.0).direction, surface);
-    let stored = solver.stored_enthalpy_j();
-    let warnings = physics_warnings(scene, peak_metal_temperature(solver.peak_temperature(), solver.alpha()));
+    let stored = e.stored_enthalpy_j(s);
+    let warnings = physics_warnings(scene, peak_metal_temperature(&s.peak, s.alpha()));
     for w in &warnings {
         tracing::warn!("{w}");
     }
     let summary = MeltSummary {
         warnings,
         series: None,
-        steps: solver.steps(),
+        steps: s.steps(),
         dt_s: ends.dt,
-        end_time_s: solver.time(),
+        end_time_s: s.time(),
         cells: g.cells(),
         wall_time_s,
-        cell_updates_per_s: g.cells() as f64 * (solver.steps() as f64) / wall_time_s.max(1e-12),
-        peak_temperature_k: solver.peak_temperature().iter().cloned().fold(0.0, f64::max),
+        cell_updates_per_s: g.cells() as f64 * (s.steps() as f64) / wall_time_s.max(1e-12),
+        peak_temperature_k: s.peak.iter().cloned().fold(0.0, f64::max),
         max_melt: largest_pool(history.iter().map(HistoryRow::melt)),
         max_mushy: largest_pool(history.iter().map(HistoryRow::mushy)),
         melted_track_width_m: track_size.width_m,
         melted_track_depth_m: track_size.depth_m,
         max_depression_depth_m: history.iter().map(|r| r.depression_depth_m).filter(|d| d.is_finite()).reduce(f64::max),
-        ledger: solver.ledger,
-        evaporated_metal_rel: evaporated_volume(solver) / ends.metal_0.max(f64::MIN_POSITIVE),
-        stored_enthalpy_change_j: stored - solver.initial_enthalpy_j(),
-        energy_balance_error: solver.balance_error_at(stored),
+        ledger: s.ledger,
+        evaporated_metal_rel: evaporated_volume(stepper) / ends.metal_0.max(f64::MIN_POSITIVE),
+        stored_enthalpy_change_j: stored - s.initial_enthalpy_j,
+        energy_balance_error: e.balance_error_at(s, stored),
         time_scheme: match ends.scheme {
             TimeScheme::Explicit => "explicit".into(),
             TimeScheme::Implicit => "implicit".into(),
@@ -649,24 +643,23 @@ fn finish(
             max_speed_m_s: t.max_speed_m_s,
             region_fraction_mean: t.region_cells as f64 / (t.substeps.max(1) as f64 * g.cells() as f64),
             region_rebuilds: stepper.flow().map_or(0, |f| f.rebuilds),
-            metal_left_rel: stepper.flow().map_or(0.0, |f| f.metal_left) / ends.metal_0.max(f64::MIN_POSITIVE),
-            debris_removed_rel: stepper.flow().map_or(0.0, |f| f.debris_removed) / ends.metal_0.max(f64::MIN_POSITIVE),
+            metal_left_rel: stepper.metal_left() / ends.metal_0.max(f64::MIN_POSITIVE),
+            debris_removed_rel: s.flow.as_ref().map_or(0.0, |f| f.debris_removed) / ends.metal_0.max(f64::MIN_POSITIVE),
             phase_wall_s: ends.phases,
         }),
     };
     let scan_end = scan_end.unwrap_or_else(|| Snapshot {
-        time_s: solver.time(),
-        temperature: solver.temperature().to_vec(),
-        laser: path.beam_at(solver.time()).position,
+        time_s: s.time(),
+        temperature: s.temperature.clone(),
+        laser: path.beam_at(s.time()).position,
     });
-    let flow = stepper.flow().map(|f| FlowFields { velocity: f.cell_velocity(), pressure_rgh: f.pressure_full() });
-    let solver = stepper.solver();
+    let flow = s.flow.as_ref().map(|f| FlowFields { velocity: f.cell_velocity(&g), pressure_rgh: f.pressure.clone() });
     let result = MeltResult {
         flow,
         grid: g,
-        temperature: solver.temperature().to_vec(),
-        peak_temperature: solver.peak_temperature().to_vec(),
-        alpha: solver.alpha().to_vec(),
+        temperature: s.temperature.clone(),
+        peak_temperature: s.peak.clone(),
+        alpha: s.alpha().to_vec(),
         summary,
     };
     MeltRun { result, history, scan_end }

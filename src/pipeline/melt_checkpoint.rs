@@ -8,10 +8,10 @@
 use super::artifacts::{read_fields, write_fields, ArtifactError, PhaseWall};
 use super::history::HistoryRow;
 use super::melt::{Snapshot, StepPlan};
-use crate::mesh::{CellBox, Grid};
+use crate::mesh::CellBox;
 use crate::native::clock::Clock;
-use crate::native::flow::melt::FlowState;
 use crate::native::melt::{StepInfo, Stepper};
+use crate::native::state::State;
 use crate::native::thermal::Ledger;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -118,71 +118,14 @@ impl Totals {
     }
 }
 
-/// The stepper's state at the end of a stage step, copied out of it: what a
-/// checkpoint file holds. The melt stage keeps one in memory, the last state
-/// that passed every check, and writes it when a later step fails. A
-/// capture reuses the buffers of the previous one.
-#[derive(Debug, Clone, Default)]
-pub struct SavedState {
-    /// Simulated time, s.
-    pub time_s: f64,
-    /// Stage steps taken.
-    pub steps: u64,
-    /// The energy ledger so far.
-    pub ledger: Ledger,
-    /// Enthalpy at the stage's start, J.
-    pub initial_enthalpy_j: f64,
-    /// K per cell.
-    pub temperature: Vec<f64>,
-    /// Peak temperature so far, K per cell.
-    pub peak_temperature: Vec<f64>,
-    /// The metal fraction, when the flow or evaporation moves it (empty:
-    /// the stage's alpha as it was).
-    pub alpha: Vec<f64>,
-    /// The flow, when on.
-    pub flow: Option<FlowState>,
-    /// The grid (for the flow's whole-grid arrays).
-    grid: Option<Grid>,
-}
-
-fn copy_into(to: &mut Vec<f64>, from: &[f64]) {
-    to.clear();
-    to.extend_from_slice(from);
-}
-
-impl SavedState {
-    /// Copy `stepper`'s state into `self`.
-    pub fn capture(&mut self, stepper: &Stepper) {
-        let solver = stepper.solver();
-        self.time_s = solver.time();
-        self.steps = solver.steps();
-        self.ledger = solver.ledger;
-        self.initial_enthalpy_j = solver.initial_enthalpy_j();
-        self.grid = Some(*solver.grid());
-        copy_into(&mut self.temperature, solver.temperature());
-        copy_into(&mut self.peak_temperature, solver.peak_temperature());
-        if stepper.flow().is_some() || solver.evaporates() {
-            copy_into(&mut self.alpha, solver.alpha());
-        } else {
-            self.alpha.clear();
-        }
-        match stepper.flow() {
-            Some(f) => f.save_into(self.flow.get_or_insert_with(FlowState::default)),
-            None => self.flow = None,
-        }
-    }
-
-    /// The state of `stepper` now.
-    pub fn of(stepper: &Stepper) -> SavedState {
-        let mut s = SavedState::default();
-        s.capture(stepper);
-        s
-    }
-}
-
 /// One checkpoint: a saved state and the stage's bookkeeping up to it.
 pub struct Checkpoint<'a> {
-    pub state: &'a SavedState,
+    /// The state (the stage's current one, or the last that passed every
+    /// check: [`State`] copies are complete).
+    pub state: &'a State,
+    /// Whether the metal fraction moves (flow, evaporation) and so is saved;
+    /// otherwise the stage's alpha is what it was.
+    pub alpha_moves: bool,
     /// The history rows up to the state.
     pub history: &'a [HistoryRow],
     /// Hash of the stage's inputs, time-step controls aside.
@@ -203,16 +146,16 @@ pub fn write_checkpoint(path: &Path, c: &Checkpoint) -> Result<(), ArtifactError
     let state = c.state;
     // A snapshot taken after the state (it belongs to a step that failed) is
     // taken again on resume.
-    let scan_end = c.scan_end.filter(|s| s.time_s <= state.time_s);
+    let scan_end = c.scan_end.filter(|s| s.time_s <= state.time());
     let header = CheckpointHeader {
         kind: CHECKPOINT_KIND.into(),
         version: CHECKPOINT_VERSION,
         inputs_hash: c.inputs_hash.into(),
-        time_s: state.time_s,
-        steps: state.steps,
+        time_s: state.time(),
+        steps: state.steps(),
         ledger: state.ledger,
         initial_enthalpy_j: state.initial_enthalpy_j,
-        history: c.history.iter().filter(|r| r.time_s <= state.time_s).cloned().collect(),
+        history: c.history.iter().filter(|r| r.time_s <= state.time()).cloned().collect(),
         wall_time_s: c.wall_time_s,
         scan_end: scan_end.map(|s| ScanEndHeader { time_s: s.time_s, laser: s.laser }),
         flow: state.flow.as_ref().map(|f| FlowHeader {
@@ -225,26 +168,21 @@ pub fn write_checkpoint(path: &Path, c: &Checkpoint) -> Result<(), ArtifactError
     };
     let header = serde_json::to_value(&header)
         .map_err(|e| ArtifactError::Format { path: path.to_path_buf(), reason: format!("header: {e}") })?;
-    let mut fields: Vec<(&str, &[f64])> =
-        vec![("temperature", &state.temperature), ("peak_temperature", &state.peak_temperature)];
+    let mut fields: Vec<(&str, &[f64])> = vec![("temperature", &state.temperature), ("peak_temperature", &state.peak)];
     if let Some(s) = scan_end {
         fields.push(("scan_end_temperature", &s.temperature));
     }
-    let full = match (&state.flow, state.grid) {
-        (Some(f), Some(g)) => Some((f.velocity_full(&g), f.pressure_full(&g))),
-        _ => None,
-    };
-    if !state.alpha.is_empty() {
+    if c.alpha_moves {
         // The interface moved (flow, evaporation): alpha resumes.
-        fields.push(("alpha", &state.alpha));
+        fields.push(("alpha", state.alpha()));
     }
-    if let Some((velocity, pressure)) = &full {
+    if let Some(f) = &state.flow {
         // The face velocities and p_rgh resume (whole grid, zero outside
         // the flow's region, which the header holds).
-        for (name, v) in VELOCITY.into_iter().zip(velocity) {
+        for (name, v) in VELOCITY.into_iter().zip(&f.velocity) {
             fields.push((name, v));
         }
-        fields.push(("pressure_rgh", pressure));
+        fields.push(("pressure_rgh", &f.pressure));
     }
     write_fields(path, &header, &fields)
 }
@@ -338,27 +276,33 @@ pub fn read_checkpoint(
     let t = get("temperature").ok_or_else(|| bad("no temperature"))?;
     let p = get("peak_temperature").ok_or_else(|| bad("no peak temperature"))?;
     let alpha = get("alpha");
-    if alpha.is_none() && (stepper.flow().is_some() || stepper.solver().evaporates()) {
+    if alpha.is_none() && (stepper.flow().is_some() || stepper.energy.evaporates()) {
         return Err(bad("no alpha (the flow or evaporation moves it)"));
     }
+    let mut state = stepper.state.clone();
     if let Some(a) = &alpha {
-        stepper.solver_mut().set_alpha(a).map_err(|e| bad(&e.to_string()))?;
+        state.set_alpha(a).map_err(|e| bad(&e.to_string()))?;
     }
-    if let Some(f) = stepper.flow_mut() {
+    if let Some(f) = state.flow.as_mut() {
         let saved = h.flow.ok_or_else(|| bad("no flow header (flow checkpoint)"))?;
-        let mut velocity: [Vec<f64>; 3] = Default::default();
-        for (v, name) in velocity.iter_mut().zip(VELOCITY) {
+        for (v, name) in f.velocity.iter_mut().zip(VELOCITY) {
             *v = get(name).ok_or_else(|| bad(&format!("no {name}")))?;
         }
-        let pressure = get("pressure_rgh").ok_or_else(|| bad("no pressure_rgh"))?;
-        f.restore_flow(saved.region, &velocity, &pressure).map_err(|e| bad(&e.to_string()))?;
+        f.pressure = get("pressure_rgh").ok_or_else(|| bad("no pressure_rgh"))?;
+        f.region = saved.region;
         f.metal_left = saved.metal_left;
         f.debris_removed = saved.debris_removed;
     }
-    let solver = stepper.solver_mut();
-    solver
-        .restore(t, p, Clock::at(h.time_s, h.steps), h.ledger, h.initial_enthalpy_j)
-        .map_err(|e| bad(&e.to_string()))?;
+    let cells = state.grid().cells();
+    if t.len() != cells || p.len() != cells {
+        return Err(bad("checkpoint size does not match the grid"));
+    }
+    state.temperature = t;
+    state.peak = p;
+    state.clock = Clock::at(h.time_s, h.steps);
+    state.ledger = h.ledger;
+    state.initial_enthalpy_j = h.initial_enthalpy_j;
+    stepper.resume(state).map_err(|e| bad(&e.to_string()))?;
     let scan_end = match (get("scan_end_temperature"), h.scan_end) {
         (Some(temperature), Some(s)) => Some(Snapshot { time_s: s.time_s, laser: s.laser, temperature }),
         _ => None,
@@ -457,7 +401,7 @@ mod tests {
         use crate::native::laser::Beam;
         use crate::native::thermal::{Boundary, SurfaceLosses, ThermalSetup};
         let m = crate::material::TI64_LITERATURE;
-        let grid = Grid { nx: 12, ny: 8, nz: 10, cell_size: 4e-6 };
+        let grid = crate::mesh::Grid { nx: 12, ny: 8, nz: 10, cell_size: 4e-6 };
         let setup = ThermalSetup {
             grid,
             alpha: crate::geometry::substrate_alpha(&grid, 26e-6),
@@ -489,24 +433,22 @@ mod tests {
     fn a_conduction_stage_with_evaporation_resumes_its_metal_fraction_bit_for_bit() {
         let beam = BeamState { position: [24e-6, 16e-6], power: 150.0, direction: [1.0, 0.0], speed: 0.0 };
         let dt = 2e-8;
-        let mut run = Stepper::Conduction(evaporating_plate());
-        let step = |s: &mut Stepper| match s {
-            Stepper::Conduction(t) => {
-                t.step(dt, &beam).expect("stable");
-            }
-            Stepper::Flow(_) => unreachable!(),
+        let mut run = Stepper::conduction(evaporating_plate());
+        let step = |s: &mut Stepper| {
+            s.energy.step(&mut s.state, dt, &beam).expect("stable");
         };
         for _ in 0..40 {
             step(&mut run);
         }
         let start_alpha: f64 = evaporating_plate().alpha().iter().sum();
-        assert!(run.solver().alpha().iter().sum::<f64>() < start_alpha, "nothing evaporated");
+        assert!(run.state.alpha().iter().sum::<f64>() < start_alpha, "nothing evaporated");
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("checkpoint.bin");
         let plan = StepPlan { scene_dt_s: dt, dt_s: dt, steps: 80 };
-        let state = SavedState::of(&run);
+        let state = run.state.clone();
         let c = Checkpoint {
             state: &state,
+            alpha_moves: true,
             history: &[],
             inputs_hash: "h",
             scan_end: None,
@@ -518,21 +460,21 @@ mod tests {
         for _ in 0..40 {
             step(&mut run);
         }
-        let mut resumed = Stepper::Conduction(evaporating_plate());
+        let mut resumed = Stepper::conduction(evaporating_plate());
         read_checkpoint(&path, &mut resumed, "h").expect("read").expect("these inputs");
         for _ in 0..40 {
             step(&mut resumed);
         }
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(resumed.solver().alpha()), bits(run.solver().alpha()));
-        assert_eq!(bits(resumed.solver().temperature()), bits(run.solver().temperature()));
-        assert_eq!(resumed.solver().ledger, run.solver().ledger);
+        assert_eq!(bits(resumed.state.alpha()), bits(run.state.alpha()));
+        assert_eq!(bits(&resumed.state.temperature), bits(&run.state.temperature));
+        assert_eq!(resumed.state.ledger, run.state.ledger);
         // A conduction checkpoint without alpha cannot resume an evaporating stage.
         let (raw, fields) = read_fields(&path).expect("read");
         let kept: Vec<(&str, &[f64])> =
             fields.iter().filter(|(n, _)| n != "alpha").map(|(n, v)| (n.as_str(), v.as_slice())).collect();
         write_fields(&path, &raw, &kept).expect("write");
-        let mut fresh = Stepper::Conduction(evaporating_plate());
+        let mut fresh = Stepper::conduction(evaporating_plate());
         let e = read_checkpoint(&path, &mut fresh, "h").err().expect("refused");
         assert!(e.to_string().contains("no alpha"), "{e}");
     }

@@ -4,7 +4,7 @@
 use crate::material::flow::FlowLaw;
 use crate::mesh::{BoxFace, Side};
 use crate::native::flow::active::ActiveRegion;
-use crate::native::flow::melt::{MeltFlow, MeltFlowError};
+use crate::native::flow::melt::MeltFlowError;
 use crate::native::flow::step::FlowTerms;
 use crate::native::melt::{Stepper, StepperError};
 use crate::native::thermal::ThermalSolver;
@@ -16,7 +16,7 @@ use crate::scene::Scene;
 pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper, StepperError> {
     let s = &scene.spec;
     if !s.physics.has(PhysicsModel::Flow) {
-        return Ok(Stepper::Conduction(thermal));
+        return Ok(Stepper::conduction(thermal));
     }
     let h = thermal.grid().cell_size;
     let mut law = FlowLaw::new(&scene.material);
@@ -39,15 +39,17 @@ pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper
         },
         ..Settings::default()
     };
-    let mut sim = MeltFlow::new(thermal, law, terms, sides, scheme, vof).map_err(MeltFlowError::Flow)?;
-    sim.debris_cells = s.flow.debris_cells;
-    sim.speed_ceiling = s.flow.max_speed;
-    sim.set_pressure_tolerance(s.flow.pressure_tolerance);
+    let mut stepper = Stepper::with_flow(thermal, law, terms, sides, scheme, vof).map_err(MeltFlowError::Flow)?;
+    if let Some(sim) = stepper.flow_mut() {
+        sim.debris_cells = s.flow.debris_cells;
+        sim.speed_ceiling = s.flow.max_speed;
+        sim.set_pressure_tolerance(s.flow.pressure_tolerance);
+    }
     if s.flow.active_region {
         let active = ActiveRegion { margin_cells: s.flow.active_margin_cells as usize };
-        sim = sim.with_active_region(active).map_err(MeltFlowError::Flow)?;
+        stepper.set_active_region(active).map_err(MeltFlowError::Flow)?;
     }
-    Ok(Stepper::Flow(Box::new(sim)))
+    Ok(stepper)
 }
 
 #[cfg(test)]

@@ -9,16 +9,17 @@ use crate::scene::{Scene, SceneError};
 use serde::Serialize;
 
 /// Bytes per cell the native conduction stage holds (alpha, |grad alpha|,
-/// T, T_next, k, laser source, peak T: seven f64 fields; and the copy of T
-/// and peak T the stage keeps as its last good state: two more).
-pub const CONDUCTION_BYTES_PER_CELL: usize = 9 * 8;
+/// T, T_next, k, laser source, peak T: seven f64 fields; and the copy of
+/// alpha, T and peak T the stage keeps as its last good state: three more).
+pub const CONDUCTION_BYTES_PER_CELL: usize = 10 * 8;
 
 /// Extra native memory per cell of the flow solve (face velocities, the
 /// predictor's and projection's face arrays, the multigrid hierarchy and CG
 /// vectors, the interface scheme's and height functions' buffers, the
 /// enthalpy-advection fluxes): about 80 f64 per cell, an estimate; and the
-/// last good state's alpha, face velocities and p_rgh (five f64, at most).
-pub const FLOW_BYTES_PER_CELL: usize = 640 + 5 * 8;
+/// state's whole-grid face velocities and p_rgh with their copy in the last
+/// good state (eight f64).
+pub const FLOW_BYTES_PER_CELL: usize = 640 + 8 * 8;
 
 /// Extra memory of Fresnel absorption, bytes per cell: the traced power
 /// per cell (8), and per trace the padded alpha (8) and the plane index (4).

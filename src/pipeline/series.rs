@@ -96,15 +96,15 @@ impl Series {
 
 /// One frame of the stepper's fields at `path`; its size in bytes.
 fn write_frame(stepper: &Stepper, path: &Path) -> Result<u64, SeriesError> {
-    let solver = stepper.solver();
-    let g = *solver.grid();
-    let melt = solver.melt_fraction();
+    let s = &stepper.state;
+    let g = *s.grid();
+    let melt = stepper.melt_fraction();
     let mut fields = vec![
-        ("temperature_k", CellField::Scalar(solver.temperature())),
-        ("alpha", CellField::Scalar(solver.alpha())),
+        ("temperature_k", CellField::Scalar(&s.temperature)),
+        ("alpha", CellField::Scalar(s.alpha())),
         ("melt_fraction", CellField::Scalar(&melt)),
     ];
-    let flow = stepper.flow().map(|f| (f.cell_velocity(), f.pressure_full()));
+    let flow = s.flow.as_ref().map(|f| (f.cell_velocity(&g), &f.pressure));
     if let Some((u, p)) = &flow {
         fields.push(("velocity_m_s", CellField::Vector([&u[0], &u[1], &u[2]])));
         fields.push(("pressure_rgh_pa", CellField::Scalar(p)));

@@ -430,7 +430,7 @@ fn cool_through_dwell(
     let off = BeamState { position: [0.0, 0.0], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
     let dt = dwell / f64::from(layers.dwell_steps);
     let settings = ImplicitSettings::default();
-    let before = solver.ledger;
+    let before = solver.state.ledger;
     let mut done = 0.0;
     let mut step = dt;
     // A step whose Newton iteration fails (it leaves the state as it
@@ -449,7 +449,7 @@ fn cool_through_dwell(
             Err(e) => return Err(PipelineError::Melt { layer, source: e.into() }),
         }
     }
-    let spent = solver.ledger.since(before);
+    let spent = solver.state.ledger.since(before);
     let dwell_out = -spent.net_in_j();
     *temperature = solver.temperature().to_vec();
     Ok(dwell_out)

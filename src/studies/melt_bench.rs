@@ -213,7 +213,7 @@ pub struct MeltBench {
 }
 
 /// Build the case and its time step.
-fn build(s: &MeltBenchSetup) -> Result<(MeltFlow, f64, f64), MeltBenchError> {
+fn build(s: &MeltBenchSetup) -> Result<(Stepper, f64, f64), MeltBenchError> {
     let [nx, ny, nz] = s.cells;
     if nx < 16 || ny < 8 || nz < 8 {
         return Err(MeltBenchError::GridTooSmall(nx, ny, nz));
@@ -276,9 +276,10 @@ fn build(s: &MeltBenchSetup) -> Result<(MeltFlow, f64, f64), MeltBenchError> {
     let mut flow_law = FlowLaw::new(&m);
     flow_law.viscosity_cap = 0.5 * m.density * h * h / (6.0 * dt);
     let sides = [Side::Wall, Side::Wall, Side::Wall, Side::Wall, Side::Wall, Side::Open];
-    let mut melt = MeltFlow::new(thermal, flow_law, FlowTerms::all(), sides, Scheme::IsoAdvector, Settings::default())?;
+    let mut melt =
+        Stepper::with_flow(thermal, flow_law, FlowTerms::all(), sides, Scheme::IsoAdvector, Settings::default())?;
     if let Some(a) = s.active_region {
-        melt = melt.with_active_region(a)?;
+        melt.set_active_region(a)?;
     }
     Ok((melt, dt, centre[0]))
 }
@@ -291,9 +292,8 @@ fn beam_path(s: &MeltBenchSetup, x0: f64) -> impl Fn(f64) -> BeamState + '_ {
 
 /// Run the benchmark.
 pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
-    let (melt, dt, x0) = build(s)?;
+    let (mut stepper, dt, x0) = build(s)?;
     let beam = beam_path(s, x0);
-    let mut stepper = Stepper::Flow(Box::new(melt));
     let implicit = ImplicitSettings::default();
     let advance = |stepper: &mut Stepper, step: usize| {
         stepper
@@ -345,7 +345,7 @@ pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
     };
     let bytes_per_cell_update = PHASE_BYTES_PER_CELL.iter().sum::<f64>() + bandwidth.pressure.bytes_per_cell;
     let liquidus = TI64_PAPER.liquidus;
-    let temperature = stepper.solver().temperature();
+    let temperature = &stepper.state.temperature;
     let liquid_cells = temperature.iter().filter(|&&t| t >= liquidus).count();
     Ok(MeltBench {
         cells,
@@ -370,7 +370,7 @@ pub fn melt(s: &MeltBenchSetup) -> Result<MeltBench, MeltBenchError> {
             pressure_s: phase[5],
             other_s: phase[6],
         },
-        kinetic_energy_j: stepper.flow().map_or(0.0, MeltFlow::kinetic_energy),
+        kinetic_energy_j: stepper.kinetic_energy(),
         liquid_cells,
         region_fraction_mean: region_cells as f64 / (cells * s.steps.max(1)) as f64,
         peak_temperature_k: temperature.iter().cloned().fold(0.0, f64::max),
@@ -387,16 +387,16 @@ mod tests {
     fn state_after(setup: &MeltBenchSetup, threads: usize) -> Vec<Vec<f64>> {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a pool");
         pool.install(|| {
-            let (melt, dt, x0) = build(setup).expect("the case builds");
+            let (mut stepper, dt, x0) = build(setup).expect("the case builds");
             let beam = beam_path(setup, x0);
-            let mut stepper = Stepper::Flow(Box::new(melt));
             for _ in 0..setup.steps {
                 stepper.advance(TimeScheme::Explicit, dt, &beam, &ImplicitSettings::default()).expect("a step");
             }
-            let flow = stepper.flow().expect("the flow is on");
-            let mut out = vec![stepper.solver().temperature().to_vec(), stepper.solver().alpha().to_vec()];
-            out.extend(flow.velocity_full());
-            out.push(flow.pressure_full());
+            let s = &stepper.state;
+            let flow = s.flow.as_ref().expect("the flow is on");
+            let mut out = vec![s.temperature.clone(), s.alpha().to_vec()];
+            out.extend(flow.velocity.iter().cloned());
+            out.push(flow.pressure.clone());
             out
         })
     }

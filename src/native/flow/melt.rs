@@ -5,18 +5,23 @@
 //!    `vof.scheme`), giving the new metal fraction and the metal volume
 //!    through every face;
 //! 2. the enthalpy moves with the same fluxes
-//!    ([`ThermalSolver::advect`]: sensible and latent heat travel with the
+//!    ([`Energy::advect`]: sensible and latent heat travel with the
 //!    metal that holds them), then conduction, the laser and the surface
-//!    losses act on the new interface ([`ThermalSolver::step`]);
+//!    losses act on the new interface ([`Energy::step`]);
 //! 3. the curvature of the new interface (height functions);
 //! 4. the momentum step with the new temperature: surface tension sigma(T),
 //!    Marangoni, Darcy, gravity ([`FlowSolver::step`]).
 //!
 //! Steps 1, 3 and 4 and the advection of step 2 run in the flow's region:
-//! the whole domain, or with [`MeltFlow::with_active_region`] the box of
+//! the whole domain, or with [`MeltFlow::set_active_region`] the box of
 //! [`super::active`] around the molten metal (none at all while
 //! nothing is molten); conduction and the laser always cover the whole
 //! domain.
+//!
+//! The fields are the whole-domain [`State`]'s; the region holds working
+//! copies of its part of them. Its velocities and p_rgh are read from the
+//! state when a stage step starts ([`MeltFlow::update_region`]) and written
+//! back after every step, so the state is the whole truth between steps.
 //!
 //! Energy is conserved to round-off (every transfer is a face flux) apart
 //! from what the ledger books; metal is conserved to round-off by the
@@ -31,7 +36,8 @@ use super::{FlowError, MeltPhases, PhaseClock};
 use crate::material::flow::FlowLaw;
 use crate::mesh::layout::{positions, Layout, Side};
 use crate::mesh::{BoxFace, CellBox, Grid};
-use crate::native::thermal::{AdvectionFluxes, Ledger, ThermalError, ThermalSolver};
+use crate::native::state::{FlowFields, State};
+use crate::native::thermal::{AdvectionFluxes, Energy, Ledger, ThermalError};
 use crate::native::vof::{Scheme, Settings};
 use crate::scene::scan::BeamState;
 
@@ -109,51 +115,10 @@ impl std::fmt::Display for FastestFace {
     }
 }
 
-/// The flow's part of a saved melt state ([`MeltFlow::save_into`]): the
-/// region with its own face velocities and p_rgh, and the metal booked as
-/// gone. A save reuses the buffers of the previous one.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct FlowState {
-    /// The cells the flow is solved in (`None`: nothing flows).
-    pub region: Option<CellBox>,
-    /// Face velocities of the region's faces per axis, m/s (empty without
-    /// a region).
-    pub velocity: [Vec<f64>; 3],
-    /// p_rgh of the region's cells, Pa.
-    pub pressure: Vec<f64>,
-    /// [`MeltFlow::metal_left`], cell volumes.
-    pub metal_left: f64,
-    /// [`MeltFlow::debris_removed`], cell volumes.
-    pub debris_removed: f64,
-}
-
-impl FlowState {
-    /// The face velocities on the whole grid `g` (zero outside the region), m/s.
-    pub fn velocity_full(&self, g: &Grid) -> [Vec<f64>; 3] {
-        let l = Layout::new(g);
-        let mut v: [Vec<f64>; 3] = std::array::from_fn(|d| vec![0.0; l.faces(d)]);
-        if let Some(b) = self.region {
-            for (d, v_d) in v.iter_mut().enumerate().take(l.dims) {
-                b.scatter_faces(g, d, &self.velocity[d], v_d);
-            }
-        }
-        v
-    }
-
-    /// p_rgh on the whole grid `g` (zero outside the region), Pa.
-    pub fn pressure_full(&self, g: &Grid) -> Vec<f64> {
-        let mut p = vec![0.0; g.cells()];
-        if let Some(b) = self.region {
-            b.scatter(g, &self.pressure, &mut p);
-        }
-        p
-    }
-}
-
 /// Thermal two-phase flow with melting.
 pub struct MeltFlow {
-    /// The energy equation (owns alpha and T of the whole domain).
-    pub thermal: ThermalSolver,
+    /// The whole domain.
+    grid: Grid,
     /// Interface scheme tolerances (`max_courant` bounds the sub-steps).
     pub vof: Settings,
     law: FlowLaw,
@@ -165,15 +130,9 @@ pub struct MeltFlow {
     alpha_full: Vec<f64>,
     /// Times the region was rebuilt (moved, grown, shrunk or dropped).
     pub rebuilds: u64,
-    /// Metal volume that left through the open sides (spatter through the
-    /// top) or was removed as unresolved debris, cell volumes; what the box
-    /// lost that is not a numerical loss.
-    pub metal_left: f64,
     /// Fragments holding less than this many cell volumes of metal are
     /// removed as debris ([`super::debris`]); 0 keeps them.
     pub debris_cells: f64,
-    /// Of [`MeltFlow::metal_left`], the part removed as debris, cell volumes.
-    pub debris_removed: f64,
     /// Face speed above which a stage step is called blown up, m/s.
     pub speed_ceiling: f64,
     /// Relative residual of every pressure solve
@@ -182,21 +141,27 @@ pub struct MeltFlow {
     pressure_tolerance: f64,
 }
 
+/// The flow's fields of `state`, which a flow run always has.
+fn fields(state: &mut State) -> Result<&mut FlowFields, FlowError> {
+    state.flow.as_mut().ok_or_else(|| FlowError::InvalidSetup("the melt state has no flow fields".into()))
+}
+
 impl MeltFlow {
-    /// Couple a thermal solver (its alpha and T are the start) with a fluid
-    /// at rest, solved on the whole domain.
+    /// The flow operators for `state` (its alpha and T are the start), a
+    /// fluid at rest solved on the whole domain; gives `state` its flow
+    /// fields.
     pub fn new(
-        thermal: ThermalSolver,
+        state: &mut State,
         law: FlowLaw,
         terms: FlowTerms,
         sides: [Side; 6],
         scheme: Scheme,
         vof: Settings,
     ) -> Result<MeltFlow, FlowError> {
-        let grid = *thermal.grid();
+        let grid = *state.grid();
         let mut m = MeltFlow {
-            alpha_full: thermal.alpha().to_vec(),
-            thermal,
+            grid,
+            alpha_full: state.alpha().to_vec(),
             vof,
             law,
             terms,
@@ -205,24 +170,29 @@ impl MeltFlow {
             active: None,
             region: None,
             rebuilds: 0,
-            metal_left: 0.0,
             debris_cells: 0.0,
-            debris_removed: 0.0,
             speed_ceiling: crate::native::melt::SPEED_CEILING_M_S,
             pressure_tolerance: super::step::PRESSURE_TOLERANCE,
         };
-        m.region = Some(m.build(CellBox::whole(&grid))?);
+        let whole = CellBox::whole(&grid);
+        state.flow = Some(FlowFields::at_rest(&grid, Some(whole)));
+        m.region = Some(m.build(whole)?);
         Ok(m)
     }
 
     /// Solve the flow only in the active region (3-D grids; a 2-D grid
-    /// keeps the whole domain), chosen now from the current state.
-    pub fn with_active_region(mut self, active: ActiveRegion) -> Result<MeltFlow, FlowError> {
-        if self.thermal.grid().nz > 1 {
+    /// keeps the whole domain), chosen now from `state`.
+    pub fn set_active_region(
+        &mut self,
+        active: ActiveRegion,
+        energy: &mut Energy,
+        state: &mut State,
+    ) -> Result<(), FlowError> {
+        if self.grid.nz > 1 {
             self.active = Some(active);
-            self.update_region()?;
+            self.update_region(energy, state)?;
         }
-        Ok(self)
+        Ok(())
     }
 
     /// The active-region settings (`None`: the whole domain).
@@ -270,15 +240,16 @@ impl MeltFlow {
         self.region.as_ref().map_or(0.0, |r| r.flow.max_speed())
     }
 
-    /// Where the flow is fastest: the face with the largest |velocity| among
-    /// those with a cell of metal fraction `min_alpha` or more on a side
-    /// (0: every face), and the metal fraction and temperature of the two
-    /// cells it joins (for a blow-up's message); `None` while nothing flows.
-    pub fn fastest_face(&self, min_alpha: f64) -> Option<FastestFace> {
-        let g = *self.thermal.grid();
+    /// Where the flow of `state` is fastest: the face with the largest
+    /// |velocity| among those with a cell of metal fraction `min_alpha` or
+    /// more on a side (0: every face), and the metal fraction and
+    /// temperature of the two cells it joins (for a blow-up's message);
+    /// `None` while nothing flows.
+    pub fn fastest_face(state: &State, min_alpha: f64) -> Option<FastestFace> {
+        let g = *state.grid();
         let l = Layout::new(&g);
-        let v = self.velocity_full();
-        let (alpha, t) = (self.thermal.alpha(), self.thermal.temperature());
+        let v = &state.flow.as_ref()?.velocity;
+        let (alpha, t) = (state.alpha(), &state.temperature);
         let sides = |d: usize, q: [usize; 3]| {
             let mut below = q;
             below[d] = below[d].saturating_sub(1);
@@ -310,107 +281,36 @@ impl MeltFlow {
         })
     }
 
-    /// Kinetic energy of the flow, J.
-    pub fn kinetic_energy(&self) -> f64 {
+    /// Kinetic energy of the flow, J (summed over the region's cells).
+    pub fn kinetic_energy(&self, state: &State) -> f64 {
         self.region.as_ref().map_or(0.0, |r| {
             let mut a = vec![0.0; r.cells.cells()];
-            r.cells.gather(self.thermal.grid(), self.thermal.alpha(), &mut a);
+            r.cells.gather(&self.grid, state.alpha(), &mut a);
             r.flow.kinetic_energy(&a)
         })
     }
 
-    /// Copy the flow's state into `s` (its buffers reused): what
-    /// [`MeltFlow::restore_flow`] with [`FlowState::velocity_full`] and
-    /// [`FlowState::pressure_full`] brings back.
-    pub fn save_into(&self, s: &mut FlowState) {
-        s.region = self.region();
-        s.metal_left = self.metal_left;
-        s.debris_removed = self.debris_removed;
-        match &self.region {
-            Some(r) => {
-                for (to, from) in s.velocity.iter_mut().zip(&r.flow.velocity) {
-                    to.clear();
-                    to.extend_from_slice(from);
-                }
-                s.pressure.clear();
-                s.pressure.extend_from_slice(&r.flow.pressure);
-            }
-            None => {
-                s.velocity.iter_mut().for_each(Vec::clear);
-                s.pressure.clear();
-            }
-        }
-    }
-
-    /// The face velocities on the whole grid (zero outside the region), m/s.
-    pub fn velocity_full(&self) -> [Vec<f64>; 3] {
-        let g = *self.thermal.grid();
+    /// Take up the flow of a restored `state` (a resume): its region, with
+    /// the state's face velocities and p_rgh.
+    pub fn resume(&mut self, state: &State) -> Result<(), FlowError> {
+        let g = self.grid;
         let l = Layout::new(&g);
-        let mut v: [Vec<f64>; 3] = std::array::from_fn(|d| vec![0.0; l.faces(d)]);
-        if let Some(r) = &self.region {
-            for (d, v_d) in v.iter_mut().enumerate().take(l.dims) {
-                r.cells.scatter_faces(&g, d, &r.flow.velocity[d], v_d);
-            }
+        let f = state.flow.as_ref().ok_or_else(|| FlowError::InvalidSetup("the resumed state has no flow".into()))?;
+        if f.pressure.len() != g.cells() {
+            return Err(FlowError::SizeMismatch { what: "pressure_rgh", expected: g.cells(), got: f.pressure.len() });
         }
-        v
-    }
-
-    /// p_rgh on the whole grid (zero outside the region), Pa.
-    pub fn pressure_full(&self) -> Vec<f64> {
-        let g = *self.thermal.grid();
-        let mut p = vec![0.0; g.cells()];
-        if let Some(r) = &self.region {
-            r.cells.scatter(&g, &r.flow.pressure, &mut p);
-        }
-        p
-    }
-
-    /// Cell-centred velocity on the whole grid (the mean of the two faces
-    /// per axis; zero outside the region), m/s.
-    pub fn cell_velocity(&self) -> [Vec<f64>; 3] {
-        let g = *self.thermal.grid();
-        let l = Layout::new(&g);
-        let faces = self.velocity_full();
-        let mut v: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; g.cells()]);
-        for (d, v_d) in v.iter_mut().enumerate().take(l.dims) {
-            for q in positions(l.n) {
-                let mut up = q;
-                up[d] += 1;
-                v_d[l.cell(q)] = 0.5 * (faces[d][l.face(d, q)] + faces[d][l.face(d, up)]);
-            }
-        }
-        v
-    }
-
-    /// Restore a saved flow (resume): its region and its whole-grid face
-    /// velocities and p_rgh ([`MeltFlow::velocity_full`],
-    /// [`MeltFlow::pressure_full`]).
-    pub fn restore_flow(
-        &mut self,
-        region: Option<CellBox>,
-        velocity: &[Vec<f64>; 3],
-        pressure: &[f64],
-    ) -> Result<(), FlowError> {
-        let g = *self.thermal.grid();
-        let l = Layout::new(&g);
-        if pressure.len() != g.cells() {
-            return Err(FlowError::SizeMismatch { what: "pressure_rgh", expected: g.cells(), got: pressure.len() });
-        }
-        for (d, v) in velocity.iter().enumerate().take(l.dims) {
+        for (d, v) in f.velocity.iter().enumerate().take(l.dims) {
             if v.len() != l.faces(d) {
                 return Err(FlowError::SizeMismatch { what: "velocity", expected: l.faces(d), got: v.len() });
             }
         }
-        self.region = match region {
+        self.region = match f.region {
             Some(b) => {
                 if !b.fits(&g) {
                     return Err(FlowError::InvalidSetup(format!("the saved flow region {b:?} is not inside the grid")));
                 }
                 let mut r = self.build(b)?;
-                for (d, (v, full)) in r.flow.velocity.iter_mut().zip(velocity).enumerate().take(l.dims) {
-                    b.gather_faces(&g, d, full, v);
-                }
-                b.gather(&g, pressure, &mut r.flow.pressure);
+                load(&mut r, &g, f);
                 Some(r)
             }
             None => None,
@@ -419,7 +319,7 @@ impl MeltFlow {
     }
 
     fn build(&self, cells: CellBox) -> Result<Region, FlowError> {
-        let whole = *self.thermal.grid();
+        let whole = self.grid;
         let grid = cells.grid(whole.cell_size);
         let hi = cells.hi();
         let lim = [whole.nx, whole.ny, whole.nz];
@@ -451,52 +351,63 @@ impl MeltFlow {
 
     /// Remove the unresolved metal fragments of the flow's region
     /// ([`super::debris`]) when [`MeltFlow::debris_cells`] is positive,
-    /// booking their volume as spatter ([`MeltFlow::metal_left`],
-    /// [`MeltFlow::debris_removed`]) and their enthalpy in the thermal
+    /// booking their volume as spatter ([`FlowFields::metal_left`],
+    /// [`FlowFields::debris_removed`]) and their enthalpy in the
     /// ledger. Returns the metal volume removed, cell volumes.
-    pub fn remove_debris(&mut self) -> f64 {
-        let Some(region) = self.region() else { return 0.0 };
-        let g = *self.thermal.grid();
+    pub fn remove_debris(&mut self, energy: &mut Energy, state: &mut State) -> Result<f64, FlowError> {
+        let Some(region) = self.region() else { return Ok(0.0) };
+        let g = self.grid;
         let tolerance = self.vof.surface_tol.max(FRAGMENT_THRESHOLD);
-        let mut cells = unresolved_fragments(&g, self.thermal.alpha(), region, tolerance, self.debris_cells);
+        let mut cells = unresolved_fragments(&g, state.alpha(), region, tolerance, self.debris_cells);
         if self.debris_cells > 0.0 {
-            let (alpha, t) = (self.thermal.alpha(), self.thermal.temperature());
+            let (alpha, t) = (state.alpha(), &state.temperature);
             let strays = stray_cells(&g, alpha, t, region, tolerance, self.law.solidus);
             cells.extend(strays);
             cells.sort_unstable();
             cells.dedup();
         }
         if cells.is_empty() {
-            return 0.0;
+            return Ok(0.0);
         }
-        let volume = self.thermal.remove_metal(&cells);
-        self.metal_left += volume;
-        self.debris_removed += volume;
-        volume
+        let volume = energy.remove_metal(state, &cells);
+        let f = fields(state)?;
+        f.metal_left += volume;
+        f.debris_removed += volume;
+        Ok(volume)
     }
 
     /// Once per stage step: remove the unresolved debris
     /// ([`MeltFlow::remove_debris`]), then re-choose the active region from
-    /// the current state ([`super::active`]) and rebuild it when it must
-    /// change, carrying the velocity and p_rgh over where the old and new
-    /// regions overlap (zero elsewhere and on the new region's inner
-    /// walls). Returns whether the region changed (never without an active
-    /// region).
-    pub fn update_region(&mut self) -> Result<bool, FlowError> {
-        self.remove_debris();
-        let Some(active) = self.active else { return Ok(false) };
-        let g = *self.thermal.grid();
-        let needs = Needs {
-            grid: &g,
-            alpha: self.thermal.alpha(),
-            temperature: self.thermal.temperature(),
-            solidus: self.law.solidus,
-            metal_tolerance: self.vof.surface_tol,
+    /// `state` ([`super::active`]) and rebuild it when it must change,
+    /// carrying the velocity and p_rgh over where the old and new regions
+    /// overlap (zero elsewhere and on the new region's inner walls); the
+    /// region's working copies are then the state's. Returns whether the
+    /// region changed (never without an active region).
+    pub fn update_region(&mut self, energy: &mut Energy, state: &mut State) -> Result<bool, FlowError> {
+        self.remove_debris(energy, state)?;
+        let g = self.grid;
+        let next = match self.active {
+            None => None,
+            Some(active) => {
+                let needs = Needs {
+                    grid: &g,
+                    alpha: state.alpha(),
+                    temperature: &state.temperature,
+                    solidus: self.law.solidus,
+                    metal_tolerance: self.vof.surface_tol,
+                };
+                next_region(self.region(), needed_box(&needs), &active, &g)
+            }
         };
-        let needed = needed_box(&needs);
-        let Some(next) = next_region(self.region(), needed, &active, &g) else { return Ok(false) };
-        let (velocity, pressure) = (self.velocity_full(), self.pressure_full());
-        self.restore_flow(next, &velocity, &pressure)?;
+        let Some(next) = next else {
+            // The same region: its working copies start from the state.
+            if let (Some(r), Some(f)) = (self.region.as_mut(), state.flow.as_ref()) {
+                load(r, &g, f);
+            }
+            return Ok(false);
+        };
+        fields(state)?.region = next;
+        self.resume(state)?;
         if let Some(r) = self.region.as_mut() {
             // The region's inner sides are walls: nothing crosses them.
             let l = *r.flow.layout();
@@ -510,28 +421,41 @@ impl MeltFlow {
                 }
             }
         }
+        // Outside the new region nothing flows.
+        let f = fields(state)?;
+        f.velocity.iter_mut().for_each(|v| v.fill(0.0));
+        f.pressure.fill(0.0);
+        if let Some(r) = &self.region {
+            store(r, &g, f);
+        }
         self.rebuilds += 1;
         Ok(true)
     }
 
-    /// Advance by `dt` with the beam in state `beam` (mid-step).
-    pub fn step(&mut self, dt: f64, beam: &BeamState) -> Result<MeltFlowStats, MeltFlowError> {
-        let whole = *self.thermal.grid();
+    /// Advance `state` by `dt` with the beam in state `beam` (mid-step).
+    pub fn step(
+        &mut self,
+        energy: &mut Energy,
+        state: &mut State,
+        dt: f64,
+        beam: &BeamState,
+    ) -> Result<MeltFlowStats, MeltFlowError> {
+        let whole = self.grid;
         let h = whole.cell_size;
         let mut clock = PhaseClock::start();
         let mut phases = MeltPhases::default();
         let Some(r) = self.region.as_mut() else {
             // Nothing molten: conduction only.
-            let ledger = self.thermal.step(dt, beam)?;
+            let ledger = energy.step(state, dt, beam)?;
             phases.energy_s = clock.lap();
             return Ok(MeltFlowStats { ledger, phases, ..MeltFlowStats::default() });
         };
         *r.flow.law_mut() = self.law;
         let grid = r.grid;
-        r.cells.gather(&whole, self.thermal.alpha(), &mut r.alpha);
+        r.cells.gather(&whole, state.alpha(), &mut r.alpha);
         // 1. Interface.
-        let vof = r.interface.advance(&grid, &mut r.alpha, &r.flow.velocity, dt, self.thermal.steps())?;
-        self.metal_left += open_side_outflow(r);
+        let vof = r.interface.advance(&grid, &mut r.alpha, &r.flow.velocity, dt, state.steps())?;
+        fields(state)?.metal_left += open_side_outflow(r);
         phases.interface_s = clock.lap();
         // 2. Energy: advection with the same fluxes, then conduction and sources.
         for (phi, v) in r.volume_flux.iter_mut().zip(&r.flow.velocity) {
@@ -539,9 +463,10 @@ impl MeltFlow {
                 *p = u * dt / h;
             }
         }
-        self.alpha_full.copy_from_slice(self.thermal.alpha());
+        self.alpha_full.copy_from_slice(state.alpha());
         r.cells.scatter(&whole, &r.alpha, &mut self.alpha_full);
-        self.thermal.advect(
+        energy.advect(
+            state,
             &self.alpha_full,
             &AdvectionFluxes {
                 region: r.cells,
@@ -549,11 +474,11 @@ impl MeltFlow {
                 metal: r.interface.fluxes(),
             },
         )?;
-        let ledger = self.thermal.step(dt, beam)?;
+        let ledger = energy.step(state, dt, beam)?;
         phases.energy_s = clock.lap();
         // 3. Curvature of the new interface, where the surface tension is
         // not zero (the solid powder and track carry none).
-        r.cells.gather(&whole, self.thermal.temperature(), &mut r.temperature);
+        r.cells.gather(&whole, &state.temperature, &mut r.temperature);
         if self.terms.surface_tension {
             let tol = r.interface.heights.surface_tol;
             surface_tension_cells(r.flow.layout(), &self.law, &r.alpha, &r.temperature, tol, &mut r.wanted);
@@ -570,9 +495,27 @@ impl MeltFlow {
             curvature: &i.curvature,
             dt,
         })?;
+        store(r, &whole, fields(state)?);
         phases.momentum_s = clock.lap();
         Ok(MeltFlowStats { flow, ledger, courant: vof.courant, phases, region_cells: r.cells.cells() })
     }
+}
+
+/// Read the region's face velocities and p_rgh from the whole-grid fields.
+fn load(r: &mut Region, g: &Grid, f: &FlowFields) {
+    let dims = r.flow.layout().dims;
+    for (d, (v, full)) in r.flow.velocity.iter_mut().zip(&f.velocity).enumerate().take(dims) {
+        r.cells.gather_faces(g, d, full, v);
+    }
+    r.cells.gather(g, &f.pressure, &mut r.flow.pressure);
+}
+
+/// Write the region's face velocities and p_rgh into the whole-grid fields.
+fn store(r: &Region, g: &Grid, f: &mut FlowFields) {
+    for (d, (v, full)) in r.flow.velocity.iter().zip(f.velocity.iter_mut()).enumerate().take(r.flow.layout().dims) {
+        r.cells.scatter_faces(g, d, v, full);
+    }
+    r.cells.scatter(g, &r.flow.pressure, &mut f.pressure);
 }
 
 /// Metal volume the last interface step moved out through the region's

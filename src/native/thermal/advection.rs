@@ -16,13 +16,15 @@
 //! face-by-face sweep ([`Frame::faces_of`]), so the result is the same bits
 //! on any thread count (docs/performance.md#what-changed-the-step).
 
-use super::{ThermalError, ThermalSolver};
+use super::{Energy, ThermalError};
+use crate::material::thermal::ThermalLaw;
 use crate::mesh::layout::face_index;
 use crate::mesh::{CellBox, Grid};
 use crate::native::interface::{first_metal_from_top, surface_density_into, ColumnSurfaces};
+use crate::native::state::State;
 use rayon::prelude::*;
 
-/// Reusable buffers of [`ThermalSolver::advect`], on the touched box (the
+/// Reusable buffers of [`Energy::advect`], on the touched box (the
 /// region and one layer of cells around it; [`Frame`]) and on the region's
 /// faces.
 #[derive(Debug, Clone, Default)]
@@ -197,13 +199,18 @@ impl Frame {
     }
 }
 
-impl ThermalSolver {
+impl Energy {
     /// Carry the enthalpy along with the flow for one step, then take the
     /// new metal fraction `alpha_new` (the whole grid: the VOF result of the
     /// same fluxes inside the region, the old fraction outside). Only the
     /// region and its neighbour cells are touched. Returns the energy that
     /// entered through the domain's sides, J.
-    pub fn advect(&mut self, alpha_new: &[f64], fluxes: &AdvectionFluxes<'_>) -> Result<f64, ThermalError> {
+    pub fn advect(
+        &mut self,
+        s: &mut State,
+        alpha_new: &[f64],
+        fluxes: &AdvectionFluxes<'_>,
+    ) -> Result<f64, ThermalError> {
         let g = self.grid;
         let n = g.cells();
         let nz = g.nz;
@@ -222,13 +229,14 @@ impl ThermalSolver {
             }
         }
         let mut w = std::mem::take(&mut self.advection);
-        let result = self.advect_with(alpha_new, fluxes, &mut w);
+        let result = self.advect_with(s, alpha_new, fluxes, &mut w);
         self.advection = w;
         result
     }
 
     fn advect_with(
         &mut self,
+        s: &mut State,
         alpha_new: &[f64],
         fluxes: &AdvectionFluxes<'_>,
         w: &mut AdvectionWork,
@@ -240,12 +248,12 @@ impl ThermalSolver {
         // layer around it.
         let touched = fluxes.region.grown([1, 1, usize::from(dims == 3)], &g);
         let frame = Frame { g, region: fluxes.region, touched, dims };
-        let (alpha, temperature) = (&self.alpha, &self.temperature);
+        let (alpha, temperature) = (s.alpha(), &s.temperature);
         frame.for_cells([&mut w.h], |q, [h]| {
             let c = g.index(q[0], q[1], q[2]);
             *h = law.enthalpy(alpha[c], temperature[c]);
         });
-        self.upwind_faces(&frame, fluxes, &mut w.flux);
+        upwind_faces(&law, &s.temperature, &frame, fluxes, &mut w.flux);
         // The enthalpy change of every touched cell: the sum of its faces'
         // fluxes, in the sweep's order.
         let flux = &w.flux;
@@ -261,125 +269,119 @@ impl ThermalSolver {
                 }
             });
         });
-        let local = Local { law: &law, temperature: &self.temperature, alpha_new };
+        let local = Local { law: &law, temperature: &s.temperature, alpha_new };
         limit_outflow(&local, &frame, fluxes, &mut w.flux, &mut w.h, &mut w.bounds);
         let boundary_in = boundary_inflow(&frame, fluxes, &w.flux);
-        self.temperatures_from_enthalpy(alpha_new, &frame, &w.h)?;
-        self.alpha.copy_from_slice(alpha_new);
-        self.refresh_interface();
+        temperatures_from_enthalpy(&law, s, alpha_new, &frame, &w.h)?;
+        s.alpha_mut().copy_from_slice(alpha_new);
+        self.refresh_interface(s);
         let boundary_j = boundary_in * g.cell_volume();
-        self.ledger.advected_in_j += boundary_j;
+        s.ledger.advected_in_j += boundary_j;
         Ok(boundary_j)
-    }
-
-    /// The donor-cell energy flux of every face of the region with a flow:
-    /// the metal volume at the metal's enthalpy, the rest at the gas's,
-    /// both at the donor's temperature (in parallel by face plane).
-    fn upwind_faces(&self, frame: &Frame, fluxes: &AdvectionFluxes<'_>, flux: &mut [Vec<f64>; 3]) {
-        let law = self.law;
-        let region = fluxes.region;
-        let temperature = &self.temperature;
-        for (d, flux_d) in flux.iter_mut().enumerate().take(frame.dims) {
-            let mut fd = region.n;
-            fd[d] += 1;
-            flux_d.resize(fd[0] * fd[1] * fd[2], 0.0);
-            flux_d.par_chunks_mut(fd[0] * fd[1]).enumerate().for_each(|(k, plane)| {
-                for j in 0..fd[1] {
-                    for i in 0..fd[0] {
-                        let cf = frame.face(d, [i, j, k]);
-                        let phi = fluxes.volume[d][cf.f];
-                        plane[i + fd[0] * j] = if phi == 0.0 {
-                            0.0
-                        } else {
-                            let t = temperature[cf.donor(phi)];
-                            let metal = fluxes.metal[d][cf.f];
-                            metal * law.enthalpy(1.0, t) + (phi - metal) * law.enthalpy(0.0, t)
-                        };
-                    }
-                }
-            });
-        }
-    }
-
-    /// Recover each touched cell's temperature from its new enthalpy and
-    /// metal fraction, and update the peak temperature (in parallel by
-    /// plane; a failure names the first failing cell in index order).
-    fn temperatures_from_enthalpy(&mut self, alpha_new: &[f64], frame: &Frame, h: &[f64]) -> Result<(), ThermalError> {
-        let g = self.grid;
-        let (nx, ny) = (g.nx, g.ny);
-        let law = self.law;
-        let (lo, n) = (frame.touched.lo, frame.touched.n);
-        let plane = nx * ny;
-        let failed = self
-            .temperature
-            .par_chunks_mut(plane)
-            .zip(self.peak.par_chunks_mut(plane))
-            .enumerate()
-            .skip(lo[2])
-            .take(n[2])
-            .filter_map(|(k, (t_plane, peak_plane))| {
-                for j in lo[1]..lo[1] + n[1] {
-                    for i in lo[0]..lo[0] + n[0] {
-                        let (p, c) = (i + nx * j, i + nx * (j + ny * k));
-                        let a = alpha_new[c];
-                        let t_old = t_plane[p];
-                        let delta = h[frame.local([i, j, k])] - law.enthalpy(a, t_old);
-                        match law.solve(a, t_old, delta, 0.0) {
-                            Some(t) => t_plane[p] = t,
-                            None => return Some((c, t_old)),
-                        }
-                        peak_plane[p] = peak_plane[p].max(t_plane[p]);
-                    }
-                }
-                None
-            })
-            .min_by_key(|&(c, _)| c);
-        match failed {
-            None => Ok(()),
-            Some((c, temperature_k)) => Err(ThermalError::Unstable {
-                step: self.clock.steps() + 1,
-                time_s: self.clock.time(),
-                i: c % nx,
-                j: (c / nx) % ny,
-                k: c / (nx * ny),
-                temperature_k,
-            }),
-        }
     }
 
     /// Rebuild everything derived from alpha: the surface density, the
     /// beam's first-hit cells and column interfaces, conductances and
     /// capacities.
-    pub(super) fn refresh_interface(&mut self) {
-        self.interface_stale = false;
+    pub(super) fn refresh_interface(&mut self, s: &State) {
+        self.interface_of = s.alpha_generation();
         let g = self.grid;
         self.surface.resize(g.cells(), 0.0);
-        surface_density_into(&g, &self.alpha, &mut self.surface);
+        surface_density_into(&g, s.alpha(), &mut self.surface);
         self.columns = ColumnSurfaces::new(&g, &self.surface);
-        self.first_hit = first_metal_from_top(&g, &self.alpha);
-        self.update_conductivity();
+        self.first_hit = first_metal_from_top(&g, s.alpha());
+        self.update_conductivity(s);
         if let Some(inverse) = self.inverse_capacity.as_mut() {
             let law = self.law;
-            inverse.par_iter_mut().zip(self.alpha.par_iter()).for_each(|(v, &a)| {
+            inverse.par_iter_mut().zip(s.alpha().par_iter()).for_each(|(v, &a)| {
                 *v = 1.0 / (a * law.metal_density * law.specific_heat[0] + (1.0 - a) * law.gas_capacity);
             });
         }
     }
 }
 
-impl ThermalSolver {
-    /// Replace the metal fraction (resume of a run whose interface moved).
-    pub fn set_alpha(&mut self, alpha: &[f64]) -> Result<(), ThermalError> {
-        if alpha.len() != self.grid.cells() {
-            return Err(ThermalError::Setup(format!(
-                "alpha has {} values for {} cells",
-                alpha.len(),
-                self.grid.cells()
-            )));
-        }
-        self.alpha.copy_from_slice(alpha);
-        self.refresh_interface();
-        Ok(())
+/// The donor-cell energy flux of every face of the region with a flow:
+/// the metal volume at the metal's enthalpy, the rest at the gas's,
+/// both at the donor's temperature (in parallel by face plane).
+fn upwind_faces(
+    law: &ThermalLaw,
+    temperature: &[f64],
+    frame: &Frame,
+    fluxes: &AdvectionFluxes<'_>,
+    flux: &mut [Vec<f64>; 3],
+) {
+    let region = fluxes.region;
+    for (d, flux_d) in flux.iter_mut().enumerate().take(frame.dims) {
+        let mut fd = region.n;
+        fd[d] += 1;
+        flux_d.resize(fd[0] * fd[1] * fd[2], 0.0);
+        flux_d.par_chunks_mut(fd[0] * fd[1]).enumerate().for_each(|(k, plane)| {
+            for j in 0..fd[1] {
+                for i in 0..fd[0] {
+                    let cf = frame.face(d, [i, j, k]);
+                    let phi = fluxes.volume[d][cf.f];
+                    plane[i + fd[0] * j] = if phi == 0.0 {
+                        0.0
+                    } else {
+                        let t = temperature[cf.donor(phi)];
+                        let metal = fluxes.metal[d][cf.f];
+                        metal * law.enthalpy(1.0, t) + (phi - metal) * law.enthalpy(0.0, t)
+                    };
+                }
+            }
+        });
+    }
+}
+
+/// Recover each touched cell's temperature from its new enthalpy and
+/// metal fraction, and update the peak temperature (in parallel by
+/// plane; a failure names the first failing cell in index order).
+fn temperatures_from_enthalpy(
+    law: &ThermalLaw,
+    s: &mut State,
+    alpha_new: &[f64],
+    frame: &Frame,
+    h: &[f64],
+) -> Result<(), ThermalError> {
+    let g = frame.g;
+    let (nx, ny) = (g.nx, g.ny);
+    let (lo, n) = (frame.touched.lo, frame.touched.n);
+    let plane = nx * ny;
+    let clock = s.clock;
+    let failed = s
+        .temperature
+        .par_chunks_mut(plane)
+        .zip(s.peak.par_chunks_mut(plane))
+        .enumerate()
+        .skip(lo[2])
+        .take(n[2])
+        .filter_map(|(k, (t_plane, peak_plane))| {
+            for j in lo[1]..lo[1] + n[1] {
+                for i in lo[0]..lo[0] + n[0] {
+                    let (p, c) = (i + nx * j, i + nx * (j + ny * k));
+                    let a = alpha_new[c];
+                    let t_old = t_plane[p];
+                    let delta = h[frame.local([i, j, k])] - law.enthalpy(a, t_old);
+                    match law.solve(a, t_old, delta, 0.0) {
+                        Some(t) => t_plane[p] = t,
+                        None => return Some((c, t_old)),
+                    }
+                    peak_plane[p] = peak_plane[p].max(t_plane[p]);
+                }
+            }
+            None
+        })
+        .min_by_key(|&(c, _)| c);
+    match failed {
+        None => Ok(()),
+        Some((c, temperature_k)) => Err(ThermalError::Unstable {
+            step: clock.steps() + 1,
+            time_s: clock.time(),
+            i: c % nx,
+            j: (c / nx) % ny,
+            k: c / (nx * ny),
+            temperature_k,
+        }),
     }
 }
 

@@ -25,8 +25,9 @@
 //! serially in index order, so the result does not depend on the thread
 //! count.
 
-use super::{Ledger, ThermalSolver};
+use super::{Energy, Ledger};
 use crate::mesh::CellBox;
+use crate::native::state::State;
 use rayon::prelude::*;
 
 /// Metal fractions at or below this count as empty when the cell that
@@ -54,17 +55,17 @@ enum SinkTarget {
     Nowhere,
 }
 
-impl ThermalSolver {
+impl Energy {
     /// Remove the metal the last step evaporated (`t_old`: the temperatures
     /// the step started from) and book it; the interface geometry is
     /// refreshed before the next step reads it. Returns what was booked.
-    pub(super) fn remove_evaporated(&mut self, dt: f64, t_old: &[f64]) -> Ledger {
+    pub(super) fn remove_evaporated(&self, s: &mut State, dt: f64, t_old: &[f64]) -> Ledger {
         let Some(vap) = self.losses.evaporation else { return Ledger::default() };
         let g = self.grid;
         let v = g.cell_volume();
         let plane = g.plane();
         let metal_mass = self.law.metal_density * v;
-        let (surface, t_new) = (&self.surface, &self.temperature);
+        let (surface, t_new) = (&self.surface, &s.temperature);
         // Each surface cell's evaporated mass, kg, in index order; the same
         // arithmetic as the energy step's booking.
         let sinks: Vec<(usize, f64)> = (0..g.nz)
@@ -99,18 +100,18 @@ impl ThermalSolver {
                 continue;
             }
             let asked = want;
-            let target = self.sink_target(c);
+            let target = self.sink_target(s.alpha(), c);
             if let SinkTarget::Neighbour(n) = target {
-                want -= self.take_metal(n, want, &mut booked);
+                want -= self.take_metal(s, n, want, &mut booked);
             }
             if target != SinkTarget::Nowhere {
-                want -= self.take_metal(c, want, &mut booked);
+                want -= self.take_metal(s, c, want, &mut booked);
             }
             // The interface left the cells within the step: the rest comes
             // from the nearest cells that hold metal (within two cells).
             while want > ROUND_OFF * asked {
-                let Some(n) = self.nearest_metal_within_two(c) else { break };
-                let got = self.take_metal(n, want, &mut booked);
+                let Some(n) = self.nearest_metal_within_two(s.alpha(), c) else { break };
+                let got = self.take_metal(s, n, want, &mut booked);
                 if got <= 0.0 {
                     // Below the cell's last bit of metal: round-off.
                     break;
@@ -121,9 +122,6 @@ impl ThermalSolver {
         }
         booked.evaporated_kg *= metal_mass;
         booked.evaporation_unremoved_kg = shortfall * metal_mass;
-        if booked.evaporated_kg > 0.0 {
-            self.interface_stale = true;
-        }
         booked
     }
 
@@ -131,17 +129,17 @@ impl ThermalSolver {
     /// holds at most), booking the volume in `booked.evaporated_kg` (cell
     /// volumes until the caller scales it) and the enthalpy it held; returns
     /// the volume taken.
-    fn take_metal(&mut self, c: usize, want: f64, booked: &mut Ledger) -> f64 {
-        let a = self.alpha[c];
+    fn take_metal(&self, s: &mut State, c: usize, want: f64, booked: &mut Ledger) -> f64 {
+        let a = s.alpha()[c];
         let taken = want.min(a);
         if taken <= 0.0 {
             return 0.0;
         }
         let after = if taken == a { 0.0 } else { a - taken };
-        let t = self.temperature[c];
+        let t = s.temperature[c];
         booked.vapour_enthalpy_j += (self.law.enthalpy(a, t) - self.law.enthalpy(after, t)) * self.grid.cell_volume();
         booked.evaporated_kg += a - after;
-        self.alpha[c] = after;
+        s.alpha_mut()[c] = after;
         a - after
     }
 
@@ -165,8 +163,7 @@ impl ThermalSolver {
 
     /// The first face neighbour of `c` (in face order) whose metal fraction
     /// no other neighbour's beats by `beats`.
-    fn first_neighbour_by(&self, c: usize, beats: impl Fn(f64, f64) -> bool) -> Option<usize> {
-        let alpha = &self.alpha;
+    fn first_neighbour_by(&self, alpha: &[f64], c: usize, beats: impl Fn(f64, f64) -> bool) -> Option<usize> {
         self.face_neighbours(c).fold(None, |best, n| match best {
             Some(b) if !beats(alpha[n], alpha[b]) => Some(b),
             _ => Some(n),
@@ -175,23 +172,23 @@ impl ThermalSolver {
 
     /// The first face neighbour of `c` with the most metal, when any holds
     /// metal.
-    fn fullest_neighbour(&self, c: usize) -> Option<usize> {
-        self.first_neighbour_by(c, |a, b| a > b).filter(|&n| self.alpha[n] > 0.0)
+    fn fullest_neighbour(&self, alpha: &[f64], c: usize) -> Option<usize> {
+        self.first_neighbour_by(alpha, c, |a, b| a > b).filter(|&n| alpha[n] > 0.0)
     }
 
     /// The nearest cell holding metal among those within two cells of `c`
     /// along every axis (ties: the fuller, then the first), when any does.
-    fn nearest_metal_within_two(&self, c: usize) -> Option<usize> {
+    fn nearest_metal_within_two(&self, alpha: &[f64], c: usize) -> Option<usize> {
         let g = self.grid;
         let at = |n: usize| [n % g.nx, (n / g.nx) % g.ny, n / g.plane()];
         let q = at(c);
         let mut best: Option<(usize, usize)> = None;
         for n in CellBox::around(q, 2, &g).cell_indices(&g) {
-            if self.alpha[n] <= 0.0 {
+            if alpha[n] <= 0.0 {
                 continue;
             }
             let d: usize = at(n).iter().zip(q).map(|(&a, b)| a.abs_diff(b).pow(2)).sum();
-            let better = best.is_none_or(|(bd, b)| d < bd || (d == bd && self.alpha[n] > self.alpha[b]));
+            let better = best.is_none_or(|(bd, b)| d < bd || (d == bd && alpha[n] > alpha[b]));
             if better {
                 best = Some((d, n));
             }
@@ -206,10 +203,9 @@ impl ThermalSolver {
     /// filled one hands its share up to it, a full cell under an empty one
     /// keeps it (the interface is on their common face). From an empty
     /// cell, its fullest face neighbour.
-    fn sink_target(&self, c: usize) -> SinkTarget {
-        let alpha = &self.alpha;
+    fn sink_target(&self, alpha: &[f64], c: usize) -> SinkTarget {
         if alpha[c] <= EMPTY {
-            return match self.fullest_neighbour(c) {
+            return match self.fullest_neighbour(alpha, c) {
                 Some(n) if alpha[n] > EMPTY => SinkTarget::Neighbour(n),
                 _ if alpha[c] > 0.0 => SinkTarget::Own,
                 _ => SinkTarget::Nowhere,
@@ -218,7 +214,7 @@ impl ThermalSolver {
         let mut at = c;
         loop {
             // The first emptiest neighbour in face order.
-            match self.first_neighbour_by(at, |a, b| a < b) {
+            match self.first_neighbour_by(alpha, at, |a, b| a < b) {
                 Some(n) if alpha[n] > EMPTY && alpha[n] < alpha[at] => at = n,
                 _ => break,
             }

@@ -12,10 +12,11 @@
 //! Newton tolerance. Unconditionally stable: dt is set by accuracy (the
 //! laser travel per step), not by the diffusion limit.
 
-use super::{Ledger, LossConstants, ThermalError, ThermalSolver};
+use super::{Energy, Ledger, LossConstants, ThermalError};
 use crate::mesh::BoxFace;
 use crate::native::cg::{pcg, CgWork, SpdSystem};
 use crate::native::reduce::sum3_indexed;
+use crate::native::state::State;
 use crate::scene::scan::BeamState;
 use rayon::prelude::*;
 
@@ -66,7 +67,7 @@ fn evaporation_at(evaporation: &[(f64, f64)], c: usize) -> (f64, f64) {
 /// Jacobi preconditioner (its diagonal `d0 + dt sum_f k_f / h^2`), for
 /// [`pcg`].
 struct Jacobian<'a> {
-    solver: &'a ThermalSolver,
+    solver: &'a Energy,
     d0: &'a [f64],
     face_total: &'a [f64],
     dt: f64,
@@ -86,7 +87,7 @@ impl SpdSystem for Jacobian<'_> {
     }
 }
 
-impl ThermalSolver {
+impl Energy {
     /// `out_c = sum_f k_f (x_nb - x_c)` over interior faces, W/m.
     fn face_sum_into(&self, x: &[f64], out: &mut [f64]) {
         let g = self.grid;
@@ -190,27 +191,28 @@ impl ThermalSolver {
     /// Advance by `dt` s with the backward-Euler step.
     pub fn step_implicit(
         &mut self,
+        s: &mut State,
         dt: f64,
         beam: &BeamState,
         settings: &ImplicitSettings,
     ) -> Result<(Ledger, ImplicitStats), ThermalError> {
-        self.refresh_if_stale();
-        let (absorbed_w, escaped_w) = self.deposit(beam)?;
+        self.refresh_if_stale(s);
+        let (absorbed_w, escaped_w) = self.deposit(s, beam)?;
         if !self.constant_k {
-            self.update_conductivity();
+            self.update_conductivity(s);
         }
-        let t_old = self.temperature.clone();
+        let t_old = s.temperature.clone();
         let losses = self.linearised_losses(&t_old);
         let bnd = self.boundary_terms();
-        let (t, stats) = self.newton(dt, &t_old, &losses, &bnd, settings)?;
+        let (t, stats) = self.newton(s, dt, &t_old, &losses, &bnd, settings)?;
         let mut ledger = self.implicit_ledger(dt, &t_old, &t, &losses, &bnd);
         ledger.absorbed_j = absorbed_w * dt;
         ledger.escaped_j = escaped_w * dt;
-        self.peak.par_iter_mut().zip(&t).for_each(|(pk, tc)| *pk = pk.max(*tc));
-        self.temperature = t;
-        ledger = ledger.add(self.remove_evaporated(dt, &t_old));
-        self.ledger = self.ledger.add(ledger);
-        self.clock = self.clock.after(dt);
+        s.peak.par_iter_mut().zip(&t).for_each(|(pk, tc)| *pk = pk.max(*tc));
+        s.temperature = t;
+        ledger = ledger.add(self.remove_evaporated(s, dt, &t_old));
+        s.ledger = s.ledger.add(ledger);
+        s.clock = s.clock.after(dt);
         Ok((ledger, stats))
     }
 
@@ -219,6 +221,7 @@ impl ThermalSolver {
     /// temperature at which every cell's residual is within the tolerance.
     fn newton(
         &self,
+        s: &State,
         dt: f64,
         t_old: &[f64],
         losses: &LinearLosses,
@@ -230,7 +233,8 @@ impl ThermalSolver {
         let inv_h2 = 1.0 / (g.cell_size * g.cell_size);
         let law = self.law;
         let (beta, loss0) = (&losses.beta, &losses.loss0);
-        let h_old: Vec<f64> = self.alpha.par_iter().zip(t_old).map(|(&a, &t)| law.enthalpy(a, t)).collect();
+        let alpha = s.alpha();
+        let h_old: Vec<f64> = alpha.par_iter().zip(t_old).map(|(&a, &t)| law.enthalpy(a, t)).collect();
         let face_total = self.face_totals();
         let mut t = t_old.to_vec();
         let mut r = vec![0.0; n];
@@ -243,7 +247,7 @@ impl ThermalSolver {
             self.face_sum_into(&t, &mut lap);
             let source = &self.source;
             r.par_iter_mut().zip(d0.par_iter_mut()).enumerate().for_each(|(c, (rc, dc))| {
-                let (a, tc) = (self.alpha[c], t[c]);
+                let (a, tc) = (alpha[c], t[c]);
                 *rc = law.enthalpy(a, tc) - h_old[c] - dt * (lap[c] * inv_h2 + source[c] - (beta[c] * tc + loss0[c]));
                 *dc = law.capacity(a, tc) + dt * beta[c];
             });
@@ -275,13 +279,13 @@ impl ThermalSolver {
             let mut jacobian = Jacobian { solver: self, d0: &d0, face_total: &face_total, dt, inv_h2 };
             stats.cg_iterations +=
                 pcg(&mut jacobian, &mut dx, &mut work, settings.cg_tolerance * norm0, settings.max_cg).iterations;
-            if !self.update_in_enthalpy(&mut t, &dx) {
+            if !self.update_in_enthalpy(alpha, &mut t, &dx) {
                 break;
             }
         }
         Err(ThermalError::NotConverged {
-            step: self.clock.steps() + 1,
-            time_s: self.clock.time() + dt,
+            step: s.clock.steps() + 1,
+            time_s: s.clock.time() + dt,
             iterations: stats.newton_iterations,
         })
     }
@@ -290,14 +294,14 @@ impl ThermalSolver {
     /// Comput. Struct. 80:9-21): `H_c += H'(T_c) dx_c`, then `T_c = H^-1`.
     /// Plain `T += dx` cycles across a narrow freezing range, where H'
     /// jumps. False when a cell's inversion failed.
-    fn update_in_enthalpy(&self, t: &mut [f64], dx: &[f64]) -> bool {
+    fn update_in_enthalpy(&self, alpha: &[f64], t: &mut [f64], dx: &[f64]) -> bool {
         let law = self.law;
         let failed = t
             .par_iter_mut()
             .zip(dx.par_iter())
             .enumerate()
             .map(|(c, (tc, d))| {
-                let a = self.alpha[c];
+                let a = alpha[c];
                 match law.solve(a, *tc, law.capacity(a, *tc) * d, 0.0) {
                     Some(x) => {
                         *tc = x;

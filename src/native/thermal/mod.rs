@@ -14,8 +14,16 @@
 //!
 //! The explicit step is stable for `dt < min(H'(T) h^2 / (6 k))`; see
 //! [`super::stability`]. No I/O happens here.
+//!
+//! [`Energy`] is the operator; it advances a [`State`] and keeps none of
+//! its own. Its parts, one file each: the explicit conduction step with the
+//! surface losses (here: one pass per z-plane, the losses fused into the
+//! cell update they linearise), the laser source (`deposit`), the implicit
+//! step (`implicit`), the enthalpy advection with the flow's fluxes
+//! (`advection`) and the evaporated metal's sink (`evaporation`).
 
 mod advection;
+mod deposit;
 mod evaporation;
 mod implicit;
 
@@ -23,17 +31,16 @@ pub use advection::AdvectionFluxes;
 
 pub use implicit::{ImplicitSettings, ImplicitStats};
 
-use super::clock::Clock;
 use super::interface::{first_metal_from_top, surface_density, ColumnSurfaces};
-use super::laser::{Beam, CUT_RADII};
-use super::optics::{beam_rays, trace, Absorption, RefractiveIndex, TraceSettings};
+use super::laser::Beam;
+use super::optics::Absorption;
+pub use super::state::Ledger;
+use super::state::State;
 use crate::material::thermal::ThermalLaw;
 use crate::material::vapour::Vapour;
-use crate::mesh::{BoxFace, CellBox, Grid};
+use crate::mesh::{BoxFace, Grid};
 use crate::scene::scan::BeamState;
-use crate::scene::schema::Deposition;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 /// Stefan-Boltzmann constant, W/(m2 K4).
 pub const STEFAN_BOLTZMANN: f64 = 5.670_374_419e-8;
@@ -116,101 +123,6 @@ pub struct ThermalSetup {
     pub boundaries: [Boundary; 6],
 }
 
-/// Energy booked over one step or a whole run, J.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct Ledger {
-    /// Laser energy put into cells.
-    pub absorbed_j: f64,
-    /// Radiated away (negative if the surface absorbs from warmer ambient).
-    pub radiated_j: f64,
-    /// Convected away.
-    pub convected_j: f64,
-    /// Entered through fixed-temperature box faces.
-    pub boundary_in_j: f64,
-    /// Carried in by the flow through open box sides (negative: out).
-    #[serde(default)]
-    pub advected_in_j: f64,
-    /// Taken away by evaporation (the heat of vaporisation of the
-    /// evaporated metal).
-    #[serde(default)]
-    pub evaporated_j: f64,
-    /// Enthalpy of the unresolved metal fragments removed as spatter
-    /// ([`ThermalSolver::remove_metal`]).
-    #[serde(default)]
-    pub debris_j: f64,
-    /// Laser energy that was not absorbed: reflected out of the box or left
-    /// in rays past the bounce limit (Fresnel absorption only; not part of
-    /// the stored energy).
-    #[serde(default)]
-    pub escaped_j: f64,
-    /// Metal that evaporated and left the metal fraction, kg
-    /// ([`evaporation`]: the heat `evaporated_j` took, over L_v).
-    #[serde(default)]
-    pub evaporated_kg: f64,
-    /// Sensible and latent enthalpy the evaporated metal carried off (the
-    /// metal's enthalpy at its cell's temperature less that of the gas that
-    /// took its place; the heat of vaporisation is `evaporated_j`), J.
-    #[serde(default)]
-    pub vapour_enthalpy_j: f64,
-    /// Evaporated mass the sink found no metal for within two cells (zero
-    /// while every evaporating cell has metal within reach), and the shares
-    /// below 1e-17 cell volumes, which would leave a metal fraction
-    /// unchanged (a cold surface's), kg. With it,
-    /// `evaporated_kg + evaporation_unremoved_kg` is `evaporated_j / L_v`
-    /// but for the cells whose linearised loss was negative (a cell that
-    /// cooled by more than about T^2 / (L_v M / R) in one step gains heat
-    /// there, and no metal condenses).
-    #[serde(default)]
-    pub evaporation_unremoved_kg: f64,
-}
-
-impl Ledger {
-    fn add(self, o: Ledger) -> Ledger {
-        Ledger {
-            absorbed_j: self.absorbed_j + o.absorbed_j,
-            radiated_j: self.radiated_j + o.radiated_j,
-            convected_j: self.convected_j + o.convected_j,
-            boundary_in_j: self.boundary_in_j + o.boundary_in_j,
-            advected_in_j: self.advected_in_j + o.advected_in_j,
-            evaporated_j: self.evaporated_j + o.evaporated_j,
-            debris_j: self.debris_j + o.debris_j,
-            escaped_j: self.escaped_j + o.escaped_j,
-            evaporated_kg: self.evaporated_kg + o.evaporated_kg,
-            vapour_enthalpy_j: self.vapour_enthalpy_j + o.vapour_enthalpy_j,
-            evaporation_unremoved_kg: self.evaporation_unremoved_kg + o.evaporation_unremoved_kg,
-        }
-    }
-
-    /// What was booked since `before` (an earlier state of the same ledger).
-    pub fn since(self, before: Ledger) -> Ledger {
-        Ledger {
-            absorbed_j: self.absorbed_j - before.absorbed_j,
-            radiated_j: self.radiated_j - before.radiated_j,
-            convected_j: self.convected_j - before.convected_j,
-            boundary_in_j: self.boundary_in_j - before.boundary_in_j,
-            advected_in_j: self.advected_in_j - before.advected_in_j,
-            evaporated_j: self.evaporated_j - before.evaporated_j,
-            debris_j: self.debris_j - before.debris_j,
-            escaped_j: self.escaped_j - before.escaped_j,
-            evaporated_kg: self.evaporated_kg - before.evaporated_kg,
-            vapour_enthalpy_j: self.vapour_enthalpy_j - before.vapour_enthalpy_j,
-            evaporation_unremoved_kg: self.evaporation_unremoved_kg - before.evaporation_unremoved_kg,
-        }
-    }
-
-    /// Net energy that should now be stored above the initial state, J.
-    pub fn net_in_j(&self) -> f64 {
-        self.absorbed_j
-            - self.radiated_j
-            - self.convected_j
-            - self.evaporated_j
-            - self.vapour_enthalpy_j
-            - self.debris_j
-            + self.boundary_in_j
-            + self.advected_in_j
-    }
-}
-
 /// Why a step failed.
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
 pub enum ThermalError {
@@ -228,18 +140,23 @@ pub enum ThermalError {
     Setup(String),
 }
 
-/// The explicit conduction solver.
-pub struct ThermalSolver {
+/// The energy equation's operator: the laser, conduction, the surface
+/// losses, evaporation and the enthalpy advection, applied to a [`State`].
+/// It holds the scene's settings, work buffers and what it derives from
+/// the state's metal fraction (|grad alpha|, the beam's columns, the face
+/// conductances), derived again whenever the state's alpha generation
+/// changes ([`State::alpha_mut`]); nothing in it needs saving.
+pub struct Energy {
     grid: Grid,
     law: ThermalLaw,
     beam: Beam,
     losses: SurfaceLosses,
     boundaries: [Boundary; 6],
-    alpha: Vec<f64>,
+    /// The alpha generation the interface geometry below was derived from.
+    interface_of: u64,
     surface: Vec<f64>,
     columns: ColumnSurfaces,
     first_hit: Vec<Option<usize>>,
-    temperature: Vec<f64>,
     next: Vec<f64>,
     conductivity: Vec<f64>,
     /// Harmonic-mean conductance of the +x, +y, +z face of each cell,
@@ -249,21 +166,22 @@ pub struct ThermalSolver {
     inverse_capacity: Option<Vec<f64>>,
     source: Vec<f64>,
     touched: Vec<usize>,
-    peak: Vec<f64>,
     constant_k: bool,
-    /// Simulated time and steps (advanced by the step only).
-    clock: Clock,
-    /// Energy booked since the start.
-    pub ledger: Ledger,
-    initial_enthalpy_j: f64,
     advection: advection::AdvectionWork,
     /// How the laser is absorbed.
     absorption: Absorption,
     /// Power per cell of the last trace, W (Fresnel absorption only).
     traced: Vec<f64>,
-    /// The metal fraction changed (evaporation) since the interface
-    /// geometry was derived from it; the next step refreshes it first.
-    interface_stale: bool,
+}
+
+/// The conduction solver: the energy equation alone on its own state (the
+/// conduction-only melt stage, the surface stage's consolidation and the
+/// verification cases).
+pub struct ThermalSolver {
+    /// The fields.
+    pub state: State,
+    /// The operator.
+    pub energy: Energy,
 }
 
 #[inline]
@@ -276,19 +194,99 @@ fn harmonic(a: f64, b: f64) -> f64 {
 }
 
 impl ThermalSolver {
+    /// The state of `setup` at rest and its operator; the ledger's
+    /// reference is the enthalpy stored now.
     pub fn new(setup: ThermalSetup) -> Result<ThermalSolver, ThermalError> {
-        let grid = setup.grid;
+        let ThermalSetup { grid, alpha, temperature, law, beam, losses, boundaries } = setup;
+        let mut state = State::new(grid, alpha, temperature).map_err(|e| ThermalError::Setup(e.to_string()))?;
+        let energy = Energy::new(&state, law, beam, losses, boundaries)?;
+        state.initial_enthalpy_j = energy.stored_enthalpy_j(&state);
+        Ok(ThermalSolver { state, energy })
+    }
+
+    /// Advance by `dt` s with the beam in state `beam` (mid-step).
+    pub fn step(&mut self, dt: f64, beam: &BeamState) -> Result<Ledger, ThermalError> {
+        self.energy.step(&mut self.state, dt, beam)
+    }
+
+    /// Advance by `dt` s with the backward-Euler step.
+    pub fn step_implicit(
+        &mut self,
+        dt: f64,
+        beam: &BeamState,
+        settings: &ImplicitSettings,
+    ) -> Result<(Ledger, ImplicitStats), ThermalError> {
+        self.energy.step_implicit(&mut self.state, dt, beam, settings)
+    }
+
+    pub fn grid(&self) -> &Grid {
+        self.state.grid()
+    }
+    pub fn temperature(&self) -> &[f64] {
+        &self.state.temperature
+    }
+    pub fn peak_temperature(&self) -> &[f64] {
+        &self.state.peak
+    }
+    pub fn alpha(&self) -> &[f64] {
+        self.state.alpha()
+    }
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.state.time()
+    }
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.state.steps()
+    }
+    pub fn law(&self) -> &ThermalLaw {
+        self.energy.law()
+    }
+    /// [`Energy::surface`].
+    pub fn surface(&self) -> &[f64] {
+        self.energy.surface()
+    }
+    /// How the laser is absorbed (constant absorptivity by default).
+    pub fn set_absorption(&mut self, absorption: Absorption) {
+        self.energy.set_absorption(absorption);
+    }
+    /// Replace a boundary condition (e.g. analytic values for a verification run).
+    pub fn set_boundary(&mut self, face: BoxFace, b: Boundary) {
+        self.energy.set_boundary(face, b);
+    }
+    /// [`Energy::stored_enthalpy_j`].
+    pub fn stored_enthalpy_j(&self) -> f64 {
+        self.energy.stored_enthalpy_j(&self.state)
+    }
+    /// [`Energy::latent_enthalpy_j`].
+    pub fn latent_enthalpy_j(&self) -> f64 {
+        self.energy.latent_enthalpy_j(&self.state)
+    }
+    /// [`Energy::melt_fraction`].
+    pub fn melt_fraction(&self) -> Vec<f64> {
+        self.energy.melt_fraction(&self.state)
+    }
+    /// [`Energy::balance_error`].
+    pub fn balance_error(&self) -> f64 {
+        self.energy.balance_error(&self.state)
+    }
+}
+
+impl Energy {
+    /// The operator for `state`'s grid, its interface geometry derived from
+    /// the state's metal fraction.
+    pub fn new(
+        state: &State,
+        law: ThermalLaw,
+        beam: Beam,
+        losses: SurfaceLosses,
+        boundaries: [Boundary; 6],
+    ) -> Result<Energy, ThermalError> {
+        let grid = *state.grid();
         let n = grid.cells();
-        if setup.alpha.len() != n || setup.temperature.len() != n {
-            return Err(ThermalError::Setup(format!(
-                "alpha has {} and temperature {} values for {n} cells",
-                setup.alpha.len(),
-                setup.temperature.len()
-            )));
-        }
         let face_sizes =
             [grid.ny * grid.nz, grid.ny * grid.nz, grid.nx * grid.nz, grid.nx * grid.nz, grid.plane(), grid.plane()];
-        for (f, b) in setup.boundaries.iter().enumerate() {
+        for (f, b) in boundaries.iter().enumerate() {
             if let Boundary::FixedField(v) = b {
                 if v.len() != face_sizes[f] {
                     return Err(ThermalError::Setup(format!(
@@ -299,81 +297,48 @@ impl ThermalSolver {
                 }
             }
         }
-        let surface = surface_density(&grid, &setup.alpha);
+        let (alpha, temperature) = (state.alpha(), &state.temperature);
+        let surface = surface_density(&grid, alpha);
         let columns = ColumnSurfaces::new(&grid, &surface);
-        let first_hit = first_metal_from_top(&grid, &setup.alpha);
-        let law = setup.law;
+        let first_hit = first_metal_from_top(&grid, alpha);
         let constant_k = law.constant_conductivity();
         let conductivity: Vec<f64> =
-            setup.alpha.iter().zip(&setup.temperature).map(|(&a, &t)| law.cell_conductivity(a, t)).collect();
-        let mut s = ThermalSolver {
+            alpha.iter().zip(temperature).map(|(&a, &t)| law.cell_conductivity(a, t)).collect();
+        let mut e = Energy {
             grid,
             law,
-            beam: setup.beam,
-            losses: setup.losses,
-            boundaries: setup.boundaries,
-            peak: setup.temperature.clone(),
+            beam,
+            losses,
+            boundaries,
+            interface_of: state.alpha_generation(),
             next: vec![0.0; n],
             source: vec![0.0; n],
             touched: Vec::new(),
-            alpha: setup.alpha,
             surface,
             columns,
             first_hit,
-            temperature: setup.temperature,
             conductivity,
             face_k: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             inverse_capacity: None,
             constant_k,
-            clock: Clock::default(),
-            ledger: Ledger::default(),
-            initial_enthalpy_j: 0.0,
             advection: advection::AdvectionWork::default(),
             absorption: Absorption::Constant,
             traced: Vec::new(),
-            interface_stale: false,
         };
-        s.initial_enthalpy_j = s.stored_enthalpy_j();
-        s.update_face_conductances();
+        e.update_face_conductances();
         if law.constant_capacity() {
-            s.inverse_capacity = Some(
-                s.alpha
+            e.inverse_capacity = Some(
+                alpha
                     .iter()
                     .map(|&a| 1.0 / (a * law.metal_density * law.specific_heat[0] + (1.0 - a) * law.gas_capacity))
                     .collect(),
             );
         }
-        Ok(s)
+        Ok(e)
     }
 
     pub fn grid(&self) -> &Grid {
         &self.grid
-    }
-    pub fn temperature(&self) -> &[f64] {
-        &self.temperature
-    }
-    pub fn peak_temperature(&self) -> &[f64] {
-        &self.peak
-    }
-    /// Simulated time and steps.
-    pub fn clock(&self) -> Clock {
-        self.clock
-    }
-    /// Simulated time, s.
-    pub fn time(&self) -> f64 {
-        self.clock.time()
-    }
-    /// Steps taken.
-    pub fn steps(&self) -> u64 {
-        self.clock.steps()
-    }
-    /// Set the clock at the end of a stage step that took several solver
-    /// steps (the stage stepper's sub-steps, [`Clock`]).
-    pub(crate) fn end_stage_step(&mut self, clock: Clock) {
-        self.clock = clock;
-    }
-    pub fn alpha(&self) -> &[f64] {
-        &self.alpha
     }
     pub fn law(&self) -> &ThermalLaw {
         &self.law
@@ -405,98 +370,72 @@ impl ThermalSolver {
         self.boundaries[face.index()] = b;
     }
 
-    /// Overwrite the state (resume from a checkpoint). The ledger's initial
-    /// enthalpy is kept from `initial_enthalpy_j`.
-    pub fn restore(
-        &mut self,
-        temperature: Vec<f64>,
-        peak: Vec<f64>,
-        clock: Clock,
-        ledger: Ledger,
-        initial_enthalpy_j: f64,
-    ) -> Result<(), ThermalError> {
-        if temperature.len() != self.grid.cells() || peak.len() != self.grid.cells() {
-            return Err(ThermalError::Setup("checkpoint size does not match the grid".into()));
-        }
-        self.temperature = temperature;
-        self.peak = peak;
-        self.clock = clock;
-        self.ledger = ledger;
-        self.initial_enthalpy_j = initial_enthalpy_j;
-        if !self.constant_k {
-            self.update_conductivity();
-        }
-        Ok(())
-    }
-
-    /// Take the metal out of `cells` (whole-grid indices), leaving gas at
-    /// the same temperature, and book the enthalpy it held as
+    /// Take the metal out of `cells` (whole-grid indices) of `s`, leaving
+    /// gas at the same temperature, and book the enthalpy it held as
     /// [`Ledger::debris_j`]. Returns the metal volume removed, cell volumes.
-    pub fn remove_metal(&mut self, cells: &[usize]) -> f64 {
+    pub fn remove_metal(&mut self, s: &mut State, cells: &[usize]) -> f64 {
         let v = self.grid.cell_volume();
         let law = self.law;
         let mut volume = 0.0;
         let mut enthalpy = 0.0;
-        for &c in cells {
-            let (a, t) = (self.alpha[c], self.temperature[c]);
+        let temperature: Vec<f64> = cells.iter().map(|&c| s.temperature[c]).collect();
+        let alpha = s.alpha_mut();
+        for (&c, &t) in cells.iter().zip(&temperature) {
+            let a = alpha[c];
             volume += a;
             enthalpy += (law.enthalpy(a, t) - law.enthalpy(0.0, t)) * v;
-            self.alpha[c] = 0.0;
+            alpha[c] = 0.0;
         }
-        self.ledger.debris_j += enthalpy;
-        self.refresh_interface();
+        s.ledger.debris_j += enthalpy;
+        self.refresh_interface(s);
         volume
     }
 
-    /// Enthalpy at the start, J.
-    pub fn initial_enthalpy_j(&self) -> f64 {
-        self.initial_enthalpy_j
-    }
-
-    /// Total stored enthalpy (sensible + latent), J.
-    pub fn stored_enthalpy_j(&self) -> f64 {
+    /// Total stored enthalpy (sensible + latent) of `s`, J.
+    pub fn stored_enthalpy_j(&self, s: &State) -> f64 {
         let v = self.grid.cell_volume();
         let law = self.law;
-        crate::native::reduce::sum_zip(&self.alpha, &self.temperature, |a, t| law.enthalpy(a, t)) * v
+        crate::native::reduce::sum_zip(s.alpha(), &s.temperature, |a, t| law.enthalpy(a, t)) * v
     }
 
     /// Latent part of the stored enthalpy, J.
-    pub fn latent_enthalpy_j(&self) -> f64 {
+    pub fn latent_enthalpy_j(&self, s: &State) -> f64 {
         let v = self.grid.cell_volume();
         let law = self.law;
-        crate::native::reduce::sum_zip(&self.alpha, &self.temperature, |a, t| law.latent_enthalpy(a, t)) * v
+        crate::native::reduce::sum_zip(s.alpha(), &s.temperature, |a, t| law.latent_enthalpy(a, t)) * v
     }
 
     /// Melt fraction alpha_m = alpha f_l(T) per cell (Eq. 18).
-    pub fn melt_fraction(&self) -> Vec<f64> {
-        self.alpha.iter().zip(&self.temperature).map(|(&a, &t)| a * self.law.liquid_fraction(t)).collect()
+    pub fn melt_fraction(&self, s: &State) -> Vec<f64> {
+        s.alpha().iter().zip(&s.temperature).map(|(&a, &t)| a * self.law.liquid_fraction(t)).collect()
     }
 
     /// Relative energy-balance error |E - E0 - net_in| / max(absorbed, |net_in|, tiny).
-    pub fn balance_error(&self) -> f64 {
-        self.balance_error_at(self.stored_enthalpy_j())
+    pub fn balance_error(&self, s: &State) -> f64 {
+        self.balance_error_at(s, self.stored_enthalpy_j(s))
     }
 
     /// [`Self::balance_error`] for an already computed [`Self::stored_enthalpy_j`].
-    pub fn balance_error_at(&self, stored_enthalpy_j: f64) -> f64 {
-        let stored = stored_enthalpy_j - self.initial_enthalpy_j;
-        let net = self.ledger.net_in_j();
-        let scale = self.ledger.absorbed_j.abs().max(net.abs()).max(self.ledger.boundary_in_j.abs()).max(1e-300);
+    pub fn balance_error_at(&self, s: &State, stored_enthalpy_j: f64) -> f64 {
+        let stored = stored_enthalpy_j - s.initial_enthalpy_j;
+        let net = s.ledger.net_in_j();
+        let scale = s.ledger.absorbed_j.abs().max(net.abs()).max(s.ledger.boundary_in_j.abs()).max(1e-300);
         (stored - net).abs() / scale
     }
 
-    /// Derive the interface geometry again when evaporation changed alpha.
-    fn refresh_if_stale(&mut self) {
-        if self.interface_stale {
-            self.refresh_interface();
+    /// Derive the interface geometry again when the state's metal fraction
+    /// is not the one it was derived from (evaporation, a resume).
+    pub fn refresh_if_stale(&mut self, s: &State) {
+        if self.interface_of != s.alpha_generation() {
+            self.refresh_interface(s);
         }
     }
 
-    fn update_conductivity(&mut self) {
+    fn update_conductivity(&mut self, s: &State) {
         let law = self.law;
         self.conductivity
             .par_iter_mut()
-            .zip(self.alpha.par_iter().zip(self.temperature.par_iter()))
+            .zip(s.alpha().par_iter().zip(s.temperature.par_iter()))
             .for_each(|(k, (&a, &t))| *k = law.cell_conductivity(a, t));
         self.update_face_conductances();
     }
@@ -538,155 +477,45 @@ impl ThermalSolver {
         );
     }
 
-    /// Put the laser's heat for this step into `source` (W/m3); returns the
-    /// power absorbed and the power that escaped (reflected out of the box,
-    /// Fresnel absorption only), W.
-    fn deposit(&mut self, beam: &BeamState) -> Result<(f64, f64), ThermalError> {
-        for &c in &self.touched {
-            self.source[c] = 0.0;
-        }
-        self.touched.clear();
-        if beam.power <= 0.0 {
-            return Ok((0.0, 0.0));
-        }
-        if let Absorption::Fresnel { index, rays, settings } = self.absorption {
-            return self.deposit_traced(beam, index, rays, &settings);
-        }
-        if self.beam.absorptivity <= 0.0 {
-            return Ok((0.0, 0.0));
-        }
-        let g = self.grid;
-        let h = g.cell_size;
-        let reach = CUT_RADII * self.beam.max_radius(0.0, g.extent()[2]);
-        let range = |centre: f64, n: usize| {
-            let lo = ((centre - reach) / h).floor().max(0.0) as usize;
-            let hi = (((centre + reach) / h).ceil().max(0.0) as usize).min(n);
-            lo..hi
-        };
-        let (ir, jr) = (range(beam.position[0], g.nx), range(beam.position[1], g.ny));
-        let mut absorbed = 0.0;
-        let v = g.cell_volume();
-        for j in jr {
-            for i in ir.clone() {
-                let [x, y, _] = g.centre(i, j, 0);
-                match self.beam.deposition {
-                    Deposition::Interface => {
-                        for &(c, a) in self.columns.column(&g, i, j) {
-                            let z = (c / g.plane()) as f64 * h + 0.5 * h;
-                            let q = a * self.beam.flux(beam.power, beam.position, x, y, z);
-                            if q > 0.0 {
-                                self.source[c] = q;
-                                self.touched.push(c);
-                                absorbed += q * v;
-                            }
-                        }
-                    }
-                    Deposition::FirstHit => {
-                        if let Some(c) = self.first_hit[i + g.nx * j] {
-                            let z = (c / g.plane()) as f64 * h + h;
-                            let q = self.beam.flux(beam.power, beam.position, x, y, z) / h;
-                            if q > 0.0 {
-                                self.source[c] = q;
-                                self.touched.push(c);
-                                absorbed += q * v;
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        Ok((absorbed, 0.0))
-    }
-
-    /// The laser by ray tracing (docs/physics.md#ray-traced-fresnel-absorption):
-    /// `rays` rays of the beam from the top of the box, traced on the
-    /// current alpha; each cell's traced power becomes its source.
-    fn deposit_traced(
-        &mut self,
-        beam: &BeamState,
-        index: RefractiveIndex,
-        rays: usize,
-        settings: &TraceSettings,
-    ) -> Result<(f64, f64), ThermalError> {
-        let g = self.grid;
-        let bundle = beam_rays(&self.beam, beam.power, beam.position, g.extent()[2], rays);
-        let ledger = trace(&g, &self.alpha, &bundle, index, settings, &mut self.traced)
-            .map_err(|e| ThermalError::Setup(format!("ray tracing: {e}")))?;
-        let v = g.cell_volume();
-        let mut traced = std::mem::take(&mut self.traced);
-        for (c, p) in traced.iter_mut().enumerate() {
-            if *p != 0.0 {
-                let to = self.metal_under(c);
-                self.source[to] += *p / v;
-                self.touched.push(to);
-                *p = 0.0;
-            }
-        }
-        self.traced = traced;
-        Ok((ledger.absorbed_w, ledger.escaped_w))
-    }
-
-    /// The cell that takes the power absorbed at a surface hit in cell `c`:
-    /// `c` itself when at least half full, else the fullest of its 26
-    /// neighbours (the first in index order among equals). The tracer hits
-    /// a cell under half full only when such a neighbour exists (it passes
-    /// dust, `optics::trace`). A hit in a mostly gas cell (a plane near the
-    /// bottom of a cell of alpha 1e-5 that the flow left above the surface)
-    /// would otherwise heat gas-sized heat capacity: the `first_hit` rule
-    /// of the constant model, applied to the traced hits
-    /// (docs/physics.md#ray-traced-fresnel-absorption).
-    fn metal_under(&self, c: usize) -> usize {
-        if self.alpha[c] >= 0.5 {
-            return c;
-        }
-        let g = self.grid;
-        CellBox::around(g.cell_of(c), 1, &g).cell_indices(&g).fold(c, |best, n| {
-            if self.alpha[n] > self.alpha[best] {
-                n
-            } else {
-                best
-            }
-        })
-    }
-
-    /// Advance by `dt` s with the beam in state `beam` (taken at mid-step by the caller).
-    pub fn step(&mut self, dt: f64, beam: &BeamState) -> Result<Ledger, ThermalError> {
-        self.refresh_if_stale();
-        let (absorbed_w, escaped_w) = self.deposit(beam)?;
+    /// Advance `s` by `dt` s with the beam in state `beam` (taken at
+    /// mid-step by the caller).
+    pub fn step(&mut self, s: &mut State, dt: f64, beam: &BeamState) -> Result<Ledger, ThermalError> {
+        self.refresh_if_stale(s);
+        let (absorbed_w, escaped_w) = self.deposit(s, beam)?;
         if !self.constant_k {
-            self.update_conductivity();
+            self.update_conductivity(s);
         }
         let g = self.grid;
         let plane = g.plane();
         let mut next = std::mem::take(&mut self.next);
-        let mut peak = std::mem::take(&mut self.peak);
+        let mut peak = std::mem::take(&mut s.peak);
         let planes: Vec<Result<Ledger, (usize, usize, usize, f64)>> = next
             .par_chunks_mut(plane)
             .zip(peak.par_chunks_mut(plane))
             .enumerate()
-            .map(|(k, (out, pk))| self.plane_update_dispatch(k, dt, out, pk))
+            .map(|(k, (out, pk))| self.plane_update_dispatch(s, k, dt, out, pk))
             .collect();
         // The planes' ledgers added in plane order: the same sum for any
         // thread count (the first unstable plane is the one reported).
         let outcome = planes.into_iter().try_fold(Ledger::default(), |a, b| b.map(|b| a.add(b)));
         self.next = next;
-        self.peak = peak;
+        s.peak = peak;
         match outcome {
             Ok(mut l) => {
-                std::mem::swap(&mut self.temperature, &mut self.next);
+                std::mem::swap(&mut s.temperature, &mut self.next);
                 l.absorbed_j = absorbed_w * dt;
                 l.escaped_j = escaped_w * dt;
                 // `next` holds the temperatures the step started from.
                 let t_old = std::mem::take(&mut self.next);
-                l = l.add(self.remove_evaporated(dt, &t_old));
+                l = l.add(self.remove_evaporated(s, dt, &t_old));
                 self.next = t_old;
-                self.ledger = self.ledger.add(l);
-                self.clock = self.clock.after(dt);
+                s.ledger = s.ledger.add(l);
+                s.clock = s.clock.after(dt);
                 Ok(l)
             }
             Err((i, j, k, t)) => Err(ThermalError::Unstable {
-                step: self.clock.steps() + 1,
-                time_s: self.clock.time() + dt,
+                step: s.clock.steps() + 1,
+                time_s: s.clock.time() + dt,
                 i,
                 j,
                 k,
@@ -738,6 +567,7 @@ impl ThermalSolver {
     /// contract into FMA, so results are bit-identical either way).
     fn plane_update_dispatch(
         &self,
+        s: &State,
         k: usize,
         dt: f64,
         out: &mut [f64],
@@ -747,28 +577,30 @@ impl ThermalSolver {
         {
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                 // SAFETY: the features the function is compiled for were just detected.
-                return unsafe { self.plane_update_avx2(k, dt, out, peak) };
+                return unsafe { self.plane_update_avx2(s, k, dt, out, peak) };
             }
         }
-        self.plane_update(k, dt, out, peak)
+        self.plane_update(s, k, dt, out, peak)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn plane_update_avx2(
         &self,
+        s: &State,
         k: usize,
         dt: f64,
         out: &mut [f64],
         peak: &mut [f64],
     ) -> Result<Ledger, (usize, usize, usize, f64)> {
-        self.plane_update(k, dt, out, peak)
+        self.plane_update(s, k, dt, out, peak)
     }
 
     /// New temperatures of plane `k` into `out`; returns the energy booked.
     #[inline(always)]
     fn plane_update(
         &self,
+        s: &State,
         k: usize,
         dt: f64,
         out: &mut [f64],
@@ -779,7 +611,7 @@ impl ThermalSolver {
         let h = g.cell_size;
         let inv_h2 = 1.0 / (h * h);
         let v = g.cell_volume();
-        let t = &self.temperature;
+        let t = &s.temperature;
         let kk = &self.conductivity;
         let law = &self.law;
         let LossConstants { eps_sigma, hc, t_ref, t_ref4 } = self.losses.constants();
@@ -829,7 +661,7 @@ impl ThermalSolver {
             // general solver for the cells it could not take.
             let row = &mut out[j * nx..(j + 1) * nx];
             let prow = &mut peak[j * nx..(j + 1) * nx];
-            let arow = &self.alpha[base..base + nx];
+            let arow = &s.alpha()[base..base + nx];
             let srow = &self.surface[base..base + nx];
             let qrow = &self.source[base..base + nx];
             let icap = self.inverse_capacity.as_ref().map(|v| &v[base..base + nx]);
