@@ -717,3 +717,93 @@ impl Energy {
         Ok(ledger)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::TI64_LITERATURE;
+    use crate::scene::schema::Deposition;
+
+    fn setup(grid: Grid, alpha: Vec<f64>) -> ThermalSetup {
+        let m = TI64_LITERATURE;
+        ThermalSetup {
+            grid,
+            temperature: vec![400.0; grid.cells()],
+            alpha,
+            law: ThermalLaw::new(&m, true),
+            beam: Beam {
+                radius: 8e-6,
+                absorptivity: 0.5,
+                wavelength: 1.07e-6,
+                focus_height: 18e-6,
+                deposition: Deposition::FirstHit,
+            },
+            losses: SurfaceLosses {
+                emissivity: m.emissivity,
+                convection_coefficient: m.convection_coefficient,
+                ambient_temperature: m.ambient_temperature,
+                evaporation: None,
+            },
+            boundaries: std::array::from_fn(|_| Boundary::Adiabatic),
+        }
+    }
+
+    /// The operator derives its interface geometry (the beam's first metal
+    /// cells, |grad alpha|, the face conductances) from the state's metal
+    /// fraction. After the state's alpha is changed from outside, the next
+    /// step must give the bits an operator built fresh on the changed state
+    /// gives, and not those of the old geometry.
+    #[test]
+    fn a_changed_metal_fraction_is_stepped_as_a_fresh_operator_steps_it() {
+        let grid = Grid { nx: 8, ny: 6, nz: 8, cell_size: 4e-6 };
+        let mut alpha = vec![0.0; grid.cells()];
+        for (c, a) in alpha.iter_mut().enumerate() {
+            let k = c / grid.plane();
+            *a = if k < 4 {
+                1.0
+            } else if k == 4 {
+                0.5
+            } else {
+                0.0
+            };
+        }
+        let beam = BeamState { position: [16e-6, 12e-6], power: 40.0, direction: [1.0, 0.0], speed: 0.0 };
+        let dt = 2e-8;
+        let mut run = ThermalSolver::new(setup(grid, alpha.clone())).expect("setup");
+        for _ in 0..5 {
+            run.step(dt, &beam).expect("stable");
+        }
+        let unchanged = {
+            let mut s = run.state.clone();
+            let mut e =
+                Energy::new(&s, run.energy.law, run.energy.beam, run.energy.losses, run.energy.boundaries.clone())
+                    .expect("operator");
+            e.step(&mut s, dt, &beam).expect("stable");
+            s.temperature
+        };
+        // The metal under the beam loses its top: the column's first metal
+        // cell moves down a cell.
+        for k in 3..5 {
+            for (i, j) in [(3, 2), (3, 3), (4, 2), (4, 3)] {
+                run.state.alpha_mut()[grid.index(i, j, k)] = 0.0;
+            }
+        }
+        let mut fresh = ThermalSolver {
+            state: run.state.clone(),
+            energy: Energy::new(
+                &run.state,
+                run.energy.law,
+                run.energy.beam,
+                run.energy.losses,
+                run.energy.boundaries.clone(),
+            )
+            .expect("operator"),
+        };
+        run.step(dt, &beam).expect("stable");
+        fresh.step(dt, &beam).expect("stable");
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&run.state.temperature), bits(&fresh.state.temperature));
+        assert_eq!(bits(run.energy.surface()), bits(fresh.energy.surface()));
+        assert_ne!(bits(&run.state.temperature), bits(&unchanged), "the change of alpha changed nothing");
+    }
+}
