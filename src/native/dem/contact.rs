@@ -29,8 +29,9 @@
 //! - `beta = ln e / sqrt(ln^2 e + pi^2)`; `Y* = 1/((1-nu^2)/E + (1-nu^2)/E)`,
 //!   `G* = 1/(2(2-nu)(1+nu)/E + 2(2-nu)(1+nu)/E)` (`mech_param_gran.h`).
 
-use crate::mesh::vector::{add, cross, dot, norm, scale, sub};
+use crate::mesh::vector::v3;
 use crate::scene::deposit::RollingModel;
+use nalgebra::Vector3;
 
 /// sqrt(5/6), as in LIGGGHTS.
 const SQRT_FIVE_OVER_SIX: f64 = 0.912_870_929_175_276_9;
@@ -126,13 +127,13 @@ pub(crate) struct ContactOut {
 /// One Hertz/history/rolling contact, updating its history.
 #[inline(always)]
 pub(crate) fn contact_force(m: &Model, c: &Contact, h: &mut History) -> ContactOut {
-    let en = c.en;
-    let vn = dot(c.vr, en);
-    let vt = sub(c.vr, scale(en, vn));
+    let (en, vr, wi, wj) = (v3(c.en), v3(c.vr), v3(c.wi), v3(c.wj));
+    let vn = vr.dot(&en);
+    let vt = vr - en * vn;
     let (cri, crj) = (c.radi - 0.5 * c.deltan, c.radj - 0.5 * c.deltan);
     // surface_model_default.h: wr = (cri wi + crj wj)/r, vtr = vt - wr x delta
-    let wsum = if c.is_wall { scale(c.wi, cri) } else { add(scale(c.wi, cri), scale(c.wj, crj)) };
-    let vtr = sub(vt, cross(wsum, en));
+    let wsum = if c.is_wall { wi * cri } else { wi * cri + wj * crj };
+    let vtr = vt - wsum.cross(&en);
 
     let sqrtval = (c.reff * c.deltan).sqrt();
     let sn = 2.0 * m.ystar * sqrtval;
@@ -143,46 +144,46 @@ pub(crate) fn contact_force(m: &Model, c: &Contact, h: &mut History) -> ContactO
     let gamman = m.damp * (sn * c.meff).sqrt();
     let gammat = gamman * m.st_over_sn_sqrt;
     let fn_ = kn * c.deltan - gamman * vn;
-    let mut f = scale(en, fn_);
+    let mut f = en * fn_;
 
     // tangential history
-    let sh = add(h.shear, scale(vtr, m.dt));
-    let rsht = dot(sh, en);
-    let sh = sub(sh, scale(en, rsht));
-    let shrmag = norm(sh);
-    let mut ft = scale(sh, -kt);
+    let sh = v3(h.shear) + vtr * m.dt;
+    let rsht = sh.dot(&en);
+    let sh = sh - en * rsht;
+    let shrmag = sh.norm();
+    let mut ft = sh * -kt;
     let ft_shear = kt * shrmag;
     let ft_friction = m.mu * fn_.abs();
     if ft_shear > ft_friction {
         if shrmag != 0.0 {
             let ratio = ft_friction / ft_shear;
-            ft = scale(ft, ratio);
-            h.shear = scale(ft, -1.0 / kt);
+            ft *= ratio;
+            h.shear = (ft * (-1.0 / kt)).into();
         } else {
-            ft = [0.0; 3];
-            h.shear = sh;
+            ft = Vector3::zeros();
+            h.shear = sh.into();
         }
     } else {
-        h.shear = sh;
-        ft = sub(ft, scale(vtr, gammat));
+        h.shear = sh.into();
+        ft -= vtr * gammat;
     }
-    f = add(f, ft);
-    let tor = cross(en, ft);
-    let mut ti = scale(tor, -cri);
-    let mut tj = scale(tor, -crj);
+    f += ft;
+    let tor = en.cross(&ft);
+    let mut ti = tor * -cri;
+    let mut tj = tor * -crj;
 
     // rolling resistance
-    let wr = if c.is_wall { scale(c.wi, cri / c.dist) } else { sub(c.wi, c.wj) };
+    let wr = if c.is_wall { wi * (cri / c.dist) } else { wi - wj };
     match m.rolling {
         RollingModel::Off => {}
         RollingModel::Cdt => {
-            let wmag = norm(wr);
+            let wmag = wr.norm();
             if wmag > 0.0 {
                 let arm = if c.is_wall { cri } else { c.reff };
-                let rt = scale(wr, m.mur * kn * c.deltan * arm / wmag);
-                let rt = sub(rt, scale(en, dot(rt, en)));
-                ti = sub(ti, rt);
-                tj = add(tj, rt);
+                let rt = wr * (m.mur * kn * c.deltan * arm / wmag);
+                let rt = rt - en * rt.dot(&en);
+                ti -= rt;
+                tj += rt;
             }
         }
         RollingModel::Epsd => {
@@ -192,22 +193,22 @@ pub(crate) fn contact_force(m: &Model, c: &Contact, h: &mut History) -> ContactO
                 let (a, b) = (c.mi * c.radi * c.radi, c.mj * c.radj * c.radj);
                 1.4 * a * b / (a + b)
             };
-            let wr_t = sub(wr, scale(en, dot(wr, en)));
+            let wr_t = wr - en * wr.dot(&en);
             let kr = 2.25 * kn * m.mur * m.mur * c.reff * c.reff;
-            let mut rt = add(h.roll, scale(wr_t, m.dt * kr));
-            let mag = norm(rt);
+            let mut rt = v3(h.roll) + wr_t * (m.dt * kr);
+            let mag = rt.norm();
             let max = fn_.abs() * c.reff * m.mur;
             if mag > max {
-                rt = scale(rt, max / mag);
-                h.roll = rt;
+                rt *= max / mag;
+                h.roll = rt.into();
             } else {
-                h.roll = rt;
+                h.roll = rt.into();
                 let r_coef = m.roll_visc * 2.0 * (r_inertia * kr).sqrt();
-                rt = add(rt, scale(wr_t, r_coef));
+                rt += wr_t * r_coef;
             }
-            ti = sub(ti, rt);
-            tj = add(tj, rt);
+            ti -= rt;
+            tj += rt;
         }
     }
-    ContactOut { f, ti, tj }
+    ContactOut { f: f.into(), ti: ti.into(), tj: tj.into() }
 }
