@@ -7,6 +7,7 @@
 //! A micrometre mesh is written with `scale = 1e-6` to a file in metres, or kept in
 //! micrometres and read with LIGGGHTS's `scale 1e-6`.
 
+use crate::mesh::vector::{cross, norm, sub, v3};
 use std::io::Write;
 use std::path::Path;
 
@@ -53,12 +54,10 @@ pub enum StlError {
 
 /// The unit normal of a triangle (right-hand rule); zero for a degenerate triangle.
 pub fn normal(t: &Triangle) -> [f64; 3] {
-    let u = [t[1][0] - t[0][0], t[1][1] - t[0][1], t[1][2] - t[0][2]];
-    let v = [t[2][0] - t[0][0], t[2][1] - t[0][1], t[2][2] - t[0][2]];
-    let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
-    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    let n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
+    let len = norm(n);
     if len > 0.0 && len.is_finite() {
-        [n[0] / len, n[1] / len, n[2] / len]
+        (v3(n) / len).into()
     } else {
         [0.0; 3]
     }

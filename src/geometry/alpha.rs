@@ -63,6 +63,7 @@
 //! ball's volume (see the tests).
 
 use crate::formats::foam::{write_vol_field, Dict, Dimensions, EntryValue, FieldData, FoamError, Value, VolField};
+use crate::mesh::vector::dot;
 use crate::mesh::Grid;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -133,7 +134,7 @@ fn octant_corner(r: f64, a: f64, b: f64, c: f64) -> f64 {
 /// (`0 <= lo <= hi <= r` componentwise).
 fn octant_box(r: f64, lo: [f64; 3], hi: [f64; 3]) -> f64 {
     let r2 = r * r;
-    let d2 = |p: [f64; 3]| p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+    let d2 = |p: [f64; 3]| dot(p, p);
     if d2(lo) >= r2 {
         return 0.0;
     }

@@ -3,7 +3,7 @@
 //! distance to the mesh (for "no particle below the floor" checks).
 
 use crate::mesh::triangle::{closest_point_on_triangle, Tri};
-use crate::mesh::vector::{cross, dot, sub};
+use crate::mesh::vector::{cross, dot, norm, sub};
 use crate::mesh::Grid;
 
 /// Distance from `p` to the nearest triangle, m (infinite for no triangles).
@@ -22,7 +22,7 @@ pub fn distance_to_mesh(p: [f64; 3], mesh: &[Tri]) -> f64 {
 /// (counter-clockwise vertices seen from the normal side).
 fn plane(t: &Tri) -> Option<(f64, f64, f64, f64)> {
     let n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
-    let len = dot(n, n).sqrt();
+    let len = norm(n);
     if len == 0.0 || n[2].abs() < 1e-12 * len {
         return None;
     }

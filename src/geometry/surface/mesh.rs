@@ -1,7 +1,7 @@
 //! The indexed triangle mesh and its checks.
 
 use crate::formats::stl::StlMesh;
-use crate::mesh::vector::{cross, dot, sub};
+use crate::mesh::vector::{cross, dot, norm, sub};
 
 /// An indexed triangle mesh; coordinates in m.
 ///
@@ -59,7 +59,7 @@ impl Surface {
 
     /// Total area, m².
     pub fn area(&self) -> f64 {
-        (0..self.triangles.len()).map(|t| dot(self.area_vector(t), self.area_vector(t)).sqrt()).sum::<f64>() * 0.5
+        (0..self.triangles.len()).map(|t| norm(self.area_vector(t))).sum::<f64>() * 0.5
     }
 
     /// Enclosed volume by the divergence theorem, m³: the sum of the signed
@@ -126,7 +126,7 @@ impl Surface {
                 .fold(0.0, f64::max);
             let n = self.area_vector(t);
             let repeated = tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2];
-            if repeated || dot(n, n).sqrt() <= 1e-12 * longest {
+            if repeated || norm(n) <= 1e-12 * longest {
                 report.degenerate_triangles += 1;
             }
         }

@@ -7,7 +7,7 @@ use std::collections::BinaryHeap;
 use super::clip::compact;
 use super::Surface;
 use crate::mesh::triangle::closest_point_on_triangle;
-use crate::mesh::vector::{cross, dot, sub};
+use crate::mesh::vector::{cross, dot, norm, sub};
 
 /// Collapse candidates (cost bits, u, v, version of u, version of v), cheapest first.
 type Queue = BinaryHeap<Reverse<(u64, u32, u32, u32, u32)>>;
@@ -17,7 +17,7 @@ type Quadric = [f64; 10];
 
 fn plane_quadric(a: [f64; 3], b: [f64; 3], c: [f64; 3]) -> Quadric {
     let n = cross(sub(b, a), sub(c, a));
-    let len = dot(n, n).sqrt();
+    let len = norm(n);
     if len == 0.0 || !len.is_finite() {
         return [0.0; 10];
     }
@@ -51,7 +51,7 @@ fn quadric_error(q: &Quadric, x: [f64; 3]) -> f64 {
 
 fn distance(p: [f64; 3], t: &[[f64; 3]; 3]) -> f64 {
     let q = closest_point_on_triangle(p, t);
-    dot(sub(p, q), sub(p, q)).sqrt()
+    norm(sub(p, q))
 }
 
 struct State<'a> {
@@ -122,8 +122,8 @@ impl State<'_> {
             let longest = [dot(sub(nb, na), sub(nb, na)), dot(sub(nc, nb), sub(nc, nb)), dot(sub(na, nc), sub(na, nc))]
                 .into_iter()
                 .fold(0.0, f64::max);
-            let len_new = dot(n_new, n_new).sqrt();
-            if len_new <= 1e-6 * longest || dot(n_new, n_old) <= 0.2 * len_new * dot(n_old, n_old).sqrt() {
+            let len_new = norm(n_new);
+            if len_new <= 1e-6 * longest || dot(n_new, n_old) <= 0.2 * len_new * norm(n_old) {
                 return false;
             }
             let mut key = new;

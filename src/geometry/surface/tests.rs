@@ -3,7 +3,7 @@ use std::f64::consts::PI;
 use super::march::{symmetric_tets, KUHN};
 use super::*;
 use crate::geometry::alpha::add_spheres;
-use crate::mesh::vector::{cross, dot, sub};
+use crate::mesh::vector::{cross, dot, norm, sub};
 
 const H: f64 = 1e-6;
 
@@ -25,10 +25,6 @@ fn field(grid: &Grid, signed: impl Fn([f64; 3]) -> f64) -> Vec<f64> {
         }
     }
     alpha
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
 }
 
 fn sphere_case(n: usize, r: f64) -> (Surface, [f64; 3]) {

@@ -467,7 +467,7 @@ impl DemSystem {
                     let dd = 2.0 * r[i];
                     let mut c = 3.0 * std::f64::consts::PI * mu * dd;
                     if law == DragLaw::SchillerNaumann {
-                        let re = rho * dot(rel, rel).sqrt() * dd / mu;
+                        let re = rho * norm(rel) * dd / mu;
                         c *= 1.0 + 0.15 * re.powf(0.687);
                     }
                     f = add(f, scale(rel, c));
@@ -653,7 +653,7 @@ impl DemSystem {
             .map(|s| {
                 let (i, j) = (s.i as usize, s.j as usize);
                 let d = min_image(self.x[i], self.x[j], self.lx, self.ly);
-                self.r[i] + self.r[j] - dot(d, d).sqrt()
+                self.r[i] + self.r[j] - norm(d)
             })
             .fold(0.0, f64::max)
     }
@@ -773,7 +773,7 @@ fn wall_forces(
     let mut t = [0.0; 3];
     for c in st.c[..st.n as usize].iter_mut() {
         let d = sub(x, c.point);
-        let dist = dot(d, d).sqrt();
+        let dist = norm(d);
         let ct = Contact {
             en: scale(d, 1.0 / dist),
             dist,

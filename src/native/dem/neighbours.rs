@@ -2,6 +2,7 @@
 //! and y, and the carry-over of contact histories across rebuilds.
 
 use super::contact::History;
+use crate::mesh::vector::dot;
 use rayon::prelude::*;
 
 /// One candidate pair i < j (index order) of the half list.
@@ -163,7 +164,7 @@ impl Bins {
                 }
                 let d = min_image(x[i], x[j as usize], lx, ly);
                 let lim = r[i] + r[j as usize] + skin;
-                if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < lim * lim {
+                if dot(d, d) < lim * lim {
                     out.push(j);
                 }
             }

@@ -26,6 +26,7 @@
 //! inside the grid beyond what the caustic encodes).
 
 use super::trace::Ray;
+use crate::mesh::vector::{norm, v3};
 use crate::native::laser::{Beam, CUT_RADII};
 
 /// `count` rays of `power / count` W each, starting at height `z_top` (m)
@@ -54,8 +55,7 @@ pub fn beam_rays(beam: &Beam, power: f64, centre: [f64; 2], z_top: f64, count: u
             // d/ds of the generator is rho h theta (-sin phi, cos phi, 1 / (rho h theta)); heading down: minus it.
             let g = rho * hand * theta;
             let dir = [g * phi.sin(), -g * phi.cos(), -1.0];
-            let l = (dir[0] * dir[0] + dir[1] * dir[1] + 1.0).sqrt();
-            Ray { origin, direction: [dir[0] / l, dir[1] / l, dir[2] / l], power: w }
+            Ray { origin, direction: (v3(dir) / norm(dir)).into(), power: w }
         })
         .collect()
 }

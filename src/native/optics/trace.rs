@@ -42,7 +42,7 @@
 
 use super::fresnel::{fresnel_absorptance, RefractiveIndex};
 use super::OpticsError;
-use crate::mesh::vector::{dot, norm, scale, sub};
+use crate::mesh::vector::{add, dot, norm, scale, sub};
 use crate::mesh::{CellBox, Grid};
 use crate::native::vof::plic3d::{cube_cell_alpha, youngs3, Padded3};
 use crate::native::vof::Boundary;
@@ -237,6 +237,8 @@ impl<'a> Field<'a> {
             }
             t_max[a] = t_max[a].max(0.0);
         }
+        // The point at parameter t along the ray.
+        let at = |t: f64| add(o, scale(d, t));
         let mut t_in = 0.0;
         loop {
             let p = self.index(c);
@@ -244,7 +246,7 @@ impl<'a> Field<'a> {
             match self.kind(p) {
                 Kind::Gas => {}
                 Kind::Full => {
-                    let point = [o[0] + t_in * d[0], o[1] + t_in * d[1], o[2] + t_in * d[2]];
+                    let point = at(t_in);
                     return Some(match entry {
                         Some(a) => {
                             let mut normal = [0.0; 3];
@@ -260,13 +262,12 @@ impl<'a> Field<'a> {
                     let dn = dot(pl.m, d);
                     if dn < 0.0 {
                         let corner = [c[0] as f64, c[1] as f64, c[2] as f64];
-                        let local = |t: f64| sub([o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]], corner);
+                        let local = |t: f64| sub(at(t), corner);
                         let s_out = dot(pl.m, local(t_out)) - pl.c;
                         if s_out < 0.0 {
                             let s_in = dot(pl.m, local(t_in)) - pl.c;
                             let t = if s_in <= 0.0 { t_in } else { (t_in + s_in / -dn).min(t_out) };
-                            let point = [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
-                            return Some(Hit { point, normal: pl.unit, cell: p, next: c });
+                            return Some(Hit { point: at(t), normal: pl.unit, cell: p, next: c });
                         }
                     }
                 }
@@ -333,7 +334,7 @@ fn enter_box(o: [f64; 3], d: [f64; 3], n: [isize; 3]) -> Option<([f64; 3], [isiz
     if t0 >= t1 {
         return None;
     }
-    let p = [o[0] + t0 * d[0], o[1] + t0 * d[1], o[2] + t0 * d[2]];
+    let p = add(o, scale(d, t0));
     let mut c = [0isize; 3];
     for a in 0..3 {
         c[a] = (p[a].floor() as isize).clamp(0, n[a] - 1);

@@ -18,6 +18,7 @@
 
 use super::plic::line_fraction;
 use super::velocity::{Boundary, FaceView};
+use crate::mesh::vector::norm;
 use crate::mesh::Grid;
 
 /// The 2-point Gauss-Legendre abscissa `1 / sqrt(3)` (exact for cubics).
@@ -380,7 +381,7 @@ pub fn cut_geometry3(f: f64, normal: [f64; 3]) -> Option<CutGeometry3> {
     let d3 = (0..3).fold(0, |b, d| if m[d] > m[b] { d } else { b });
     let (o1, o2) = (m[(d3 + 1) % 3], m[(d3 + 2) % 3]);
     let dvda = (line_fraction(o1, o2, al) - line_fraction(o1, o2, al - m[d3])) / m[d3];
-    let l2 = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+    let l2 = norm(m);
     let mut c = [0.5; 3];
     for d in 0..3 {
         if m[d] > 0.0 && v > 0.0 {

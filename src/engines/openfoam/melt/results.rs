@@ -8,6 +8,7 @@
 use super::{log_tail, MeltCase, OpenFoamMeltError, DIVERGED_TEMPERATURE_K};
 use crate::formats::foam::{read_vol_field, FieldData};
 use crate::geometry::pool::{pool_size, pool_under_beam, PoolSize};
+use crate::mesh::vector::norm;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -160,11 +161,7 @@ pub fn measure(case: &MeltCase, frame: &FoamFrame) -> FrameMetrics {
         metal_volume_m3: metal.iter().sum::<f64>() * v,
         liquid_volume_m3: frame.alpha_liquid.iter().sum::<f64>() * v,
         absorbed_power_w: frame.absorbed.iter().sum::<f64>() * v,
-        max_speed_m_s: frame
-            .velocity
-            .iter()
-            .map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt())
-            .fold(0.0, f64::max),
+        max_speed_m_s: frame.velocity.iter().map(|&u| norm(u)).fold(0.0, f64::max),
     }
 }
 

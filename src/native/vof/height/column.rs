@@ -3,6 +3,7 @@
 //! Comput. Struct. 83:425, section 3; Popinet 2009, J. Comput. Phys.
 //! 228:5838, section 3.1).
 
+use crate::mesh::vector::{norm, v3};
 use crate::mesh::Grid;
 use crate::native::vof::velocity::Boundary;
 
@@ -269,8 +270,7 @@ pub(crate) fn normal_from_heights(dim: usize, d: usize, sign: f64, h: &[f64; 9])
     if dim == 3 {
         n[t2] = -0.5 * (h[7] - h[1]);
     }
-    let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-    [n[0] / l, n[1] / l, n[2] / l]
+    (v3(n) / norm(n)).into()
 }
 
 /// Heights in the directions of decreasing `|grad alpha|` component, the

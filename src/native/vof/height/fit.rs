@@ -5,9 +5,10 @@
 //! J. Comput. Phys. 183:400 for the idea).
 
 use super::column::{youngs_gradient, Ghosted};
-use crate::mesh::vector::dot;
+use crate::mesh::vector::{cross, dot, norm, sub, v3};
 use crate::native::vof::plic::cut_geometry;
 use crate::native::vof::plic3d::cube_cell_alpha;
+use nalgebra::Vector3;
 
 /// Centroid of the PLIC facet `{n . x = alpha_l} ∩ [0, 1]^3` (`n` out of
 /// the metal, `|n|_1 = 1`) in unit-cell coordinates, and its area; `None`
@@ -16,7 +17,7 @@ use crate::native::vof::plic3d::cube_cell_alpha;
 /// centroid is the area-weighted mean of the fan triangles'.
 pub(crate) fn facet_centroid3(n: [f64; 3], f: f64) -> Option<([f64; 3], f64)> {
     let al = cube_cell_alpha(n, f);
-    let phi = |p: [f64; 3]| n[0] * p[0] + n[1] * p[1] + n[2] * p[2] - al;
+    let phi = |p: [f64; 3]| dot(n, p) - al;
     // At most one crossing per edge; a fixed array (no allocation in the
     // per-cell fallback).
     let mut pts = [[0.0; 3]; 12];
@@ -51,7 +52,7 @@ pub(crate) fn facet_centroid3(n: [f64; 3], f: f64) -> Option<([f64; 3], f64)> {
     // meets the same comparisons as one that recomputes them).
     let mut by_angle = [(0.0, [0.0; 3]); 12];
     for (slot, p) in by_angle.iter_mut().zip(&pts[..len]) {
-        let r = [p[0] - m[0], p[1] - m[1], p[2] - m[2]];
+        let r = sub(*p, m);
         *slot = (dot(r, v).atan2(dot(r, u)), *p);
     }
     let ring = &mut by_angle[..len];
@@ -59,10 +60,7 @@ pub(crate) fn facet_centroid3(n: [f64; 3], f: f64) -> Option<([f64; 3], f64)> {
     let (mut area, mut c) = (0.0, [0.0; 3]);
     for e in 0..len {
         let (a, b) = (ring[e].1, ring[(e + 1) % len].1);
-        let ra = [a[0] - m[0], a[1] - m[1], a[2] - m[2]];
-        let rb = [b[0] - m[0], b[1] - m[1], b[2] - m[2]];
-        let cr = [ra[1] * rb[2] - ra[2] * rb[1], ra[2] * rb[0] - ra[0] * rb[2], ra[0] * rb[1] - ra[1] * rb[0]];
-        let ta = 0.5 * (cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]).sqrt();
+        let ta = 0.5 * norm(cross(sub(a, m), sub(b, m)));
         area += ta;
         for d in 0..3 {
             c[d] += ta * (m[d] + a[d] + b[d]) / 3.0;
@@ -76,18 +74,14 @@ pub(crate) fn facet_centroid3(n: [f64; 3], f: f64) -> Option<([f64; 3], f64)> {
 
 /// An orthonormal pair perpendicular to the unit-ish vector `n`.
 fn frame(n: [f64; 3]) -> ([f64; 3], [f64; 3]) {
-    let l = dot(n, n).sqrt();
-    let n = [n[0] / l, n[1] / l, n[2] / l];
+    let n = v3(n) / norm(n);
     // The axis least aligned with n.
     let a = (0..3).fold(0, |b, d| if n[d].abs() < n[b].abs() { d } else { b });
-    let mut e = [0.0; 3];
+    let mut e = Vector3::zeros();
     e[a] = 1.0;
-    let t = dot(e, n);
-    let u = [e[0] - t * n[0], e[1] - t * n[1], e[2] - t * n[2]];
-    let lu = dot(u, u).sqrt();
-    let u = [u[0] / lu, u[1] / lu, u[2] / lu];
-    let v = [n[1] * u[2] - n[2] * u[1], n[2] * u[0] - n[0] * u[2], n[0] * u[1] - n[1] * u[0]];
-    (u, v)
+    let u = e - n * e.dot(&n);
+    let u = u / u.norm();
+    (u.into(), n.cross(&u).into())
 }
 
 /// Solve the `k x k` system `m x = r` (row-major in `m`) by Gaussian
@@ -136,11 +130,11 @@ fn solve(m: &mut [f64], r: &mut [f64], k: usize) -> Option<()> {
 /// metal), so the curvature has the sign of [`super::column::kappa_from_heights`].
 pub(crate) fn fit_curvature(f: &Ghosted, p: usize, tol: f64) -> Option<f64> {
     let g0 = youngs_gradient(f, p);
-    let l0 = dot(g0, g0).sqrt();
+    let l0 = norm(g0);
     if l0.is_nan() || l0 <= 0.0 {
         return None;
     }
-    let n0 = [-g0[0] / l0, -g0[1] / l0, -g0[2] / l0];
+    let n0: [f64; 3] = (-v3(g0) / l0).into();
     let dim = f.dim;
     let (u, v) = if dim == 2 { ([-n0[1], n0[0], 0.0], [0.0; 3]) } else { frame(n0) };
     let nk = if dim == 2 { 3 } else { 6 };

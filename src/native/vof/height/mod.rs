@@ -58,6 +58,7 @@ mod fit;
 
 use super::velocity::Boundary;
 use super::VofError;
+use crate::mesh::vector::{norm, v3};
 use crate::mesh::Grid;
 use column::{height_curvature, map_index, youngs_gradient, Ghosted};
 use rayon::prelude::*;
@@ -206,9 +207,9 @@ fn is_interface(f: &Ghosted, p: usize, tol: f64) -> bool {
 /// Youngs' unit normal out of the metal, zero where flat.
 fn youngs_unit(f: &Ghosted, p: usize) -> [f64; 3] {
     let g = youngs_gradient(f, p);
-    let l = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    let l = norm(g);
     if l > 0.0 {
-        [-g[0] / l, -g[1] / l, -g[2] / l]
+        (-v3(g) / l).into()
     } else {
         [0.0; 3]
     }

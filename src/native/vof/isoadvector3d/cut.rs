@@ -33,7 +33,7 @@
 
 #![allow(clippy::needless_range_loop)] // small fixed tables indexed by corner/edge/face
 
-use crate::mesh::vector::{cross, dot, sub};
+use crate::mesh::vector::{cross, dot, norm, sub};
 
 /// Edges as corner pairs: 4 x-edges, 4 y-edges, 4 z-edges.
 pub const EDGES: [[usize; 2]; 12] =
@@ -213,7 +213,7 @@ fn cut_with<const FULL: bool>(v: &[f64; 8], f: f64, wet: &[bool; 8]) -> CubeCut 
             let s = [0.5 * s[0], 0.5 * s[1], 0.5 * s[2]];
             vol_iso += dot(co, s);
             if FULL {
-                let a = dot(s, s).sqrt();
+                let a = norm(s);
                 for d in 0..3 {
                     sv[d] += s[d];
                     cen[d] += a * (c[d] + p[d] + q[d]) / 3.0;
@@ -408,7 +408,7 @@ pub struct IsoFace3 {
 pub fn iso_face3(v: &[f64; 8], alpha: f64) -> Option<IsoFace3> {
     let (value, cut, exact) = iso_value(v, alpha)?;
     let s = cut.area_vector;
-    let nn = dot(s, s).sqrt();
+    let nn = norm(s);
     if nn <= 0.0 || !nn.is_finite() {
         return None;
     }

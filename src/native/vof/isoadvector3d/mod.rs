@@ -70,6 +70,7 @@ use super::isoadvector::upwind_cell;
 use super::plic3d::{box_volume, Padded3};
 use super::velocity::{Boundary, FaceView};
 use super::{Settings, VofError};
+use crate::mesh::vector::dot;
 use crate::mesh::Grid;
 use rayon::prelude::*;
 
@@ -196,7 +197,7 @@ pub fn cell_iso_face(
 fn face_fraction(iso: &[f64; 7], axis: usize, side: f64) -> f64 {
     let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
     let n = [iso[3], iso[4], iso[5]];
-    let d0 = n[0] * iso[0] + n[1] * iso[1] + n[2] * iso[2] - n[axis] * side;
+    let d0 = dot(n, [iso[0], iso[1], iso[2]]) - n[axis] * side;
     box_volume([n[a1], n[a2], -iso[6]], d0, [0.0; 3], [1.0; 3])
 }
 
