@@ -12,6 +12,9 @@
 //! - `cross` is `[a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0]`;
 //! - `norm` is `sqrt(0 + a . a)`: the leading `0 +` changes only a `-0`,
 //!   and a sum of squares is never `-0`.
+//!
+//! Measured against the written-out helpers on the DEM and the ray tracer:
+//! no slowdown (docs/performance.md, "Small vectors").
 
 use nalgebra::Vector3;
 
