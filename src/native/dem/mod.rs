@@ -206,6 +206,71 @@ pub struct DemSystem {
     contacts: usize,
 }
 
+/// Every parameter of `p` and the box sides `lx`, `ly` in its range, or the
+/// first one out of it named.
+fn check_params(p: &DemParams, lx: f64, ly: f64) -> Result<(), DemError> {
+    check("young_modulus", p.young_modulus, p.young_modulus > 0.0, "must be > 0")?;
+    check("poisson_ratio", p.poisson_ratio, p.poisson_ratio > -1.0 && p.poisson_ratio < 0.5, "must be in (-1, 0.5)")?;
+    check("restitution", p.restitution, p.restitution > 0.0 && p.restitution <= 1.0, "must be in (0, 1]")?;
+    check("friction", p.friction, p.friction >= 0.0, "must be >= 0")?;
+    check("rolling_friction", p.rolling_friction, p.rolling_friction >= 0.0, "must be >= 0")?;
+    check("rolling_damping", p.rolling_damping, (0.0..=1.0).contains(&p.rolling_damping), "must be in [0, 1]")?;
+    check("density", p.density, p.density > 0.0, "must be > 0")?;
+    check("dt", p.dt, p.dt > 0.0, "must be > 0")?;
+    check("skin", p.skin, p.skin >= 0.0, "must be >= 0")?;
+    check("lx", lx, lx > 0.0, "must be > 0")?;
+    check("ly", ly, ly > 0.0, "must be > 0")?;
+    for g in p.gravity {
+        check("gravity", g, true, "must be finite")?;
+    }
+    if let Some((_, rho, mu, u)) = p.drag {
+        check("drag gas density", rho, rho >= 0.0, "must be >= 0")?;
+        check("drag gas viscosity", mu, mu > 0.0, "must be > 0")?;
+        for c in u {
+            check("drag gas velocity", c, true, "must be finite")?;
+        }
+    }
+    Ok(())
+}
+
+/// The walls checked (finite, positive sizes) and prepared for contact
+/// search (`bin_reach`: the mesh bins' reach, m), or the first bad one
+/// named by its index.
+fn wall_data(walls: Vec<Wall>, bin_reach: f64) -> Result<Vec<WallData>, DemError> {
+    let mut wd = Vec::with_capacity(walls.len());
+    for (k, w) in walls.into_iter().enumerate() {
+        match w {
+            Wall::PlaneZ { z } => {
+                if !z.is_finite() {
+                    return Err(DemError::BadWall { index: k });
+                }
+                wd.push(WallData::Plane(z));
+            }
+            Wall::Mesh { triangles } => {
+                if !triangles.iter().all(|t| t.iter().all(|&v| finite3(v))) {
+                    return Err(DemError::BadWall { index: k });
+                }
+                wd.push(WallData::Mesh(BinnedMesh::new(triangles, bin_reach)));
+            }
+            Wall::Recoater { shape, path } => {
+                let numbers = match shape {
+                    RecoaterShape::Blade { thickness, z_edge } => [thickness, z_edge, 1.0],
+                    RecoaterShape::Roller { radius, z_axis, omega } => [radius, z_axis, omega],
+                };
+                let ok = numbers.iter().chain(&[path.x0, path.speed, path.start, path.stop_x]).all(|v| v.is_finite())
+                    && numbers[0] > 0.0
+                    && path.speed >= 0.0
+                    && path.stop_x >= path.x0;
+                if !ok {
+                    return Err(DemError::BadWall { index: k });
+                }
+                wd.push(WallData::Recoater(shape, path));
+            }
+        }
+    }
+    Ok(wd)
+}
+
 fn check(name: &'static str, value: f64, ok: bool, why: &'static str) -> Result<(), DemError> {
     if ok && value.is_finite() {
         Ok(())
@@ -232,32 +297,7 @@ impl DemSystem {
         walls: Vec<Wall>,
     ) -> Result<Self, DemError> {
         let p = &params;
-        check("young_modulus", p.young_modulus, p.young_modulus > 0.0, "must be > 0")?;
-        check(
-            "poisson_ratio",
-            p.poisson_ratio,
-            p.poisson_ratio > -1.0 && p.poisson_ratio < 0.5,
-            "must be in (-1, 0.5)",
-        )?;
-        check("restitution", p.restitution, p.restitution > 0.0 && p.restitution <= 1.0, "must be in (0, 1]")?;
-        check("friction", p.friction, p.friction >= 0.0, "must be >= 0")?;
-        check("rolling_friction", p.rolling_friction, p.rolling_friction >= 0.0, "must be >= 0")?;
-        check("rolling_damping", p.rolling_damping, (0.0..=1.0).contains(&p.rolling_damping), "must be in [0, 1]")?;
-        check("density", p.density, p.density > 0.0, "must be > 0")?;
-        check("dt", p.dt, p.dt > 0.0, "must be > 0")?;
-        check("skin", p.skin, p.skin >= 0.0, "must be >= 0")?;
-        check("lx", lx, lx > 0.0, "must be > 0")?;
-        check("ly", ly, ly > 0.0, "must be > 0")?;
-        for g in p.gravity {
-            check("gravity", g, true, "must be finite")?;
-        }
-        if let Some((_, rho, mu, u)) = p.drag {
-            check("drag gas density", rho, rho >= 0.0, "must be >= 0")?;
-            check("drag gas viscosity", mu, mu > 0.0, "must be > 0")?;
-            for c in u {
-                check("drag gas velocity", c, true, "must be finite")?;
-            }
-        }
+        check_params(p, lx, ly)?;
         let n = centres.len();
         if radii.len() != n {
             return Err(DemError::LengthMismatch { what: "radii", expected: n, got: radii.len() });
@@ -281,38 +321,7 @@ impl DemSystem {
             }
         }
         let rmax = radii.iter().copied().fold(0.0, f64::max);
-        let mut wd = Vec::with_capacity(walls.len());
-        for (k, w) in walls.into_iter().enumerate() {
-            match w {
-                Wall::PlaneZ { z } => {
-                    if !z.is_finite() {
-                        return Err(DemError::BadWall { index: k });
-                    }
-                    wd.push(WallData::Plane(z));
-                }
-                Wall::Mesh { triangles } => {
-                    if !triangles.iter().all(|t| t.iter().all(|&v| finite3(v))) {
-                        return Err(DemError::BadWall { index: k });
-                    }
-                    wd.push(WallData::Mesh(BinnedMesh::new(triangles, 2.0 * rmax + p.skin)));
-                }
-                Wall::Recoater { shape, path } => {
-                    let numbers = match shape {
-                        RecoaterShape::Blade { thickness, z_edge } => [thickness, z_edge, 1.0],
-                        RecoaterShape::Roller { radius, z_axis, omega } => [radius, z_axis, omega],
-                    };
-                    let ok =
-                        numbers.iter().chain(&[path.x0, path.speed, path.start, path.stop_x]).all(|v| v.is_finite())
-                            && numbers[0] > 0.0
-                            && path.speed >= 0.0
-                            && path.stop_x >= path.x0;
-                    if !ok {
-                        return Err(DemError::BadWall { index: k });
-                    }
-                    wd.push(WallData::Recoater(shape, path));
-                }
-            }
-        }
+        let wd = wall_data(walls, 2.0 * rmax + p.skin)?;
         let model = Model::new(p);
         let x: Vec<[f64; 3]> = centres.iter().map(|&c| wrap(c, lx, ly)).collect();
         let m: Vec<f64> = radii.iter().map(|&r| p.density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r).collect();
