@@ -152,6 +152,12 @@ impl Stepper {
         }
     }
 
+    /// Whether the metal fraction moves (flow or evaporation), so a saved
+    /// state must carry it.
+    pub fn alpha_moves(&self) -> bool {
+        self.flow.is_some() || self.energy.evaporates()
+    }
+
     /// Simulated time, s.
     pub fn time(&self) -> f64 {
         self.state.time()
@@ -160,11 +166,6 @@ impl Stepper {
     /// Stage steps taken.
     pub fn steps(&self) -> u64 {
         self.state.steps()
-    }
-
-    /// Total stored enthalpy, J ([`Energy::stored_enthalpy_j`]).
-    pub fn stored_enthalpy_j(&self) -> f64 {
-        self.energy.stored_enthalpy_j(&self.state)
     }
 
     /// Relative energy-balance error ([`Energy::balance_error`]).

@@ -472,7 +472,7 @@ impl<'a> StageLoop<'a> {
             self.job.checkpoint,
             &Checkpoint {
                 state,
-                alpha_moves: self.stepper.flow().is_some() || self.stepper.energy.evaporates(),
+                alpha_moves: self.stepper.alpha_moves(),
                 history: &self.history,
                 inputs_hash: self.job.inputs_hash,
                 scan_end: self.scan_end.as_ref(),

@@ -276,7 +276,7 @@ pub fn read_checkpoint(
     let t = get("temperature").ok_or_else(|| bad("no temperature"))?;
     let p = get("peak_temperature").ok_or_else(|| bad("no peak temperature"))?;
     let alpha = get("alpha");
-    if alpha.is_none() && (stepper.flow().is_some() || stepper.energy.evaporates()) {
+    if alpha.is_none() && stepper.alpha_moves() {
         return Err(bad("no alpha (the flow or evaporation moves it)"));
     }
     let mut state = stepper.state.clone();

@@ -512,7 +512,8 @@ fn load(r: &mut Region, g: &Grid, f: &FlowFields) {
 
 /// Write the region's face velocities and p_rgh into the whole-grid fields.
 fn store(r: &Region, g: &Grid, f: &mut FlowFields) {
-    for (d, (v, full)) in r.flow.velocity.iter().zip(f.velocity.iter_mut()).enumerate().take(r.flow.layout().dims) {
+    let dims = r.flow.layout().dims;
+    for (d, (v, full)) in r.flow.velocity.iter().zip(f.velocity.iter_mut()).enumerate().take(dims) {
         r.cells.scatter_faces(g, d, v, full);
     }
     r.cells.scatter(g, &r.flow.pressure, &mut f.pressure);

@@ -254,10 +254,6 @@ impl ThermalSolver {
     pub fn set_boundary(&mut self, face: BoxFace, b: Boundary) {
         self.energy.set_boundary(face, b);
     }
-    /// [`Energy::stored_enthalpy_j`].
-    pub fn stored_enthalpy_j(&self) -> f64 {
-        self.energy.stored_enthalpy_j(&self.state)
-    }
     /// [`Energy::latent_enthalpy_j`].
     pub fn latent_enthalpy_j(&self) -> f64 {
         self.energy.latent_enthalpy_j(&self.state)
