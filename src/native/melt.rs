@@ -291,19 +291,24 @@ fn checked_speed(f: &MeltFlow, state: &State) -> Result<f64, StepperError> {
 /// The next sub-step: `remaining` split into as many equal parts as keep
 /// the interface Courant number at 0.8 of `vof.max_courant` at `speed`
 /// (re-checked at every sub-step: the flow can speed up within a stage
-/// step); a blow-up when the stage step of `dt` would need more than
-/// [`MAX_SUBSTEPS`] (`done` taken so far).
+/// step) and each part within `MeltFlow::max_substep_s`; a blow-up when
+/// the stage step of `dt` would need more than [`MAX_SUBSTEPS`] per
+/// `max_substep_s` it spans (`done` taken so far).
 fn sub_step(f: &MeltFlow, state: &State, speed: f64, remaining: f64, dt: f64, done: u32) -> Result<f64, StepperError> {
     let h = state.grid().cell_size;
     let limit = f.vof.max_courant;
     let allowed = if speed > 0.0 { 0.8 * limit * h / speed } else { f64::INFINITY };
-    let left = (remaining / allowed).ceil().max(1.0);
-    if done as f64 + left > MAX_SUBSTEPS as f64 {
+    // Parts of the longest sub-step: a stage step planned as a whole
+    // number of them is that many parts, not one more for round-off.
+    let spans = |t: f64| if f.max_substep_s.is_finite() { (t / f.max_substep_s - 1e-9).ceil().max(1.0) } else { 1.0 };
+    let left = (remaining / allowed).ceil().max(spans(remaining));
+    let budget = f64::from(MAX_SUBSTEPS) * spans(dt);
+    if done as f64 + left > budget {
         return Err(StepperError::BlowUp {
             time_s: state.time(),
             what: format!(
                 "the advection limit (vof.max_courant {limit}) at |U| = {speed:.3e} m/s needs more than \
-                 {MAX_SUBSTEPS} sub-steps of the stage step {dt:e} s"
+                 {budget} sub-steps of the stage step {dt:e} s"
             ),
         });
     }

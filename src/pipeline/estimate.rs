@@ -18,7 +18,7 @@
 //!   solved in the active region, whose mean size comes from Rosenthal's
 //!   moving point source ([`rosenthal_pool`]) swept along the scan path,
 //!   grown by the margin; with `flow.active_region = false` it is the whole
-//!   domain; one flow sub-step per stage step (the sub-steps follow the
+//!   domain; one flow sub-step per explicit step limit (the sub-steps follow the
 //!   melt's speed, which only the run finds out);
 //! - surface: cells x seconds per cell, plus the dwell's implicit steps;
 //! - the reference engines: a start-up time plus their work units at their

@@ -231,6 +231,30 @@ pub fn stage_time_step(scene: &Scene, plan: &Plan, alpha: &AlphaField) -> Result
     Ok((plan.end_time_s / steps as f64, steps))
 }
 
+/// Explicit limits a stage step with flow spans when the scene leaves the
+/// step to the solver (`dt = "auto"`): the coupled sub-steps follow the
+/// interface Courant number within each stage step, each no longer than
+/// the explicit limit, so a stage step of one limit is split into whole
+/// sub-steps and wastes the part of the last one the Courant number would
+/// have allowed (about two sub-steps where 1.3 would do, on the paper's
+/// powder bed); over four limits that waste is shared by more sub-steps
+/// (docs/performance.md#what-sets-the-number-of-sub-steps).
+pub const FLOW_STAGE_LIMITS: u64 = 4;
+
+/// The stage step and count with flow: [`FLOW_STAGE_LIMITS`] of the
+/// explicit step `(dt, steps)` from [`stage_time_step`] per stage step when
+/// the step is the solver's to choose (explicit, `dt = "auto"`, flow on);
+/// otherwise `(dt, steps)` as they are. The stage still ends at `end_s`.
+pub fn flow_stage_step(scene: &Scene, end_s: f64, (dt, steps): (f64, u64)) -> (f64, u64) {
+    let s = &scene.spec;
+    let auto = !matches!(s.time.dt, crate::scene::schema::TimeStep::Fixed(_));
+    if !(auto && s.time.scheme == TimeScheme::Explicit && s.physics.has(PhysicsModel::Flow)) {
+        return (dt, steps);
+    }
+    let stage = steps.div_ceil(FLOW_STAGE_LIMITS).max(1);
+    (end_s / stage as f64, stage)
+}
+
 /// What one melt stage reads.
 pub struct MeltJob<'a> {
     pub scene: &'a Scene,
@@ -304,10 +328,14 @@ pub fn run_melt(
     progress: &mut dyn FnMut(StepProgress),
 ) -> Result<MeltRun, MeltError> {
     let MeltJob { scene, plan, alpha, path, checkpoint, inputs_hash, initial_temperature } = *job;
-    let scene_step = stage_time_step(scene, plan, alpha)?;
+    let limit_step = stage_time_step(scene, plan, alpha)?;
+    let scene_step = flow_stage_step(scene, plan.end_time_s, limit_step);
     let steps = resumed_step_plan(plan.end_time_s, scene_step, resume_point(checkpoint, inputs_hash)?);
     let dt = steps.dt_s;
-    let stepper = stepper(scene, build_solver(scene, alpha, initial_temperature)?, dt).map_err(MeltError::Setup)?;
+    // Every coupled sub-step stays within the step the explicit limits allow.
+    let sub_limit = limit_step.0.min(dt);
+    let stepper =
+        stepper(scene, build_solver(scene, alpha, initial_temperature)?, sub_limit).map_err(MeltError::Setup)?;
     let mut lp = StageLoop::new(job, stepper, steps)?;
     let out = &scene.spec.output;
     let eps_t = 1e-9 * dt;
@@ -730,6 +758,27 @@ mod tests {
         let beside = depression_depth(&g, &alpha, 3.0 * h, [4.0 * h, 4.0 * h], surface);
         assert!(beside.abs() < 1e-12 * h, "{beside:e}");
         assert!(depression_depth(&g, &alpha, 3.0 * h, [-1.0, -1.0], surface).is_nan());
+    }
+
+    #[test]
+    fn a_stage_step_with_flow_spans_four_explicit_limits_when_the_step_is_the_solvers() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/flow-box.toml");
+        let text = std::fs::read_to_string(&path).expect("flow-box.toml");
+        assert!(text.contains("dt = \"auto\""), "flow-box.toml changed");
+        let scene = |t: &str| Scene::from_str_at(t, &path).expect("valid scene");
+        let end = 1.0e-4;
+        // 1002 limits of 1e-4 / 1002 s: 251 stage steps that end on time.
+        let (dt, steps) = flow_stage_step(&scene(&text), end, (end / 1002.0, 1002));
+        assert_eq!(steps, 251);
+        assert!((dt * steps as f64 - end).abs() < 1e-12 * end && dt <= 4.0 * end / 1002.0);
+        assert_eq!(flow_stage_step(&scene(&text), end, (end / 3.0, 3)), (end, 1));
+        // A step the scene fixes, or no flow, keeps its steps.
+        let fixed = text.replace("dt = \"auto\"", "dt = 1.0e-7");
+        assert_eq!(flow_stage_step(&scene(&fixed), end, (1.0e-7, 1000)), (1.0e-7, 1000));
+        let models = text.lines().find(|l| l.starts_with("models")).expect("a models line");
+        let still = text.replace(models, "models = [\"conduction\", \"latent_heat\"]");
+        assert!(!scene(&still).spec.physics.has(PhysicsModel::Flow));
+        assert_eq!(flow_stage_step(&scene(&still), end, (1.0e-7, 1000)), (1.0e-7, 1000));
     }
 
     #[test]

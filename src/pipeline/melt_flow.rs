@@ -12,7 +12,9 @@ use crate::native::vof::{NormalMethod, Scheme, Settings};
 use crate::scene::schema::{PhysicsModel, VofNormals, VofScheme};
 use crate::scene::Scene;
 
-/// Build the flow solver around `thermal` when the scene names `flow`.
+/// Build the flow solver around `thermal` when the scene names `flow`;
+/// `dt` is the longest coupled step (the explicit limits), which sets the
+/// viscosity cap and bounds every sub-step of a longer stage step.
 pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper, StepperError> {
     let s = &scene.spec;
     if !s.physics.has(PhysicsModel::Flow) {
@@ -43,6 +45,7 @@ pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper
     if let Some(sim) = stepper.flow_mut() {
         sim.debris_cells = s.flow.debris_cells;
         sim.speed_ceiling = s.flow.max_speed;
+        sim.max_substep_s = dt;
         sim.set_pressure_tolerance(s.flow.pressure_tolerance);
     }
     if s.flow.active_region {
@@ -79,6 +82,50 @@ mod tests {
         let stepper = super::stepper(&scene, thermal, 1e-7).expect("stepper");
         let flow = stepper.flow().and_then(|f| f.flow()).expect("a whole-domain flow");
         assert_eq!(flow.tolerance, 2.5e-7);
+    }
+
+    #[test]
+    fn a_stage_step_of_four_limits_takes_four_sub_steps_at_rest_and_more_when_fast() {
+        // flow-box.toml at rest, the whole domain flowing, its sub-steps
+        // bounded by a limit of 1e-7 s: a stage step of four limits is four
+        // sub-steps, also when round-off (as in a step split on a resume)
+        // puts it a hair above four limits, not five; one of 3.5 limits is
+        // four equal ones.
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/flow-box.toml");
+        let text = std::fs::read_to_string(&path).expect("flow-box.toml") + "[flow]\nactive_region = false\n";
+        let scene = crate::scene::Scene::from_str_at(&text, &path).expect("valid scene");
+        let plan = crate::pipeline::plan::Plan::new(&scene).expect("plan");
+        let thickness = scene.spec.domain.substrate_thickness;
+        let alpha = crate::pipeline::artifacts::AlphaField {
+            grid: plan.grid,
+            alpha: crate::geometry::substrate_alpha(&plan.grid, thickness),
+            surface_height: thickness,
+        };
+        let limit = 1.0e-7;
+        let four = 4.0 * limit * (1.0 + 1e-13);
+        let thermal = crate::pipeline::melt::build_solver(&scene, &alpha, None).expect("thermal solver");
+        let mut stepper = super::stepper(&scene, thermal, limit).expect("stepper");
+        assert_eq!(stepper.flow().map(|f| f.max_substep_s), Some(limit));
+        let off = crate::scene::scan::BeamState { position: [0.0; 2], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
+        let implicit = crate::native::thermal::ImplicitSettings::default();
+        let scheme = crate::scene::schema::TimeScheme::Explicit;
+        let info = stepper.advance(scheme, four, &|_| off, &implicit).expect("a stage step");
+        assert_eq!(info.substeps, 4);
+        let info = stepper.advance(scheme, 3.5 * limit, &|_| off, &implicit).expect("a stage step");
+        assert_eq!(info.substeps, 4);
+        assert!((stepper.time() - four - 3.5 * limit).abs() < 1e-12 * limit);
+        // A fast face (six sub-steps' worth at first; the projection then
+        // spreads it): the Courant number, not the limit, sets the count.
+        let h = plan.grid.cell_size;
+        let max_courant = stepper.flow().map(|f| f.vof.max_courant).expect("flow");
+        if let Some(f) = stepper.state.flow.as_mut() {
+            f.velocity[0].iter_mut().for_each(|u| *u = 0.0);
+            let mid = f.velocity[0].len() / 2;
+            f.velocity[0][mid] = 6.0 * 0.8 * max_courant * h / four;
+        }
+        stepper.resume(stepper.state.clone()).expect("resumed");
+        let info = stepper.advance(scheme, four, &|_| off, &implicit).expect("a stage step");
+        assert!(info.substeps > 4, "{} sub-steps", info.substeps);
     }
 
     #[test]

@@ -135,6 +135,11 @@ pub struct MeltFlow {
     pub debris_cells: f64,
     /// Face speed above which a stage step is called blown up, m/s.
     pub speed_ceiling: f64,
+    /// Longest coupled sub-step, s: the explicit limits a stage step that
+    /// spans several of them must still respect in every sub-step
+    /// (conduction through the powder, capillarity, viscosity); unbounded
+    /// by default (the stage step is the only bound).
+    pub max_substep_s: f64,
     /// Relative residual of every pressure solve
     /// ([`super::step::FlowSolver::tolerance`]); set with
     /// [`MeltFlow::set_pressure_tolerance`] so the current region takes it.
@@ -172,6 +177,7 @@ impl MeltFlow {
             rebuilds: 0,
             debris_cells: 0.0,
             speed_ceiling: crate::native::melt::SPEED_CEILING_M_S,
+            max_substep_s: f64::INFINITY,
             pressure_tolerance: super::step::PRESSURE_TOLERANCE,
         };
         let whole = CellBox::whole(&grid);
