@@ -243,16 +243,22 @@ pub const FLOW_STAGE_LIMITS: u64 = 4;
 
 /// The stage step and count with flow: [`FLOW_STAGE_LIMITS`] of the
 /// explicit step `(dt, steps)` from [`stage_time_step`] per stage step when
-/// the step is the solver's to choose (explicit, `dt = "auto"`, flow on);
-/// otherwise `(dt, steps)` as they are. The stage still ends at `end_s`.
-pub fn flow_stage_step(scene: &Scene, end_s: f64, (dt, steps): (f64, u64)) -> (f64, u64) {
+/// the step is the solver's to choose (explicit, `dt = "auto"`, flow on),
+/// but no longer than the plan's `laser_travel` step, so that the active
+/// region, re-chosen once per stage step, still follows a fast beam within
+/// a fraction of its radius; otherwise `(dt, steps)` as they are. The
+/// stage still ends at `plan.end_time_s`.
+pub fn flow_stage_step(scene: &Scene, plan: &Plan, (dt, steps): (f64, u64)) -> (f64, u64) {
     let s = &scene.spec;
     let auto = !matches!(s.time.dt, crate::scene::schema::TimeStep::Fixed(_));
     if !(auto && s.time.scheme == TimeScheme::Explicit && s.physics.has(PhysicsModel::Flow)) {
         return (dt, steps);
     }
-    let stage = steps.div_ceil(FLOW_STAGE_LIMITS).max(1);
-    (end_s / stage as f64, stage)
+    let end = plan.end_time_s;
+    let travel = plan.limits.iter().find(|l| l.applies && l.name == "laser_travel").map(|l| s.time.safety * l.dt_s);
+    let by_travel = travel.map_or(1, |t| (end / t - 1e-9).ceil().max(1.0) as u64);
+    let stage = steps.div_ceil(FLOW_STAGE_LIMITS).max(by_travel).clamp(1, steps.max(1));
+    (end / stage as f64, stage)
 }
 
 /// What one melt stage reads.
@@ -329,7 +335,7 @@ pub fn run_melt(
 ) -> Result<MeltRun, MeltError> {
     let MeltJob { scene, plan, alpha, path, checkpoint, inputs_hash, initial_temperature } = *job;
     let limit_step = stage_time_step(scene, plan, alpha)?;
-    let scene_step = flow_stage_step(scene, plan.end_time_s, limit_step);
+    let scene_step = flow_stage_step(scene, plan, limit_step);
     let steps = resumed_step_plan(plan.end_time_s, scene_step, resume_point(checkpoint, inputs_hash)?);
     let dt = steps.dt_s;
     // Every coupled sub-step stays within the step the explicit limits allow.
@@ -766,19 +772,29 @@ mod tests {
         let text = std::fs::read_to_string(&path).expect("flow-box.toml");
         assert!(text.contains("dt = \"auto\""), "flow-box.toml changed");
         let scene = |t: &str| Scene::from_str_at(t, &path).expect("valid scene");
-        let end = 1.0e-4;
-        // 1002 limits of 1e-4 / 1002 s: 251 stage steps that end on time.
-        let (dt, steps) = flow_stage_step(&scene(&text), end, (end / 1002.0, 1002));
-        assert_eq!(steps, 251);
-        assert!((dt * steps as f64 - end).abs() < 1e-12 * end && dt <= 4.0 * end / 1002.0);
-        assert_eq!(flow_stage_step(&scene(&text), end, (end / 3.0, 3)), (end, 1));
+        let flow_box = scene(&text);
+        let plan = Plan::new(&flow_box).expect("plan");
+        let end = plan.end_time_s;
+        let travel = plan.limits.iter().find(|l| l.name == "laser_travel" && l.applies).expect("a moving beam");
+        let travel_steps = (end / (flow_box.spec.time.safety * travel.dt_s) - 1e-9).ceil() as u64;
+        // 4 x 1000 limits: 1000 stage steps that end on time, unless the
+        // beam's travel asks for more.
+        let (dt, steps) = flow_stage_step(&flow_box, &plan, (end / 4000.0, 4000));
+        assert_eq!(steps, 1000.max(travel_steps));
+        assert!((dt * steps as f64 - end).abs() < 1e-12 * end && dt <= 4.0 * end / 4000.0 * (1.0 + 1e-12));
+        // Limits far shorter than the travel step: four per stage step, the
+        // count rounded up.
+        let many = 4 * travel_steps + 2;
+        assert_eq!(flow_stage_step(&flow_box, &plan, (end / many as f64, many)).1, travel_steps + 1);
+        // Never more stage steps than limits.
+        assert_eq!(flow_stage_step(&flow_box, &plan, (end, 1)), (end, 1));
         // A step the scene fixes, or no flow, keeps its steps.
         let fixed = text.replace("dt = \"auto\"", "dt = 1.0e-7");
-        assert_eq!(flow_stage_step(&scene(&fixed), end, (1.0e-7, 1000)), (1.0e-7, 1000));
+        assert_eq!(flow_stage_step(&scene(&fixed), &plan, (1.0e-7, 1000)), (1.0e-7, 1000));
         let models = text.lines().find(|l| l.starts_with("models")).expect("a models line");
         let still = text.replace(models, "models = [\"conduction\", \"latent_heat\"]");
         assert!(!scene(&still).spec.physics.has(PhysicsModel::Flow));
-        assert_eq!(flow_stage_step(&scene(&still), end, (1.0e-7, 1000)), (1.0e-7, 1000));
+        assert_eq!(flow_stage_step(&scene(&still), &plan, (1.0e-7, 1000)), (1.0e-7, 1000));
     }
 
     #[test]
