@@ -57,19 +57,13 @@ pub fn stepper(scene: &Scene, thermal: ThermalSolver, dt: f64) -> Result<Stepper
 
 #[cfg(test)]
 mod tests {
-    #[test]
-    fn the_scenes_default_speed_bound_is_the_solvers() {
-        let spec = crate::scene::flow::FlowSpec::default();
-        assert_eq!(spec.max_speed, crate::native::melt::SPEED_CEILING_M_S);
-    }
-
-    #[test]
-    fn the_scenes_pressure_tolerance_reaches_the_pressure_solve() {
-        // flow-box.toml with the flow on the whole domain (its region is
-        // built with the solver) and a tolerance of its own.
+    /// The stepper of flow-box.toml with the flow on the whole domain (its
+    /// region is built with the solver), `flow_keys` added to its `[flow]`
+    /// table and the longest step `dt`, on the bare substrate; and its plan.
+    fn flow_box_stepper(flow_keys: &str, dt: f64) -> (super::Stepper, crate::pipeline::plan::Plan) {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/flow-box.toml");
-        let text = std::fs::read_to_string(&path).expect("flow-box.toml")
-            + "[flow]\nactive_region = false\npressure_tolerance = 2.5e-7\n";
+        let text =
+            std::fs::read_to_string(&path).expect("flow-box.toml") + "[flow]\nactive_region = false\n" + flow_keys;
         let scene = crate::scene::Scene::from_str_at(&text, &path).expect("valid scene");
         let plan = crate::pipeline::plan::Plan::new(&scene).expect("plan");
         let thickness = scene.spec.domain.substrate_thickness;
@@ -79,7 +73,19 @@ mod tests {
             surface_height: thickness,
         };
         let thermal = crate::pipeline::melt::build_solver(&scene, &alpha, None).expect("thermal solver");
-        let stepper = super::stepper(&scene, thermal, 1e-7).expect("stepper");
+        (super::stepper(&scene, thermal, dt).expect("stepper"), plan)
+    }
+
+    #[test]
+    fn the_scenes_default_speed_bound_is_the_solvers() {
+        let spec = crate::scene::flow::FlowSpec::default();
+        assert_eq!(spec.max_speed, crate::native::melt::SPEED_CEILING_M_S);
+    }
+
+    #[test]
+    fn the_scenes_pressure_tolerance_reaches_the_pressure_solve() {
+        // flow-box.toml with a tolerance of its own.
+        let (stepper, _) = flow_box_stepper("pressure_tolerance = 2.5e-7\n", 1e-7);
         let flow = stepper.flow().and_then(|f| f.flow()).expect("a whole-domain flow");
         assert_eq!(flow.tolerance, 2.5e-7);
     }
@@ -91,20 +97,9 @@ mod tests {
         // sub-steps, also when round-off (as in a step split on a resume)
         // puts it a hair above four limits, not five; one of 3.5 limits is
         // four equal ones.
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/flow-box.toml");
-        let text = std::fs::read_to_string(&path).expect("flow-box.toml") + "[flow]\nactive_region = false\n";
-        let scene = crate::scene::Scene::from_str_at(&text, &path).expect("valid scene");
-        let plan = crate::pipeline::plan::Plan::new(&scene).expect("plan");
-        let thickness = scene.spec.domain.substrate_thickness;
-        let alpha = crate::pipeline::artifacts::AlphaField {
-            grid: plan.grid,
-            alpha: crate::geometry::substrate_alpha(&plan.grid, thickness),
-            surface_height: thickness,
-        };
         let limit = 1.0e-7;
         let four = 4.0 * limit * (1.0 + 1e-13);
-        let thermal = crate::pipeline::melt::build_solver(&scene, &alpha, None).expect("thermal solver");
-        let mut stepper = super::stepper(&scene, thermal, limit).expect("stepper");
+        let (mut stepper, plan) = flow_box_stepper("", limit);
         assert_eq!(stepper.flow().map(|f| f.max_substep_s), Some(limit));
         let off = crate::scene::scan::BeamState { position: [0.0; 2], power: 0.0, direction: [1.0, 0.0], speed: 0.0 };
         let implicit = crate::native::thermal::ImplicitSettings::default();
