@@ -236,9 +236,9 @@ pub fn stage_time_step(scene: &Scene, plan: &Plan, alpha: &AlphaField) -> Result
 /// interface Courant number within each stage step, each no longer than
 /// the explicit limit, so a stage step of one limit is split into whole
 /// sub-steps and wastes the part of the last one the Courant number would
-/// have allowed (about two sub-steps where 1.3 would do, on the paper's
-/// powder bed); over four limits that waste is shared by more sub-steps
-/// (docs/performance.md#what-sets-the-number-of-sub-steps).
+/// have allowed (1.7 sub-steps per limit where 1.3 would do, on the
+/// paper's powder bed); over four limits that waste is shared by more
+/// sub-steps (docs/performance.md#stage-steps-of-four-limits).
 pub const FLOW_STAGE_LIMITS: u64 = 4;
 
 /// The stage step and count with flow: [`FLOW_STAGE_LIMITS`] of the
