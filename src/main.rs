@@ -599,6 +599,10 @@ fn print_plan(scene: &Scene, plan: &Plan) {
             println!("debris              kept (flow.debris_cells = 0)");
         }
         println!("pressure solve      to a relative residual of {:e} (flow.pressure_tolerance)", f.pressure_tolerance);
+        println!(
+            "stage step          {} explicit limit(s) with dt = \"auto\", sub-steps within one (flow.stage_limits)",
+            f.stage_limits
+        );
     }
     println!("scan path           {} segments, ends at {:e} s", scene.scan.segments.len(), plan.scan_end_s);
     println!("end time            {:e} s", plan.end_time_s);

@@ -59,6 +59,8 @@ pub struct MeltSummary {
     pub end_time_s: f64,
     pub cells: usize,
     pub wall_time_s: f64,
+    /// Cells times steps per wall second; with flow the steps are the
+    /// coupled sub-steps (each updates every cell), not the stage steps.
     pub cell_updates_per_s: f64,
     pub peak_temperature_k: f64,
     /// Largest melt pool seen (T above the liquidus).

@@ -231,24 +231,15 @@ pub fn stage_time_step(scene: &Scene, plan: &Plan, alpha: &AlphaField) -> Result
     Ok((plan.end_time_s / steps as f64, steps))
 }
 
-/// Explicit limits a stage step with flow spans when the scene leaves the
-/// step to the solver (`dt = "auto"`): the coupled sub-steps follow the
-/// interface Courant number within each stage step, each no longer than
-/// the explicit limit, so a stage step of one limit is split into whole
-/// sub-steps and wastes the part of the last one the Courant number would
-/// have allowed (1.7 sub-steps per limit where 1.3 would do, on the
-/// paper's powder bed); over four limits that waste is shared by more
-/// sub-steps (docs/performance.md#stage-steps-of-four-limits).
-pub const FLOW_STAGE_LIMITS: u64 = 4;
-
-/// The stage step and count with flow: [`FLOW_STAGE_LIMITS`] of the
-/// explicit step `(dt, steps)` from [`stage_time_step`] per stage step when
+/// The stage step and count with flow: `limits` (in a run the scene's
+/// `flow.stage_limits`) of the explicit step `(dt, steps)` from
+/// [`stage_time_step`] per stage step when
 /// the step is the solver's to choose (explicit, `dt = "auto"`, flow on),
 /// but no longer than the plan's `laser_travel` step, so that the active
 /// region, re-chosen once per stage step, still follows a fast beam within
 /// a fraction of its radius; otherwise `(dt, steps)` as they are. The
 /// stage still ends at `plan.end_time_s`.
-pub fn flow_stage_step(scene: &Scene, plan: &Plan, (dt, steps): (f64, u64)) -> (f64, u64) {
+pub fn flow_stage_step(scene: &Scene, plan: &Plan, (dt, steps): (f64, u64), limits: u64) -> (f64, u64) {
     let s = &scene.spec;
     let auto = !matches!(s.time.dt, crate::scene::schema::TimeStep::Fixed(_));
     if !(auto && s.time.scheme == TimeScheme::Explicit && s.physics.has(PhysicsModel::Flow)) {
@@ -257,7 +248,7 @@ pub fn flow_stage_step(scene: &Scene, plan: &Plan, (dt, steps): (f64, u64)) -> (
     let end = plan.end_time_s;
     let travel = plan.limits.iter().find(|l| l.applies && l.name == "laser_travel").map(|l| s.time.safety * l.dt_s);
     let by_travel = travel.map_or(1, |t| (end / t - 1e-9).ceil().max(1.0) as u64);
-    let stage = steps.div_ceil(FLOW_STAGE_LIMITS).max(by_travel).clamp(1, steps.max(1));
+    let stage = steps.div_ceil(limits.max(1)).max(by_travel).clamp(1, steps.max(1));
     (end / stage as f64, stage)
 }
 
@@ -275,6 +266,10 @@ pub struct MeltJob<'a> {
     /// Temperature the stage starts from (the previous layer's, new powder
     /// blended in), K per cell; `None`: the scene's initial temperature.
     pub initial_temperature: Option<&'a [f64]>,
+    /// Explicit limits a stage step with flow may span
+    /// ([`flow_stage_step`]): the scene's `flow.stage_limits` in a run, 1
+    /// where the steps must be another solver's (`compare melt`).
+    pub stage_limits: u64,
 }
 
 /// The first multiple of `every` after `t` (a `t` within `eps` below a
@@ -333,9 +328,9 @@ pub fn run_melt(
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(StepProgress),
 ) -> Result<MeltRun, MeltError> {
-    let MeltJob { scene, plan, alpha, path, checkpoint, inputs_hash, initial_temperature } = *job;
+    let MeltJob { scene, plan, alpha, path, checkpoint, inputs_hash, initial_temperature, stage_limits } = *job;
     let limit_step = stage_time_step(scene, plan, alpha)?;
-    let scene_step = flow_stage_step(scene, plan, limit_step);
+    let scene_step = flow_stage_step(scene, plan, limit_step, stage_limits);
     let steps = resumed_step_plan(plan.end_time_s, scene_step, resume_point(checkpoint, inputs_hash)?);
     let dt = steps.dt_s;
     // Every coupled sub-step stays within the step the explicit limits allow.
@@ -634,6 +629,9 @@ fn finish(
 ) -> MeltRun {
     let flow_on = stepper.flow().is_some();
     let (s, e) = (&stepper.state, &stepper.energy);
+    // Every coupled sub-step updates every cell (the energy equation on the
+    // whole domain), so a stage step with flow counts its sub-steps.
+    let updates = if flow_on { ends.totals.substeps } else { s.steps() };
     let wall_time_s = ends.wall_time_s;
     let t = &ends.totals;
     let m = &scene.material;
@@ -654,7 +652,7 @@ fn finish(
         end_time_s: s.time(),
         cells: g.cells(),
         wall_time_s,
-        cell_updates_per_s: g.cells() as f64 * (s.steps() as f64) / wall_time_s.max(1e-12),
+        cell_updates_per_s: g.cells() as f64 * updates as f64 / wall_time_s.max(1e-12),
         peak_temperature_k: s.peak.iter().cloned().fold(0.0, f64::max),
         max_melt: largest_pool(history.iter().map(HistoryRow::melt)),
         max_mushy: largest_pool(history.iter().map(HistoryRow::mushy)),
@@ -779,22 +777,24 @@ mod tests {
         let travel_steps = (end / (flow_box.spec.time.safety * travel.dt_s) - 1e-9).ceil() as u64;
         // 4 x 1000 limits: 1000 stage steps that end on time, unless the
         // beam's travel asks for more.
-        let (dt, steps) = flow_stage_step(&flow_box, &plan, (end / 4000.0, 4000));
+        let (dt, steps) = flow_stage_step(&flow_box, &plan, (end / 4000.0, 4000), 4);
         assert_eq!(steps, 1000.max(travel_steps));
         assert!((dt * steps as f64 - end).abs() < 1e-12 * end && dt <= 4.0 * end / 4000.0 * (1.0 + 1e-12));
         // Limits far shorter than the travel step: four per stage step, the
         // count rounded up.
         let many = 4 * travel_steps + 2;
-        assert_eq!(flow_stage_step(&flow_box, &plan, (end / many as f64, many)).1, travel_steps + 1);
+        assert_eq!(flow_stage_step(&flow_box, &plan, (end / many as f64, many), 4).1, travel_steps + 1);
         // Never more stage steps than limits.
-        assert_eq!(flow_stage_step(&flow_box, &plan, (end, 1)), (end, 1));
+        assert_eq!(flow_stage_step(&flow_box, &plan, (end, 1), 4), (end, 1));
+        // One limit per stage step, as `compare melt` asks.
+        assert_eq!(flow_stage_step(&flow_box, &plan, (end / 4000.0, 4000), 1), (end / 4000.0, 4000));
         // A step the scene fixes, or no flow, keeps its steps.
         let fixed = text.replace("dt = \"auto\"", "dt = 1.0e-7");
-        assert_eq!(flow_stage_step(&scene(&fixed), &plan, (1.0e-7, 1000)), (1.0e-7, 1000));
+        assert_eq!(flow_stage_step(&scene(&fixed), &plan, (1.0e-7, 1000), 4), (1.0e-7, 1000));
         let models = text.lines().find(|l| l.starts_with("models")).expect("a models line");
         let still = text.replace(models, "models = [\"conduction\", \"latent_heat\"]");
         assert!(!scene(&still).spec.physics.has(PhysicsModel::Flow));
-        assert_eq!(flow_stage_step(&scene(&still), &plan, (1.0e-7, 1000)), (1.0e-7, 1000));
+        assert_eq!(flow_stage_step(&scene(&still), &plan, (1.0e-7, 1000), 4), (1.0e-7, 1000));
     }
 
     #[test]

@@ -483,8 +483,16 @@ fn melt_stage(
         (opts.progress)(layer, StepProgress { step: s.steps, steps: s.steps, time_s: s.end_time_s });
         run
     } else {
-        let job =
-            melt::MeltJob { scene, plan, alpha, path, checkpoint: &checkpoint, inputs_hash: hash, initial_temperature };
+        let job = melt::MeltJob {
+            scene,
+            plan,
+            alpha,
+            path,
+            checkpoint: &checkpoint,
+            inputs_hash: hash,
+            initial_temperature,
+            stage_limits: u64::from(scene.spec.flow.stage_limits),
+        };
         let progress = &mut *opts.progress;
         melt::run_melt(&job, opts.cancel, &mut |p| progress(layer, p))
             .map_err(|source| PipelineError::Melt { layer, source })?

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 /// debris_cells = 1.0          # remove metal fragments smaller than this (cell volumes)
 /// max_speed = 300.0           # m/s: a faster face stops the run (the last good state kept)
 /// pressure_tolerance = 1e-10  # relative residual of each pressure solve
+/// stage_limits = 1            # explicit step limits one stage step spans (dt = "auto")
 /// ```
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -46,6 +47,22 @@ pub struct FlowSpec {
     /// `pressure_tolerance = 1e-10`
     #[serde(default = "default_pressure_tolerance")]
     pub pressure_tolerance: f64,
+    /// With `dt = "auto"`: how many explicit step limits one stage step
+    /// spans. Every coupled sub-step stays within one limit and the
+    /// interface Courant number; a longer stage step wastes less of the
+    /// last sub-step of each (on the paper's powder bed 4 took 18 % fewer
+    /// sub-steps, the pool's means within the noise of reruns:
+    /// docs/performance.md, "Stage steps of four limits"). The region
+    /// update, debris removal, bound checks and the last good state happen
+    /// once per stage step. A fixed `time.dt` is always the stage step.
+    /// `stage_limits = 1`
+    #[serde(default = "default_stage_limits")]
+    pub stage_limits: u32,
+}
+
+/// One limit per stage step, as before the key existed.
+fn default_stage_limits() -> u32 {
+    1
 }
 
 /// 1e-10, the native solver's own default.
@@ -79,6 +96,7 @@ impl Default for FlowSpec {
             debris_cells: default_debris(),
             max_speed: default_max_speed(),
             pressure_tolerance: default_pressure_tolerance(),
+            stage_limits: default_stage_limits(),
         }
     }
 }

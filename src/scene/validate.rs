@@ -504,6 +504,14 @@ fn flow(f: &FlowSpec) -> Check {
             "the height-function stencil needs 2 cells; more than 64 is the whole domain",
         ));
     }
+    if !(1..=64).contains(&f.stage_limits) {
+        return Err(bad(
+            "flow.stage_limits",
+            f.stage_limits,
+            "1 to 64",
+            "a stage step spans a whole number of explicit limits; past 64 the region and the bounds are checked too seldom",
+        ));
+    }
     closed("flow.debris_cells", f.debris_cells, 0.0, 64.0, "cell volumes")?;
     // Above the sound speed of any gas here the incompressible model has
     // no meaning; 1e4 m/s leaves room for a bound set wide on purpose.

@@ -166,6 +166,8 @@ fn run_native(
         checkpoint: &checkpoint,
         inputs_hash: "compare-melt",
         initial_temperature: None,
+        // The engine's step: one explicit limit per stage step.
+        stage_limits: 1,
     };
     let native = run_melt(&job, cancel, &mut |_| {})?;
     let _ = std::fs::remove_file(&checkpoint);
