@@ -51,6 +51,16 @@ fn closed(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Check {
     }
 }
 
+/// `lo <= v <= hi` for a whole number (the allowed range named as
+/// `lo to hi`).
+fn whole<T: PartialOrd + std::fmt::Display>(field: &str, v: T, lo: T, hi: T, message: &str) -> Check {
+    if v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(bad(field, v, &format!("{lo} to {hi}"), message))
+    }
+}
+
 /// Largest box edge accepted, m.
 const MAX_DOMAIN: f64 = 0.1;
 /// Largest cell count accepted (about 100 GiB of fields).
@@ -264,13 +274,8 @@ fn laser(l: &LaserSpec, d: &Domain) -> Check {
         let h = d.size[2];
         closed("laser.focus_height", z, -10.0 * h, 10.0 * h, "m (within 10 box heights of the box)")?;
     }
-    if !(100..=10_000_000).contains(&l.rays) {
-        return Err(bad("laser.rays", l.rays, "100 to 10000000", "out of range"));
-    }
-    if !(1..=1000).contains(&l.max_bounces) {
-        return Err(bad("laser.max_bounces", l.max_bounces, "1 to 1000", "out of range"));
-    }
-    Ok(())
+    whole("laser.rays", l.rays, 100, 10_000_000, "out of range")?;
+    whole("laser.max_bounces", l.max_bounces, 1, 1000, "out of range")
 }
 
 fn powder(p: &PowderSpec, d: &Domain) -> Check {
@@ -496,22 +501,20 @@ fn vof(v: &Vof) -> Check {
 }
 
 fn flow(f: &FlowSpec) -> Check {
-    if !(2..=64).contains(&f.active_margin_cells) {
-        return Err(bad(
-            "flow.active_margin_cells",
-            f.active_margin_cells,
-            "2 to 64",
-            "the height-function stencil needs 2 cells; more than 64 is the whole domain",
-        ));
-    }
-    if !(1..=64).contains(&f.stage_limits) {
-        return Err(bad(
-            "flow.stage_limits",
-            f.stage_limits,
-            "1 to 64",
-            "a stage step spans a whole number of explicit limits; past 64 the region and the bounds are checked too seldom",
-        ));
-    }
+    whole(
+        "flow.active_margin_cells",
+        f.active_margin_cells,
+        2,
+        64,
+        "the height-function stencil needs 2 cells; more than 64 is the whole domain",
+    )?;
+    whole(
+        "flow.stage_limits",
+        f.stage_limits,
+        1,
+        64,
+        "a stage step spans a whole number of explicit limits; past 64 the region and the bounds are checked too seldom",
+    )?;
     closed("flow.debris_cells", f.debris_cells, 0.0, 64.0, "cell volumes")?;
     // Above the sound speed of any gas here the incompressible model has
     // no meaning; 1e4 m/s leaves room for a bound set wide on purpose.
